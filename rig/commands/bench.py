@@ -1,0 +1,40 @@
+"""`droplet-rig bench NAME`: run a benchmark and write its table into docs/benchmarks.md."""
+from __future__ import annotations
+
+import argparse
+import importlib
+
+from rig.errors import BadInput
+
+HELP = "run a benchmark (side by side with its peers) and update docs/benchmarks.md"
+
+# Benchmark name -> module defining add_arguments(parser) and run(args) -> int.
+BENCHMARKS = {
+    "decoder": "rig.bench_decoder",
+    "firmware": "rig.bench_firmware",
+    "accuracy": "rig.bench_accuracy",
+    "surface": "sim.surface.bench",
+    "movement": "sim.bench",
+    "sinkin": "sim.bench",
+    "statics": "sim.bench",
+    "render": "viewer.bench",
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("name", choices=sorted(BENCHMARKS) + ["all"], help="which benchmark")
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions (smoke run)")
+    parser.add_argument("--no-write", action="store_true", help="print only, leave docs/benchmarks.md alone")
+
+
+def run(args: argparse.Namespace) -> int:
+    names = sorted(BENCHMARKS) if args.name == "all" else [args.name]
+    status = 0
+    for name in names:
+        try:
+            module = importlib.import_module(BENCHMARKS[name])
+        except ModuleNotFoundError as exc:
+            raise BadInput(f"benchmark {name!r} is not available ({exc.name} missing)") from exc
+        args.bench = name
+        status = max(status, int(module.run(args) or 0))
+    return status
