@@ -1,0 +1,74 @@
+/*
+ * Tilt filter: gyroscope and accelerometer fused into the gravity direction in the board frame.
+ *
+ * The state is the gravity vector itself (unit, pointing down, board frame), never Euler angles,
+ * so a yaw turn while tilted and any attitude are handled alike. Each update integrates the
+ * bias-corrected gyroscope (trapezoidal, first-order rotation of the vector, renormalised) and
+ * pulls the vector toward the measured accelerometer direction with a Mahony-style PI term; the
+ * integral part and a still-board tracker refine the gyro bias after the 2 s start-up average.
+ * The accelerometer is ignored while |a| departs from 1 g or its direction disagrees with the
+ * estimate by more than TF_REJECT_ANGLE_DEG; after TF_RECOVERY_S of continuous rejection the
+ * direction gate opens again (RECOVERING) so a wrong estimate re-converges.
+ *
+ * Portable C99, <stdint.h> only, fixed point only (no float): the AVR build and the host build
+ * give bit-identical results. Hot-path arithmetic is 32x32->64 multiplications keeping the high
+ * word; no 64-bit division outside tf_init / tf_set_rate / tf_reset.
+ */
+#ifndef TILT_FILTER_H
+#define TILT_FILTER_H
+
+#include <stdint.h>
+
+#define TF_ACCEL_COUNTS_PER_G 8192      /* MPU-6050 at +-4 g */
+#define TF_GYRO_COUNTS_PER_DPS_X10 655  /* +-500 deg/s: 65.5 counts per deg/s */
+
+/* tf_flags() bits, the same bit positions as the SAMPLE flags of docs/protocol.md. */
+#define TF_FLAG_ACCEL_REJECTED 0x01u     /* accelerometer not used this step */
+#define TF_FLAG_GYRO_BIAS_LEARNING 0x02u /* start-up gyro bias still being averaged */
+#define TF_FLAG_STILL 0x04u              /* board still: gyro bias tracking active */
+#define TF_FLAG_RECOVERING 0x80u         /* re-converging (start, reset, long rejection) */
+
+#define TF_RATE_MIN_HZ 100u
+#define TF_RATE_MAX_HZ 1000u
+
+typedef struct tf_filter {
+    int32_t g_q30[3];        /* gravity direction (down), board frame, Q30 unit vector */
+    int32_t bias_q16[3];     /* gyro bias, counts in Q16 (65536 = 1 count) */
+    int32_t learn_sum[3];    /* start-up gyro sum, counts */
+    int16_t gyro_prev[3];    /* previous gyro sample, counts (trapezoidal integration) */
+    int32_t rad_per_count;   /* dt * rad per count, scaled: see tf_set_rate */
+    int32_t kp_dt;           /* proportional gain * dt, Q34 */
+    int32_t kp_fast_dt;      /* start-up / recovery gain * dt, Q34 */
+    int32_t ki_dt;           /* integral gain * dt, converted to bias counts, Q18 */
+    int32_t still_alpha_q16; /* still-tracker low-pass factor per sample, Q16 */
+    uint16_t rate_hz;        /* sample rate, Hz */
+    uint16_t learn_n;        /* start-up samples averaged so far */
+    uint16_t learn_target;   /* start-up samples to average (2 s) */
+    uint16_t still_n;        /* consecutive still samples */
+    uint16_t reject_n;       /* consecutive samples with the accelerometer rejected */
+    uint16_t fast_n;         /* samples left with the fast gain after an (re)initialisation */
+    uint8_t initialised;     /* g_q30 holds an estimate */
+    uint8_t have_prev;       /* gyro_prev is valid */
+    uint8_t flags;           /* TF_FLAG_* of the last update */
+} tf_filter;
+
+/* Initialise for rate_hz (clamped to 100..1000 Hz); starts the 2 s gyro-bias learning. */
+void tf_init(tf_filter *f, uint16_t rate_hz);
+/* Change the sample rate (Hz, clamped to 100..1000) keeping the estimate and the gyro bias. */
+void tf_set_rate(tf_filter *f, uint16_t rate_hz);
+/* After sensor loss: re-initialise the estimate from the next accelerometer sample, keep the bias. */
+void tf_reset(tf_filter *f);
+/* One step: accel counts (calibrated, 8192/g), gyro counts (65.5 per deg/s), board frame. */
+void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3]);
+/* Gravity direction (down), board frame, unit vector in Q14 (16384 = 1.0). */
+void tf_gravity_q14(const tf_filter *f, int16_t out[3]);
+/* Gravity direction (down), board frame, unit vector in Q30 (host checks, full resolution). */
+void tf_gravity_q30(const tf_filter *f, int32_t out[3]);
+/* TF_FLAG_* bits of the last update: ACCEL_REJECTED, GYRO_BIAS_LEARNING, STILL, RECOVERING. */
+uint8_t tf_flags(const tf_filter *f);
+/* Set the gyro bias (counts) and end the start-up learning (e.g. after CALIBRATE_GYRO). */
+void tf_set_gyro_bias(tf_filter *f, const int16_t bias_counts[3]);
+/* Current gyro bias estimate, counts in Q16. */
+void tf_gyro_bias_q16(const tf_filter *f, int32_t out[3]);
+
+#endif /* TILT_FILTER_H */
