@@ -49,6 +49,8 @@ typedef struct tf_filter {
     uint16_t fast_n;         /* samples left with the fast gain after an (re)initialisation */
     uint8_t initialised;     /* g_q30 holds an estimate */
     uint8_t have_prev;       /* gyro_prev is valid */
+    uint8_t learning;        /* start-up gyro-bias averaging in progress */
+    uint8_t recovering;      /* direction gate open until the estimate agrees with the accel */
     uint8_t flags;           /* TF_FLAG_* of the last update */
 } tf_filter;
 
