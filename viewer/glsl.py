@@ -1,0 +1,25 @@
+"""Loads the viewer's GLSL programs: one file per program, stages selected by #define."""
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import moderngl
+
+SHADER_DIR = Path(__file__).resolve().parent / "shaders"
+
+
+@lru_cache(maxsize=None)
+def _source(name: str) -> str:
+    return (SHADER_DIR / f"{name}.glsl").read_text()
+
+
+def _stage(source: str, define: str) -> str:
+    version, _, body = source.partition("\n")
+    return f"{version}\n#define {define}\n{body}"
+
+
+def program(ctx: moderngl.Context, name: str) -> moderngl.Program:
+    """Compile and link viewer/shaders/<name>.glsl for this context."""
+    src = _source(name)
+    return ctx.program(vertex_shader=_stage(src, "VERTEX_SHADER"), fragment_shader=_stage(src, "FRAGMENT_SHADER"))

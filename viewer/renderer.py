@@ -1,0 +1,238 @@
+"""Draws a FrameState (the tilted level and the water) into the renderer's own framebuffer.
+
+Passes: sky gradient, the opaque level with the droplets' contact shadows, a copy of that image
+into a texture, the water (refraction from that texture, Fresnel, highlights), the HUD.
+The renderer binds its framebuffer itself and rebinds what was bound before, so it can share a
+context with a window or anything else.
+"""
+from __future__ import annotations
+
+import math
+
+import moderngl
+import numpy as np
+
+from sim.scene import Scene
+from viewer import glsl
+from viewer.camera import Camera
+from viewer.frame import FrameState
+from viewer.geometry import bounding_sphere, level_vertices, scene_bounds, water_vertices
+from viewer.hud import Hud, HudPainter
+from viewer.transforms import gl_matrix, tilt_matrix
+
+MAX_DROPS = 32
+SKY_LOW = (0.62, 0.66, 0.70)
+SKY_HIGH = (0.30, 0.45, 0.70)
+LIGHT_DIR = np.array([0.35, -0.45, 0.82])
+FILL_DIR = np.array([-0.6, 0.3, 0.5])
+
+
+def _unit(v) -> tuple[float, float, float]:
+    v = np.asarray(v, float)
+    return tuple(float(x) for x in v / np.linalg.norm(v))
+
+
+class Renderer:
+    """Renders frames of `size` (w, h) pixels; `samples` > 0 turns on MSAA (slow on llvmpipe)."""
+
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int] = (640, 480), samples: int = 0,
+                 camera: Camera | None = None, hud: Hud | None = None) -> None:
+        self.ctx = ctx
+        self.samples = int(samples)
+        self.camera = camera or Camera()
+        self.hud = hud or Hud()
+        self._bg = glsl.program(ctx, "background")
+        self._level_prog = glsl.program(ctx, "level")
+        self._water_prog = glsl.program(ctx, "water")
+        self._bg_vao = ctx.vertex_array(self._bg, [])
+        self._hud_painter = HudPainter(ctx, self.hud.font)
+        self._scene: Scene | None = None
+        self._level_vao = None
+        self._level_buf = None
+        self._level_count = 0
+        self._pivot = np.zeros(3)
+        self._extent = 1.0
+        self._water_key: tuple | None = None
+        self._water_vbo = None
+        self._water_ibo = None
+        self._water_vao = None
+        self._water_capacity = (0, 0)
+        self._water_count = 0
+        self.last_triangles = 0
+        self.size = (0, 0)
+        self.resize(size)
+
+    # ----------------------------------------------------------------- targets
+    def resize(self, size: tuple[int, int]) -> None:
+        """Reallocate the framebuffers for a new size (w, h) in pixels."""
+        w, h = max(int(size[0]), 1), max(int(size[1]), 1)
+        if (w, h) == self.size:
+            return
+        for name in ("fbo", "_color", "_depth", "_scene_tex", "_ms_fbo", "_ms_color", "_ms_depth"):
+            obj = getattr(self, name, None)
+            if obj is not None:
+                obj.release()
+            setattr(self, name, None)
+        self.size = (w, h)
+        self._color = self.ctx.texture((w, h), 4)
+        self._depth = self.ctx.depth_renderbuffer((w, h))
+        self.fbo = self.ctx.framebuffer([self._color], self._depth)
+        self._scene_tex = self.ctx.texture((w, h), 4)
+        self._scene_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self._scene_tex.repeat_x = self._scene_tex.repeat_y = False
+        if self.samples > 0:
+            self._ms_color = self.ctx.renderbuffer((w, h), 4, samples=self.samples)
+            self._ms_depth = self.ctx.depth_renderbuffer((w, h), samples=self.samples)
+            self._ms_fbo = self.ctx.framebuffer([self._ms_color], self._ms_depth)
+
+    # ----------------------------------------------------------------- uploads
+    def _set_scene(self, scene: Scene) -> None:
+        if scene is self._scene:
+            return
+        if self._level_vao is not None:
+            self._level_vao.release()
+            self._level_buf.release()
+            self._level_vao = self._level_buf = None
+        verts = level_vertices(scene)
+        self._level_count = len(verts)
+        if self._level_count:
+            self._level_buf = self.ctx.buffer(verts.tobytes())
+            self._level_vao = self.ctx.vertex_array(
+                self._level_prog, [(self._level_buf, "3f 3f 3f 1f", "in_position", "in_normal", "in_color", "in_top")])
+        lo, hi = scene_bounds(scene)
+        self._pivot = (lo + hi) / 2.0
+        self._extent = float(np.linalg.norm(hi - lo))
+        self._scene = scene
+
+    def _set_water(self, meshes) -> None:
+        key = tuple(id(m) for _, m in meshes)
+        if key == self._water_key:
+            return
+        verts, tris = water_vertices(meshes)
+        self._water_count = tris.size
+        self._water_key = key
+        if not self._water_count:
+            return
+        need = (verts.nbytes, tris.nbytes)
+        if need[0] > self._water_capacity[0] or need[1] > self._water_capacity[1]:
+            for obj in (self._water_vao, self._water_vbo, self._water_ibo):
+                if obj is not None:
+                    obj.release()
+            cap = (max(need[0] * 3 // 2, 1 << 16), max(need[1] * 3 // 2, 1 << 16))
+            self._water_vbo = self.ctx.buffer(reserve=cap[0], dynamic=True)
+            self._water_ibo = self.ctx.buffer(reserve=cap[1], dynamic=True)
+            self._water_vao = self.ctx.vertex_array(
+                self._water_prog, [(self._water_vbo, "3f 3f", "in_position", "in_normal")], self._water_ibo,
+                index_element_size=4)
+            self._water_capacity = cap
+        self._water_vbo.write(verts.tobytes())
+        self._water_ibo.write(tris.tobytes())
+
+    # ----------------------------------------------------------------- frame
+    def view(self, frame: FrameState, camera: Camera | None = None):
+        """(model, view, projection, eye) matrices this frame is drawn with (float64)."""
+        self._set_scene(frame.scene)
+        cam = camera or self.camera
+        model = tilt_matrix(frame.gravity_board, self._pivot)
+        target = (model @ np.append(np.asarray(frame.focus, float), 1.0))[:3]
+        distance = cam.distance if cam.distance else max(14.0 * frame.scene.droplet_radius, 0.25 * self._extent)
+        w, h = self.size
+        view, proj, eye = cam.matrices(target, distance, w / h, self._extent)
+        return model, view, proj, eye
+
+    def project(self, frame: FrameState, point: np.ndarray, camera: Camera | None = None) -> tuple[float, float]:
+        """Pixel (x from the left, y from the top) where a scene-frame point (m) lands in this frame."""
+        model, view, proj, _ = self.view(frame, camera)
+        clip = proj @ view @ model @ np.append(np.asarray(point, float), 1.0)
+        ndc = clip[:3] / clip[3]
+        w, h = self.size
+        return (ndc[0] * 0.5 + 0.5) * w, (0.5 - ndc[1] * 0.5) * h
+
+    def render(self, frame: FrameState, camera: Camera | None = None, draw_hud: bool = True) -> None:
+        """Draw one frame into self.fbo (the previously bound framebuffer is bound again after)."""
+        ctx = self.ctx
+        previous = ctx.fbo
+        model, view, proj, eye = self.view(frame, camera)
+        view_proj = proj @ view
+        self._set_water(frame.meshes)
+        self.last_triangles = frame.droplet_triangles()
+        target = self._ms_fbo if self.samples > 0 else self.fbo
+        target.use()
+        ctx.viewport = (0, 0, *self.size)
+        ctx.depth_mask = True
+        target.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+
+        ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+        self._bg["u_bottom"].value = SKY_LOW
+        self._bg["u_top"].value = SKY_HIGH
+        self._bg_vao.render(moderngl.TRIANGLES, vertices=3)
+
+        ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        light, fill = _unit(LIGHT_DIR), _unit(FILL_DIR)
+        if self._level_count:
+            p = self._level_prog
+            p["u_model"].write(gl_matrix(model))
+            p["u_view_proj"].write(gl_matrix(view_proj))
+            p["u_eye"].value = tuple(eye)
+            p["u_light_dir"].value = light
+            p["u_grid"].value = float(2.0 * frame.scene.droplet_radius)
+            drops = self._drop_spheres(frame, model)
+            p["u_n_drops"].value = len(drops)
+            if len(drops):
+                padded = np.zeros((MAX_DROPS, 4), np.float32)
+                padded[: len(drops)] = drops
+                p["u_drops"].write(padded.tobytes())
+            self._level_vao.render(moderngl.TRIANGLES, vertices=self._level_count)
+
+        if self._water_count:
+            # The refraction samples the opaque image: copy it (resolving MSAA) into a texture.
+            ctx.copy_framebuffer(self._scene_tex, target)
+            target.use()
+            wp = self._water_prog
+            wp["u_model"].write(gl_matrix(model))
+            wp["u_view_proj"].write(gl_matrix(view_proj))
+            wp["u_eye"].value = tuple(eye)
+            wp["u_light_dir"].value = light
+            wp["u_fill_dir"].value = fill
+            wp["u_thickness"].value = float(frame.scene.droplet_radius)
+            wp["u_sky_low"].value = SKY_LOW
+            wp["u_sky_high"].value = SKY_HIGH
+            wp["u_scene"].value = 0
+            self._scene_tex.use(0)
+            self._water_vao.render(moderngl.TRIANGLES, vertices=self._water_count)
+        ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+
+        if self.samples > 0:
+            ctx.copy_framebuffer(self.fbo, self._ms_fbo)
+            self.fbo.use()
+        if draw_hud:
+            hud = dict(frame.hud)
+            self._hud_painter.draw(self.hud.layout(hud, frame.gravity_board, self.last_triangles, self.size), self.size)
+        if previous is not None:
+            previous.use()
+
+    def _drop_spheres(self, frame: FrameState, model: np.ndarray) -> np.ndarray:
+        """(k, 4) display-world centres and radii of the water meshes, for the contact shadows."""
+        rows = []
+        for _name, mesh in frame.meshes[:MAX_DROPS]:
+            if len(mesh.vertices) == 0:
+                continue
+            c, r = bounding_sphere(mesh)
+            rows.append([*(model[:3, :3] @ c + model[:3, 3]), max(r, 1e-6)])
+        return np.asarray(rows, np.float32).reshape(-1, 4)
+
+    def read_rgb(self) -> np.ndarray:
+        """The last rendered frame as (h, w, 3) uint8, row 0 at the top."""
+        w, h = self.size
+        data = self.fbo.read(components=3, alignment=1)
+        return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
+
+    def release(self) -> None:
+        """Free every GL object the renderer made."""
+        objs = [self._level_vao, self._level_buf, self._water_vao, self._water_vbo, self._water_ibo, self._bg_vao,
+                self.fbo, self._color, self._depth, self._scene_tex, self._ms_fbo, self._ms_color, self._ms_depth,
+                self._bg, self._level_prog, self._water_prog]
+        for obj in objs:
+            if obj is not None:
+                obj.release()
+        self._hud_painter.release()
