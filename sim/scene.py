@@ -30,6 +30,7 @@ class Solid:
     rotation: np.ndarray
     contact_angle: float
     color: tuple[float, float, float]
+    friction: float = 0.03  # rolling resistance: tangential deceleration per unit normal load
 
     def top_normal(self) -> np.ndarray:
         """Unit outward normal of the top (+z) face in the world frame."""
@@ -70,3 +71,14 @@ class Scene:
             if s.name == name:
                 return s
         raise KeyError(name)
+
+
+def load_scene(path_or_name) -> Scene:
+    """Load a level from a YAML file path, or a bundled level by name ("thesis").
+
+    Errors raise sim.scene_file.SceneError (a rig.errors.BadInput) whose message starts with
+    `file:line:`.
+    """
+    from sim.scene_file import read_scene
+
+    return read_scene(path_or_name)
