@@ -1,0 +1,86 @@
+# Droplet Rig firmware: ATmega328P (Arduino Uno/Nano) + MPU-6050, its emulated board, and the
+# host build of the portable core.
+#   make all                      tilt.elf, tilt.hex (with flash/RAM use), tilt-emu, libtiltcore.so
+#   make flash PORT=/dev/ttyUSB0  [BAUD=57600 for the old Nano bootloader]
+#   make UART_BAUD=250000 all     another UART speed (115200 default; 250000, 500000, 1000000)
+MCU        ?= atmega328p
+F_CPU      ?= 16000000UL
+UART_BAUD  ?= 115200
+PORT       ?= /dev/ttyUSB0
+BAUD       ?= 115200
+FLASH_MAX  := 30720
+RAM_MAX    := 1536
+
+BUILD := build
+CORE_SRC := $(sort $(wildcard core/*.c))
+AVR_SRC  := $(sort $(wildcard avr/*.c))
+EMU_SRC  := $(sort $(wildcard emu/*.c))
+CORE_HDR := $(wildcard core/*.h)
+
+AVR_CC     := avr-gcc
+AVR_CFLAGS := -std=gnu99 -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DTILT_UART_BAUD=$(UART_BAUD)UL -Os \
+              -Wall -Wextra -Werror -ffunction-sections -fdata-sections -Icore -MMD -MP
+AVR_LDFLAGS := -mmcu=$(MCU) -Wl,--gc-sections
+
+HOST_CC     := gcc
+HOST_CFLAGS := -std=c99 -O2 -fPIC -Wall -Wextra -Werror -MMD -MP
+EMU_CFLAGS  := -std=gnu99 -O2 -Wall -Wextra -Werror -I/usr/include/simavr -MMD -MP
+EMU_LIBS    := -lsimavr -lutil -lm
+
+AVR_OBJ  := $(patsubst %.c,$(BUILD)/avr-obj/%.o,$(CORE_SRC) $(AVR_SRC))
+HOST_OBJ := $(patsubst %.c,$(BUILD)/host-obj/%.o,$(CORE_SRC))
+EMU_OBJ  := $(patsubst %.c,$(BUILD)/emu-obj/%.o,$(EMU_SRC))
+# The UART speed is baked into the firmware: rebuild when it changes.
+BAUD_STAMP := $(BUILD)/uart-baud-$(UART_BAUD)
+
+.PHONY: all firmware emu host flash size clean
+all: firmware emu host
+firmware: $(BUILD)/tilt.hex size
+emu: $(BUILD)/tilt-emu
+host: $(BUILD)/host/libtiltcore.so
+
+$(BAUD_STAMP):
+	@mkdir -p $(BUILD)
+	@rm -f $(BUILD)/uart-baud-*
+	@touch $@
+
+$(BUILD)/avr-obj/%.o: %.c $(BAUD_STAMP)
+	@mkdir -p $(dir $@)
+	$(AVR_CC) $(AVR_CFLAGS) -c $< -o $@
+
+$(BUILD)/tilt.elf: $(AVR_OBJ)
+	$(AVR_CC) $(AVR_LDFLAGS) $^ -o $@
+
+$(BUILD)/tilt.hex: $(BUILD)/tilt.elf
+	avr-objcopy -O ihex -R .eeprom $< $@
+
+# Prints flash and RAM use and fails when the firmware no longer fits beside the bootloader.
+size: $(BUILD)/tilt.elf
+	@set -e; set -- $$(avr-size -A $< | awk '/^\.text|^\.data|^\.bss/ {s[$$1]=$$2} \
+	    END {print s[".text"]+s[".data"], s[".data"]+s[".bss"]}'); \
+	echo "tilt.elf: flash $$1 B of $(FLASH_MAX) B, RAM (static) $$2 B of $(RAM_MAX) B"; \
+	test $$1 -le $(FLASH_MAX) || { echo "flash use over $(FLASH_MAX) B" >&2; exit 1; }; \
+	test $$2 -le $(RAM_MAX) || { echo "RAM use over $(RAM_MAX) B" >&2; exit 1; }
+
+$(BUILD)/host-obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(HOST_CC) $(HOST_CFLAGS) -c $< -o $@
+
+$(BUILD)/host/libtiltcore.so: $(HOST_OBJ)
+	@mkdir -p $(dir $@)
+	$(HOST_CC) -shared $^ -o $@
+
+$(BUILD)/emu-obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(HOST_CC) $(EMU_CFLAGS) -c $< -o $@
+
+$(BUILD)/tilt-emu: $(EMU_OBJ)
+	$(HOST_CC) $^ -o $@ $(EMU_LIBS)
+
+flash: $(BUILD)/tilt.hex
+	avrdude -p m328p -c arduino -P $(PORT) -b $(BAUD) -D -U flash:w:$<:i
+
+clean:
+	rm -rf $(BUILD)
+
+-include $(AVR_OBJ:.o=.d) $(HOST_OBJ:.o=.d) $(EMU_OBJ:.o=.d)

@@ -1,0 +1,109 @@
+#include "twi.h"
+
+#include <avr/io.h>
+#include <util/twi.h>
+
+/* About 2 ms at 16 MHz (a 400 kHz byte takes 23 us); far shorter than the watchdog period. */
+#define TWI_SPIN_LIMIT 6000u
+
+void twi_init(void)
+{
+    PORTC |= _BV(PC4) | _BV(PC5); /* weak internal pull-ups; the GY-521 carries its own */
+    TWSR = 0;                      /* prescaler 1 */
+    TWBR = (uint8_t)((F_CPU / 400000UL - 16u) / 2u);
+    TWCR = _BV(TWEN);
+}
+
+static void twi_recover(void)
+{
+    TWCR = 0; /* disable and re-enable the unit: releases SDA/SCL after a timeout */
+    TWCR = _BV(TWEN);
+}
+
+/* Start the next bus action and wait for TWINT; returns the status code, or 0xFF on timeout. */
+static uint8_t twi_do(uint8_t control)
+{
+    uint16_t spin = 0;
+    TWCR = (uint8_t)(control | _BV(TWINT) | _BV(TWEN));
+    while (!(TWCR & _BV(TWINT)))
+        if (++spin >= TWI_SPIN_LIMIT)
+            return 0xFF;
+    return TW_STATUS;
+}
+
+static void twi_stop(void)
+{
+    uint16_t spin = 0;
+    TWCR = _BV(TWINT) | _BV(TWEN) | _BV(TWSTO);
+    while ((TWCR & _BV(TWSTO)) && ++spin < TWI_SPIN_LIMIT)
+        ;
+}
+
+static uint8_t fail(uint8_t status)
+{
+    if (status == 0xFF) {
+        twi_recover();
+        return TWI_TIMEOUT;
+    }
+    twi_stop();
+    /* simavr 1.6 reports a NACK after an address as 0x30; real silicon as 0x20 or 0x48. */
+    if (status == TW_MT_SLA_NACK || status == TW_MR_SLA_NACK || status == TW_MT_DATA_NACK)
+        return TWI_NACK;
+    return TWI_BUS;
+}
+
+static uint8_t start_and_address(uint8_t sla, uint8_t repeated)
+{
+    uint8_t s = twi_do(_BV(TWSTA));
+    (void)repeated; /* a repeated start may be reported as either code */
+    if (s != TW_START && s != TW_REP_START)
+        return s;
+    TWDR = sla;
+    s = twi_do(0);
+    /* Datasheet: 0x18 (SLA+W ACK) / 0x40 (SLA+R ACK). simavr 1.6 gives 0x28 after SLA+W. */
+    if (s == TW_MT_SLA_ACK || s == TW_MR_SLA_ACK || ((sla & 1u) == 0 && s == TW_MT_DATA_ACK))
+        return 0;
+    return s;
+}
+
+static uint8_t write_byte(uint8_t b)
+{
+    uint8_t s;
+    TWDR = b;
+    s = twi_do(0);
+    return s == TW_MT_DATA_ACK ? 0 : s;
+}
+
+uint8_t twi_write_reg(uint8_t addr7, uint8_t reg, uint8_t value)
+{
+    uint8_t s = start_and_address((uint8_t)(addr7 << 1), 0);
+    if (s == 0)
+        s = write_byte(reg);
+    if (s == 0)
+        s = write_byte(value);
+    if (s != 0)
+        return fail(s);
+    twi_stop();
+    return TWI_OK;
+}
+
+uint8_t twi_read_regs(uint8_t addr7, uint8_t reg, uint8_t *buf, uint8_t n)
+{
+    uint8_t i, s = start_and_address((uint8_t)(addr7 << 1), 0);
+    if (s == 0)
+        s = write_byte(reg);
+    if (s == 0)
+        s = start_and_address((uint8_t)((addr7 << 1) | 1u), 1);
+    for (i = 0; s == 0 && i < n; i++) {
+        uint8_t last = (uint8_t)(i + 1u == n);
+        s = twi_do(last ? 0 : _BV(TWEA));
+        if (s == (last ? TW_MR_DATA_NACK : TW_MR_DATA_ACK)) {
+            buf[i] = TWDR;
+            s = 0;
+        }
+    }
+    if (s != 0)
+        return fail(s);
+    twi_stop();
+    return TWI_OK;
+}
