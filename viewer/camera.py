@@ -12,11 +12,12 @@ from viewer.transforms import look_at, perspective
 @dataclass
 class Camera:
     """A follow camera. azimuth: direction from the target to the eye, rad from +x towards +y
-    (-pi/2: the eye is on the -y side, looking along +y, so the board's +x is to the right);
+    (default +pi/2: the eye is on the +y side looking along -y, where the thesis level descends
+    towards the viewer; the board's +x is then to the left);
     elevation (rad) above the horizon; distance (m) from the target, None: fit to the scene;
     fovy (rad)."""
 
-    azimuth: float = -math.pi / 2
+    azimuth: float = math.pi / 2
     elevation: float = math.radians(38.0)
     distance: float | None = None
     fovy: float = math.radians(45.0)

@@ -59,6 +59,7 @@ class Renderer:
         self._water_capacity = (0, 0)
         self._water_count = 0
         self.last_triangles = 0
+        self.last_distance = 1.0
         self.size = (0, 0)
         self.resize(size)
 
@@ -135,7 +136,8 @@ class Renderer:
         cam = camera or self.camera
         model = tilt_matrix(frame.gravity_board, self._pivot)
         target = (model @ np.append(np.asarray(frame.focus, float), 1.0))[:3]
-        distance = cam.distance if cam.distance else max(14.0 * frame.scene.droplet_radius, 0.25 * self._extent)
+        distance = cam.distance if cam.distance else max(14.0 * frame.scene.droplet_radius, 0.2 * self._extent)
+        self.last_distance = distance
         w, h = self.size
         view, proj, eye = cam.matrices(target, distance, w / h, self._extent)
         return model, view, proj, eye

@@ -38,9 +38,42 @@ def sample_level() -> Scene:
         _solid("ledge", "floor", (0.20, 0.0, 0.01 + ramp_rise / 2.0 + 0.004), (0.06, 0.07, ramp_rise / 2.0 + 0.004),
                color=(0.20, 0.60, 0.55)),
         _solid("floor_lower", "floor", (0.05, 0.0, -0.12), (0.32, 0.22, 0.01), color=(0.45, 0.50, 0.62)),
-        _solid("border_back", "border", (0.0, 0.15, 0.02), (0.20, 0.01, 0.02), color=(0.55, 0.52, 0.50)),
+        _solid("border_back", "border", (0.0, -0.15, 0.02), (0.20, 0.01, 0.02), color=(0.55, 0.52, 0.50)),
     )
-    statics = (StaticDropletSpec("static_1", np.array([-0.08, 0.06, 0.01]), 0.012, "floor_upper"),)
+    statics = (StaticDropletSpec("static_1", np.array([-0.08, -0.06, 0.01]), 0.012, "floor_upper"),)
     return Scene(name="sample", solids=solids, static_droplets=statics,
-                 start=np.array([-0.12, -0.03, 0.01 + DROPLET_RADIUS]), droplet_radius=DROPLET_RADIUS,
+                 start=np.array([-0.12, 0.03, 0.01 + DROPLET_RADIUS]), droplet_radius=DROPLET_RADIUS,
                  source="viewer.sample_level")
+
+
+def resting_drop(position: np.ndarray, radius: float, subdivisions: int = 3, flatten: float = 0.8):
+    """An icosphere droplet of `radius` (m) flattened to `flatten` of its height, resting on the
+    surface point `position` (scene z up): a stand-in shape where no metaball mesh is at hand."""
+    from sim.mesh import Mesh
+    from viewer.geometry import icosphere
+
+    unit = icosphere(subdivisions)
+    scale = np.array([1.0, 1.0, flatten])
+    verts = unit.vertices.astype(np.float64) * radius * scale
+    verts[:, 2] += radius * flatten
+    normals = unit.normals.astype(np.float64) / scale
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return Mesh((verts + np.asarray(position, float)).astype(np.float32), normals.astype(np.float32), unit.triangles)
+
+
+def sample_frame(scene: Scene | None = None, pitch: float = 0.0, roll: float = 0.0, subdivisions: int = 3,
+                 position: np.ndarray | None = None, hud: dict | None = None):
+    """A FrameState of `scene` (default: sample_level()) with icosphere droplets: the moving one with
+    its centre at `position` (default scene.start), the statics resting where the scene puts them."""
+    from viewer.frame import FrameState
+    from viewer.transforms import gravity_from_pitch_roll
+
+    scene = scene or sample_level()
+    center = np.asarray(scene.start if position is None else position, float)
+    r = scene.droplet_radius
+    meshes = [("moving", resting_drop(center - np.array([0.0, 0.0, 0.8 * r]), r, subdivisions))]
+    for spec in scene.static_droplets:
+        meshes.append((spec.name, resting_drop(spec.position, spec.radius, max(subdivisions - 1, 1))))
+    info = {"surface": {"method": f"icosphere {subdivisions}", "cube_size": None}, "source": "sample frame"}
+    info.update(hud or {})
+    return FrameState(scene, meshes, center, gravity_from_pitch_roll(pitch, roll), info)

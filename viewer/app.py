@@ -1,0 +1,262 @@
+"""Entry points for the daemon: show FrameStates in a window, or render them headless to files.
+
+A frames source is an iterator of FrameState, or a callable returning the next FrameState
+(None or StopIteration ends it). Without a board, `keyboard_tilt()` gives the tilt source the
+window feeds from the arrow keys and the mouse; the daemon polls it for TiltSamples:
+
+    tilt = viewer.app.keyboard_tilt()
+    def frames():
+        world.step(tilt.poll())
+        return FrameState(world.scene, world.meshes(), world.droplet_position, world.gravity_board, hud)
+    viewer.app.run_window(frames, tilt=tilt)
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+from rig.errors import Failure
+from viewer.camera import Camera
+from viewer.context import create_headless, create_window, display_available
+from viewer.frame import FrameState
+from viewer.input import ManualTilt
+from viewer.renderer import Renderer
+from viewer.video import VIDEO_SUFFIXES, VideoWriter, save_png
+
+FrameSource = Iterator[FrameState] | Callable[[], FrameState | None]
+
+
+def keyboard_tilt(**kwargs) -> ManualTilt:
+    """The tilt source for running without a board (arrow keys, WASD, mouse drag in the window)."""
+    return ManualTilt(**kwargs)
+
+
+def _puller(source: FrameSource) -> Callable[[], FrameState | None]:
+    if callable(source) and not hasattr(source, "__next__"):
+        return source
+    it = iter(source)
+
+    def pull() -> FrameState | None:
+        try:
+            return next(it)
+        except StopIteration:
+            return None
+
+    return pull
+
+
+class FrameClock:
+    """Frame time (ms) and a smoothed fps of a render loop, from the wall clock (display only)."""
+
+    def __init__(self) -> None:
+        self._last: float | None = None
+        self.fps = 0.0
+        self.frame_ms = float("nan")
+
+    def tick(self) -> float:
+        """Mark the end of a frame; returns its duration in ms (nan for the first)."""
+        now = time.perf_counter()
+        if self._last is not None:
+            self.frame_ms = (now - self._last) * 1000.0
+            inst = 1000.0 / max(self.frame_ms, 1e-3)
+            self.fps = inst if self.fps == 0.0 else 0.9 * self.fps + 0.1 * inst
+        self._last = now
+        return self.frame_ms
+
+    def fill(self, hud: dict) -> dict:
+        """The HUD dict with fps and frame_ms added where the source gave none."""
+        out = dict(hud)
+        out.setdefault("fps", self.fps if self.fps else None)
+        out.setdefault("frame_ms", self.frame_ms if math.isfinite(self.frame_ms) else None)
+        return out
+
+
+def _with_hud(frame: FrameState, hud: dict) -> FrameState:
+    return FrameState(frame.scene, frame.meshes, frame.focus, frame.gravity_board, hud)
+
+
+def render_headless(source: FrameSource, out: str | Path, size: tuple[int, int] = (640, 480), fps: float = 30.0,
+                    max_frames: int | None = None, samples: int = 0, draw_hud: bool = True,
+                    camera: Camera | None = None) -> Path:
+    """Render every frame of `source` offscreen (EGL) at `size` (w, h) pixels.
+
+    out: a .mp4 or .gif path (a video at `fps`), a .png path (the last frame only), or a folder
+    (numbered PNGs). Returns the path written. The HUD's frame time is the render time here.
+    """
+    out = Path(out)
+    pull = _puller(source)
+    ctx = create_headless()
+    renderer = Renderer(ctx, size, samples=samples, camera=camera)
+    clock = FrameClock()
+    last = None
+    count = 0
+    writer = None if out.suffix.lower() == ".png" else VideoWriter(out, fps)
+    try:
+        while max_frames is None or count < max_frames:
+            frame = pull()
+            if frame is None:
+                break
+            renderer.render(_with_hud(frame, clock.fill(frame.hud)), draw_hud=draw_hud)
+            image = renderer.read_rgb()
+            ms = clock.tick()
+            renderer.hud.record_frame(ms)
+            if writer is not None:
+                writer.append(image)
+            last = image
+            count += 1
+        if count == 0:
+            raise Failure(f"{out}: the frames source gave no frame to render")
+        if writer is None:
+            save_png(last, out)
+        else:
+            writer.close()
+    finally:
+        renderer.release()
+        ctx.release()
+    return out
+
+
+class WindowControls:
+    """What the keys and the mouse do in the window (independent of the window library)."""
+
+    TILT_KEYS = {"left": "left", "right": "right", "up": "up", "down": "down",
+                 "a": "left", "d": "right", "w": "up", "s": "down"}
+
+    def __init__(self, renderer: Renderer, tilt: ManualTilt | None) -> None:
+        self.renderer = renderer
+        self.tilt = tilt
+        self.quit = False
+        self.snapshot_requested = False
+        self._sync_tilt_axes()
+
+    def _sync_tilt_axes(self) -> None:
+        if self.tilt is not None:
+            self.tilt.set_screen_axes(*self.renderer.camera.screen_axes())
+
+    def key(self, name: str, pressed: bool) -> None:
+        """A key event; name is lower case: 'left', 'a', 'space', 'h', 'escape', 'plus', ..."""
+        if name in self.TILT_KEYS and self.tilt is not None:
+            (self.tilt.key_down if pressed else self.tilt.key_up)(self.TILT_KEYS[name])
+            return
+        if not pressed:
+            return
+        hud = self.renderer.hud
+        if name == "h":
+            hud.show_help = not hud.show_help
+        elif name == "u":
+            hud.visible = not hud.visible
+        elif name == "p":
+            self.snapshot_requested = True
+        elif name == "space" and self.tilt is not None:
+            self.tilt.level()
+        elif name in ("plus", "equal"):
+            self.zoom(1.0)
+        elif name == "minus":
+            self.zoom(-1.0)
+        elif name in ("escape", "q"):
+            self.quit = True
+
+    def drag(self, dx: float, dy: float, left: bool, right: bool) -> None:
+        """Mouse drag of (dx, dy) pixels (y down): left button tilts, right button orbits."""
+        if right:
+            cam = self.renderer.camera
+            cam.azimuth -= dx * 0.01
+            cam.elevation = min(math.radians(85.0), max(math.radians(5.0), cam.elevation + dy * 0.01))
+            self._sync_tilt_axes()
+        elif left and self.tilt is not None:
+            self.tilt.drag(dx, dy)
+
+    def zoom(self, steps: float) -> None:
+        """Zoom in (steps > 0) or out, 10 % per step."""
+        cam = self.renderer.camera
+        cam.distance = (cam.distance or self.renderer.last_distance) * 0.9**steps
+
+
+def _key_names(keys) -> dict:
+    names = {}
+    for attr, name in (("LEFT", "left"), ("RIGHT", "right"), ("UP", "up"), ("DOWN", "down"), ("SPACE", "space"),
+                       ("ESCAPE", "escape"), ("MINUS", "minus"), ("EQUAL", "equal"), ("NUMPAD_ADD", "plus"),
+                       ("NUMPAD_SUBTRACT", "minus")):
+        if hasattr(keys, attr):
+            names[getattr(keys, attr)] = name
+    for letter in "adswhupq":
+        names[getattr(keys, letter.upper())] = letter
+    return names
+
+
+def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: str = "Droplet Rig",
+               tilt: ManualTilt | None = None, backend: str | None = None, max_frames: int | None = None,
+               snapshot_dir: str | Path = ".", vsync: bool = False, camera: Camera | None = None,
+               on_frame: Callable | None = None) -> int:
+    """Show the frames of `source` in a resizable window until it ends, Esc, or max_frames.
+
+    tilt: the ManualTilt the arrow keys / WASD / left-drag drive (None: no manual tilt).
+    P writes a PNG snapshot into snapshot_dir; H shows the key bindings. on_frame(window,
+    renderer, controls) is called after each shown frame. Returns the number of frames shown;
+    Failure if no window can be opened (use render_headless then).
+    """
+    if not display_available():
+        raise Failure("no display for a window (DISPLAY unset or DROPLET_HEADLESS=1): use render_headless")
+    window = create_window(size, title, backend, vsync)
+    ctx = window.ctx
+    renderer = Renderer(ctx, window.buffer_size, camera=camera)
+    controls = WindowControls(renderer, tilt)
+    key_names = _key_names(window.keys)
+
+    def on_key(key, action, modifiers) -> None:
+        name = key_names.get(key)
+        if name is not None and action in (window.keys.ACTION_PRESS, window.keys.ACTION_RELEASE):
+            controls.key(name, action == window.keys.ACTION_PRESS)
+
+    def on_drag(x, y, dx, dy) -> None:
+        buttons = window.mouse_states
+        controls.drag(dx, dy, left=bool(buttons.left), right=bool(buttons.right))
+
+    window.key_event_func = on_key
+    window.mouse_drag_event_func = on_drag
+    window.mouse_scroll_event_func = lambda dx, dy: controls.zoom(dy)
+    window.resize_func = lambda w, h: renderer.resize(window.buffer_size)
+    window.exit_key = None  # Esc is handled by the controls
+    pull = _puller(source)
+    clock = FrameClock()
+    shown = 0
+    snapshots = 0
+    try:
+        while not window.is_closing and not controls.quit and (max_frames is None or shown < max_frames):
+            frame = pull()
+            if frame is None:
+                break
+            renderer.resize(window.buffer_size)
+            renderer.render(_with_hud(frame, clock.fill(frame.hud)))
+            if controls.snapshot_requested:
+                controls.snapshot_requested = False
+                snapshots += 1
+                stamp = time.strftime("%Y%m%d-%H%M%S")
+                save_png(renderer.read_rgb(), Path(snapshot_dir) / f"droplet-{stamp}-{snapshots}.png")
+            ctx.copy_framebuffer(window.fbo, renderer.fbo)
+            window.swap_buffers()
+            renderer.hud.record_frame(clock.tick())
+            shown += 1
+            if on_frame is not None:
+                on_frame(window, renderer, controls)
+    finally:
+        renderer.release()
+        window.close()
+        window.destroy()
+    return shown
+
+
+def run(source: FrameSource, out: str | Path | None = None, size: tuple[int, int] | None = None, **kwargs) -> object:
+    """A window when a display exists and no `out` is given, else headless rendering to `out`."""
+    if out is None and display_available():
+        return run_window(source, size=size or (1280, 720), **kwargs)
+    if out is None:
+        raise Failure("no display (or DROPLET_HEADLESS=1) and no output file given: pass a .mp4, .gif or .png path")
+    allowed = {k: v for k, v in kwargs.items() if k in ("fps", "max_frames", "samples", "draw_hud", "camera")}
+    return render_headless(source, out, size=size or (640, 480), **allowed)
+
+
+__all__ = ["run", "run_window", "render_headless", "keyboard_tilt", "FrameClock", "WindowControls",
+           "VIDEO_SUFFIXES"]
