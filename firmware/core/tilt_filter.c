@@ -40,9 +40,20 @@
 #define TF_Q30_ONE 1073741824L
 #define TF_Q30_THREE_HALVES 1610612736L
 
+/* High word of the 64-bit product, i.e. floor(a * b / 2^32). On little-endian targets it is read
+ * from the product's upper half: avr-gcc 5 would otherwise call a bit-by-bit 64-bit shift. */
 static int32_t mulh(int32_t a, int32_t b)
 {
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+    union {
+        int64_t product;
+        int32_t word[2];
+    } u;
+    u.product = (int64_t)a * (int64_t)b;
+    return u.word[1];
+#else
     return (int32_t)(((int64_t)a * (int64_t)b) >> 32);
+#endif
 }
 
 static int32_t clamp32(int32_t v, int32_t lo, int32_t hi)
@@ -313,4 +324,9 @@ void tf_gyro_bias_q16(const tf_filter *f, int32_t out[3])
     uint8_t i;
     for (i = 0; i < 3; i++)
         out[i] = f->bias_q16[i];
+}
+
+uint16_t tf_filter_size(void)
+{
+    return (uint16_t)sizeof(tf_filter);
 }

@@ -72,5 +72,7 @@ uint8_t tf_flags(const tf_filter *f);
 void tf_set_gyro_bias(tf_filter *f, const int16_t bias_counts[3]);
 /* Current gyro bias estimate, counts in Q16. */
 void tf_gyro_bias_q16(const tf_filter *f, int32_t out[3]);
+/* sizeof(tf_filter), for hosts that allocate it opaquely (the Python binding). */
+uint16_t tf_filter_size(void);
 
 #endif /* TILT_FILTER_H */
