@@ -9,6 +9,11 @@ void cmd_parser_init(cmd_parser *p)
     p->overrun = 0;
 }
 
+uint16_t cmd_parser_size(void)
+{
+    return (uint16_t)sizeof(cmd_parser);
+}
+
 uint8_t cmd_is_known(uint8_t id)
 {
     return (uint8_t)(id >= CMD_REQUEST_HELLO && id <= CMD_ACCEL_CAL_CLEAR);

@@ -49,6 +49,8 @@ typedef struct cmd_parser {
 void cmd_parser_init(cmd_parser *p);
 /* Feed one received byte; returns a CMD_FEED_* verdict, filling *out on CMD_FEED_COMMAND. */
 uint8_t cmd_parser_feed(cmd_parser *p, uint8_t byte, cmd_command *out);
+/* sizeof(cmd_parser), for hosts that allocate it opaquely (ctypes). */
+uint16_t cmd_parser_size(void);
 /* 1 if the id is one of the commands of protocol v1. */
 uint8_t cmd_is_known(uint8_t id);
 
