@@ -320,6 +320,11 @@ class Decoder:
         self._t_offset = 0
         self._last_t = None
 
+    def discard_partial(self) -> None:
+        """Drop a partly received frame (after a reconnect), counting it as skipped."""
+        self.stats.bytes_skipped += len(self._pending)
+        self._pending = b""
+
     def _unwrap(self, t: int) -> int:
         last = self._last_t
         if last is not None and last - t > 0x80000000:

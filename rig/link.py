@@ -1,0 +1,225 @@
+"""The serial link: a reader thread over any pyserial port (path or URL) feeding a bounded queue.
+
+The thread reads what arrives, decodes it (rig.protocol.Decoder) and queues the frames; when
+the queue is full the oldest frames go (counted in `stats.queue_dropped`), so a slow consumer
+never blocks the reader and the consumer never blocks: `get(timeout)` and `drain()`.
+When the port disappears (SerialException, EIO on a closed pty, a vanished device) the thread
+closes it and reopens it with a short backoff (at most `max_backoff_s`), so it is reading again
+within a second of the port's return.
+"""
+from __future__ import annotations
+
+import collections
+import threading
+import time
+from dataclasses import dataclass, field
+
+import serial
+
+from rig import protocol as P
+from rig.errors import BadInput
+from rig.ports import open_port
+
+
+@dataclass
+class LinkStats:
+    """Counters of a Link (decoder counters in `decoder`)."""
+
+    bytes_read: int = 0
+    chunks: int = 0
+    frames: int = 0
+    queue_dropped: int = 0
+    connects: int = 0
+    disconnects: int = 0
+    connected: bool = False
+    last_error: str = ""
+    decoder: P.DecoderStats = field(default_factory=P.DecoderStats)
+
+    def as_dict(self) -> dict:
+        d = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "decoder"}
+        d["decoder"] = self.decoder.as_dict()
+        return d
+
+
+class Link:
+    """Reader thread over `port` (device path or pyserial URL); see the module doc.
+
+    raw_sink(data, recv_ns), if given, is called on the reader thread with every chunk as read
+    (the recorder writes it to the trace).
+    """
+
+    def __init__(self, port: str, baud: int = 115200, queue_size: int = 8192, read_timeout_s: float = 0.05,
+                 reconnect: bool = True, min_backoff_s: float = 0.02, max_backoff_s: float = 0.25,
+                 raw_sink=None):
+        self.port_name = port
+        self.baud = baud
+        self.reconnect = reconnect
+        self.read_timeout_s = read_timeout_s
+        self.min_backoff_s = min_backoff_s
+        self.max_backoff_s = max_backoff_s
+        self.raw_sink = raw_sink
+        self.decoder = P.Decoder()
+        self.stats = LinkStats(decoder=self.decoder.stats)
+        self._queue: collections.deque = collections.deque()
+        self._queue_size = queue_size
+        self._cond = threading.Condition()
+        self._stop = threading.Event()
+        self._port = None
+        self._port_lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self.ended = threading.Event()  # set when the thread stops (stop(), or a lost port without reconnect)
+
+    # --- life cycle ---
+    def start(self, open_first: bool = True) -> "Link":
+        """Start the reader thread. open_first: open the port now, raising BadInput if that fails."""
+        if open_first:
+            self._set_port(open_port(self.port_name, self.baud, self.read_timeout_s))
+            self.stats.connects += 1
+            self.stats.connected = True
+        self._thread = threading.Thread(target=self._run, name=f"link {self.port_name}", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """Stop the thread and close the port."""
+        self._stop.set()
+        with self._port_lock:
+            port = self._port
+        if port is not None:
+            try:
+                port.cancel_read()
+            except Exception:  # noqa: BLE001 - some ports cannot cancel; the read timeout ends it
+                pass
+        if self._thread is not None:
+            self._thread.join(timeout)
+        self._close_port()
+
+    def __enter__(self) -> "Link":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    # --- consumer side ---
+    def get(self, timeout: float | None = 0.0):
+        """The next frame, waiting at most `timeout` s (None: until one comes or the link ends)."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        with self._cond:
+            while not self._queue:
+                if self.ended.is_set():
+                    return None
+                remaining = None if deadline is None else deadline - time.monotonic()
+                if remaining is not None and remaining <= 0:
+                    return None
+                self._cond.wait(0.1 if remaining is None else min(remaining, 0.1))
+            return self._queue.popleft()
+
+    def drain(self, max_frames: int | None = None) -> list:
+        """All queued frames (at most max_frames) without waiting."""
+        with self._cond:
+            if max_frames is None or max_frames >= len(self._queue):
+                out = list(self._queue)
+                self._queue.clear()
+            else:
+                out = [self._queue.popleft() for _ in range(max_frames)]
+        return out
+
+    def write(self, data: bytes) -> bool:
+        """Send bytes to the board; False if the port is not open right now."""
+        with self._port_lock:
+            port = self._port
+        if port is None:
+            return False
+        try:
+            port.write(data)
+            return True
+        except (serial.SerialException, OSError) as exc:
+            self.stats.last_error = f"write: {exc}"
+            return False
+
+    def send(self, command: P.Command) -> bool:
+        """Send a COMMAND frame."""
+        return self.write(P.encode(command))
+
+    @property
+    def connected(self) -> bool:
+        return self.stats.connected
+
+    # --- reader thread ---
+    def _set_port(self, port) -> None:
+        with self._port_lock:
+            self._port = port
+
+    def _close_port(self) -> None:
+        with self._port_lock:
+            port, self._port = self._port, None
+        if port is not None:
+            try:
+                port.close()
+            except Exception:  # noqa: BLE001 - closing a vanished device may fail; it is gone anyway
+                pass
+        self.stats.connected = False
+
+    def _run(self) -> None:
+        backoff = self.min_backoff_s
+        try:
+            while not self._stop.is_set():
+                if self._port is None:
+                    try:
+                        self._set_port(open_port(self.port_name, self.baud, self.read_timeout_s))
+                    except BadInput as exc:
+                        self.stats.last_error = str(exc)
+                        if not self.reconnect:
+                            return
+                        self._stop.wait(backoff)
+                        backoff = min(backoff * 2, self.max_backoff_s)
+                        continue
+                    self.stats.connects += 1
+                    self.stats.connected = True
+                    backoff = self.min_backoff_s
+                try:
+                    self._read_once()
+                except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+                    # TypeError/AttributeError: pyserial on a port closed under it (fd None)
+                    if self._stop.is_set():
+                        return
+                    self.stats.last_error = f"{type(exc).__name__}: {exc}"
+                    self.stats.disconnects += 1
+                    self._close_port()
+                    self.decoder.discard_partial()
+                    if not self.reconnect:
+                        return
+        finally:
+            self._close_port()
+            self.ended.set()
+            with self._cond:
+                self._cond.notify_all()
+
+    def _read_once(self) -> None:
+        port = self._port
+        waiting = port.in_waiting
+        data = port.read(min(max(waiting, 1), 65536))
+        if not data:
+            return
+        if not waiting:  # a 1-byte read woke us: take the rest of what came with it
+            more = port.in_waiting
+            if more:
+                data += port.read(min(more, 65536))
+        recv_ns = time.time_ns()
+        self.stats.bytes_read += len(data)
+        self.stats.chunks += 1
+        if self.raw_sink is not None:
+            self.raw_sink(data, recv_ns)
+        frames = self.decoder.feed(data)
+        if not frames:
+            return
+        self.stats.frames += len(frames)
+        with self._cond:
+            q = self._queue
+            q.extend(frames)
+            over = len(q) - self._queue_size
+            if over > 0:
+                for _ in range(over):
+                    q.popleft()
+                self.stats.queue_dropped += over
+            self._cond.notify_all()

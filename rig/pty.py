@@ -1,0 +1,122 @@
+"""Serve a byte schedule on a pseudo-terminal, so any serial program opens it like a board.
+
+The server keeps the slave side open itself, so a client may close and reopen the port; while
+no one reads, the line's buffer fills and further bytes are dropped (counted), as a board's
+would be. Bytes the client writes are logged. `link` makes a symlink to the pty's path.
+"""
+from __future__ import annotations
+
+import errno
+import logging
+import os
+import select
+import termios
+import threading
+import time
+import tty
+from pathlib import Path
+
+from rig.replay_source import ByteSchedule
+
+LOG = logging.getLogger("rig.pty")
+
+
+class PtyServer:
+    """Plays `schedule` into a new pty on a background thread; `.path` is the port to open."""
+
+    def __init__(self, schedule: ByteSchedule, link: str | os.PathLike | None = None):
+        self.schedule = schedule
+        self._master, self._slave = os.openpty()
+        tty.setraw(self._slave, termios.TCSANOW)
+        os.set_blocking(self._master, False)
+        self.path = os.ttyname(self._slave)
+        self.link = Path(link) if link else None
+        if self.link:
+            tmp = self.link.with_name(self.link.name + f".tmp{os.getpid()}")
+            if tmp.is_symlink() or tmp.exists():
+                tmp.unlink()
+            os.symlink(self.path, tmp)
+            os.replace(tmp, self.link)   # atomic: a reader sees the old or the new pty, never none
+        self.bytes_sent = 0
+        self.bytes_dropped = 0
+        self.writes: list[tuple[float, bytes]] = []
+        self._stop = threading.Event()
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._serve, name="pty-server", daemon=True)
+
+    def start(self) -> "PtyServer":
+        self._thread.start()
+        return self
+
+    @property
+    def finished(self) -> bool:
+        """True when every byte of a non-looping schedule has been offered."""
+        return self._done.is_set()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait until the schedule has been played out (never, when looping)."""
+        return self._done.wait(timeout)
+
+    def _serve(self) -> None:
+        t0 = time.monotonic()
+        pos = 0
+        sched = self.schedule
+        while not self._stop.is_set():
+            elapsed = time.monotonic() - t0
+            avail = sched.available(elapsed)
+            if avail > pos:
+                pos = self._send(sched.slice(pos, min(avail, pos + 65536)), pos)
+                continue
+            if not sched.loop and pos >= len(sched.data):
+                self._done.set()
+            nxt = sched.next_arrival(elapsed)
+            wait = 0.2 if nxt is None else min(0.2, max(0.0, nxt - elapsed))
+            self._read_host(wait)
+
+    def _send(self, data: bytes, pos: int) -> int:
+        try:
+            n = os.write(self._master, data)
+        except BlockingIOError:
+            n = 0
+        except OSError as exc:
+            if exc.errno in (errno.EIO, errno.EBADF):
+                return pos + len(data)
+            raise
+        if n < len(data):  # nobody reads the port: the line buffer is full, the rest is lost
+            self.bytes_dropped += len(data) - n
+        self.bytes_sent += n
+        self._read_host(0)
+        return pos + len(data)
+
+    def _read_host(self, wait: float) -> None:
+        try:
+            ready, _, _ = select.select([self._master], [], [], wait)
+        except (OSError, ValueError):
+            return
+        if ready:
+            try:
+                data = os.read(self._master, 4096)
+            except (BlockingIOError, OSError):
+                return
+            if data:
+                self.writes.append((time.monotonic(), data))
+                LOG.info("host wrote %s", data.hex())
+
+    def close(self) -> None:
+        """Stop serving and close the pty (clients then see EIO / a vanished port)."""
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2)
+        for fd in (self._master, self._slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        if self.link and self.link.is_symlink() and os.readlink(self.link) == self.path:
+            self.link.unlink()
+
+    def __enter__(self) -> "PtyServer":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.close()

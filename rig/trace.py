@@ -1,0 +1,383 @@
+"""Tilt traces in MCAP: record raw serial chunks and decoded frames; read them back tolerantly.
+
+Channels:
+- `/rig/raw`      every chunk exactly as received (message encoding `application/octet-stream`,
+                  no schema), log_time = receive time in ns.
+- `/rig/samples`  decoded SAMPLEs as JSON (with a JSON schema, so Foxglove plots them);
+                  log_time = receive time of the chunk that completed the frame,
+                  publish_time = unwrapped device time in ns.
+- `/rig/board`    decoded HELLO / STATUS / ACK frames as JSON with a "type" field.
+Metadata records: `rig` (port, baud, host, tool version, date, source), `hello` (the board's
+first HELLO) and, on a clean close, `decoder` (the decoder's counters).
+
+Crash safety: small zstd chunks, flushed to the OS at least every `flush_interval_s`; the reader
+stops at the first broken record, so a file cut by kill -9 yields everything up to its last
+complete chunk, and `TraceData.recovery` says how much that was.
+"""
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import json
+import math
+import os
+import platform
+import socket
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mcap.exceptions import InvalidMagic, McapError
+from mcap.records import Channel, Chunk, Footer, Message, Metadata
+from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.writer import CompressionType, Writer
+
+from rig import __version__
+from rig import protocol as P
+from rig.errors import BadInput
+
+RAW_TOPIC = "/rig/raw"
+SAMPLES_TOPIC = "/rig/samples"
+BOARD_TOPIC = "/rig/board"
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+SAMPLE_SCHEMA = {
+    "title": "rig.TiltSample",
+    "type": "object",
+    "properties": {
+        "seq": {"type": "integer"},
+        "t_us": {"type": "integer", "description": "device time, microseconds, unwrapped"},
+        "gravity": {"type": "object", "description": "unit vector down, board frame",
+                    "properties": {k: {"type": "number"} for k in "xyz"}},
+        "gravity_q14": {"type": "array", "items": {"type": "integer"}},
+        "pitch_deg": {"type": "number"},
+        "roll_deg": {"type": "number"},
+        "accel": {"type": "array", "items": {"type": "integer"}, "description": "raw counts, 8192/g"},
+        "gyro": {"type": "array", "items": {"type": "integer"}, "description": "raw counts, 65.5/(deg/s)"},
+        "flags": {"type": "integer"},
+    },
+}
+
+
+def sample_json(s: P.Sample) -> dict:
+    """JSON-ready dict of a sample (the `/rig/samples` message)."""
+    gx, gy, gz = s.gravity
+    return {"seq": s.seq, "t_us": s.t_us, "gravity": {"x": gx, "y": gy, "z": gz},
+            "gravity_q14": list(s.gravity_q14), "pitch_deg": math.degrees(s.pitch),
+            "roll_deg": math.degrees(s.roll), "accel": list(s.accel), "gyro": list(s.gyro), "flags": s.flags}
+
+
+def frame_json(frame) -> dict:
+    """JSON-ready dict of a HELLO / STATUS / ACK / COMMAND frame, with its "type"."""
+    d = {"type": type(frame).__name__.upper()}
+    d.update({k: getattr(frame, k) for k in frame.__dataclass_fields__})
+    return d
+
+
+def _now_ns() -> int:
+    return time.time_ns()
+
+
+class TraceWriter:
+    """Writes a trace: `write_chunk(data, recv_ns)` records raw bytes and their decoded frames.
+
+    Use as a context manager, or call `close()`; a process killed without closing leaves a file
+    that `read_trace` still reads up to the last flushed chunk.
+    """
+
+    def __init__(self, path, *, port: str = "", baud: int = 0, source: str = "serial",
+                 extra: dict | None = None, chunk_size: int = 8192, flush_interval_s: float = 0.25):
+        self.path = Path(path)
+        try:
+            self._file = open(self.path, "wb")
+        except OSError as exc:
+            raise BadInput(f"{self.path}: cannot write: {exc.strerror}") from None
+        self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library=f"droplet-rig/{__version__}")
+        self._raw = self._writer.register_channel(RAW_TOPIC, "application/octet-stream", 0)
+        schema = self._writer.register_schema("rig.TiltSample", "jsonschema", json.dumps(SAMPLE_SCHEMA).encode())
+        self._samples = self._writer.register_channel(SAMPLES_TOPIC, "json", schema)
+        self._board = self._writer.register_channel(BOARD_TOPIC, "json", 0)
+        meta = {"port": str(port), "baud": str(baud), "host": socket.gethostname(),
+                "tool_version": f"droplet-rig {__version__}", "python": platform.python_version(),
+                "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "source": source}
+        meta.update({k: str(v) for k, v in (extra or {}).items()})
+        self._writer.add_metadata("rig", meta)
+        self.decoder = P.Decoder()
+        self.hello: P.Hello | None = None
+        self.chunks = 0
+        self.raw_bytes = 0
+        self._seq = 0
+        self._flush_interval = flush_interval_s
+        self._last_flush = time.monotonic()
+        self._file.flush()
+        self._closed = False
+
+    def write_chunk(self, data: bytes, recv_ns: int | None = None) -> list:
+        """Record one chunk as received (receive time in ns, default now); returns its frames."""
+        if not data:
+            return []
+        recv_ns = _now_ns() if recv_ns is None else int(recv_ns)
+        data = bytes(data)
+        w = self._writer
+        w.add_message(self._raw, recv_ns, data, recv_ns, self.chunks)
+        self.chunks += 1
+        self.raw_bytes += len(data)
+        frames = self.decoder.feed(data)
+        for frame in frames:
+            self._seq += 1
+            if isinstance(frame, P.Sample):
+                w.add_message(self._samples, recv_ns, json.dumps(sample_json(frame)).encode(),
+                              frame.t_us * 1000, self._seq)
+            else:
+                if isinstance(frame, P.Hello) and self.hello is None:
+                    self.hello = frame
+                    w.add_metadata("hello", {k: str(v) for k, v in frame_json(frame).items()})
+                w.add_message(self._board, recv_ns, json.dumps(frame_json(frame)).encode(), recv_ns, self._seq)
+        if time.monotonic() - self._last_flush >= self._flush_interval:
+            self.flush()
+        return frames
+
+    def flush(self) -> None:
+        """Close the chunk in progress and hand everything to the OS (survives kill -9)."""
+        self._writer.flush()
+        self._last_flush = time.monotonic()
+
+    def close(self) -> None:
+        """Write the decoder counters, the index and the footer; close the file."""
+        if self._closed:
+            return
+        self._closed = True
+        self._writer.add_metadata("decoder", {k: str(v) for k, v in self.decoder.stats.as_dict().items()})
+        self._writer.finish()
+        self._file.close()
+
+    def __enter__(self) -> "TraceWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@dataclass
+class Recovery:
+    """How much of a trace file was readable."""
+
+    file_bytes: int
+    good_bytes: int          # bytes up to the end of the last record read
+    complete: bool           # footer reached
+    problem: str = ""        # why reading stopped early ("" when complete)
+
+    def describe(self) -> str:
+        if self.complete:
+            return f"complete ({self.file_bytes} bytes)"
+        pct = 100.0 * self.good_bytes / self.file_bytes if self.file_bytes else 0.0
+        return (f"incomplete: recovered the first {self.good_bytes} of {self.file_bytes} bytes "
+                f"({pct:.1f}%); stopped at byte {self.good_bytes}: {self.problem}")
+
+
+@dataclass
+class TraceData:
+    """What `read_trace` recovered: raw chunks (recv_ns, bytes), metadata, message counts."""
+
+    path: Path
+    raw: list[tuple[int, bytes]] = field(default_factory=list)
+    metadata: dict[str, dict] = field(default_factory=dict)
+    topic_counts: dict[str, int] = field(default_factory=dict)
+    samples_json: list[dict] = field(default_factory=list)
+    recovery: Recovery | None = None
+
+    @property
+    def raw_bytes(self) -> bytes:
+        """All raw bytes in order."""
+        return b"".join(data for _, data in self.raw)
+
+
+class _PositionedFile:
+    """A read-only file wrapper that knows how far has been consumed."""
+
+    def __init__(self, f):
+        self._f = f
+        self.pos = 0
+
+    def read(self, n: int = -1) -> bytes:
+        data = self._f.read(n)
+        self.pos += len(data)
+        return data
+
+
+def read_trace(path, *, load_samples: bool = False) -> TraceData:
+    """Read a trace tolerantly: everything up to the first broken record.
+
+    BadInput if the file is missing or not an MCAP at all; a file cut short or corrupt later on is
+    returned with `recovery.complete == False`.
+    """
+    p = Path(path)
+    try:
+        f = open(p, "rb")
+    except FileNotFoundError:
+        raise BadInput(f"{p}: no such file") from None
+    except IsADirectoryError:
+        raise BadInput(f"{p}: is a directory, not a trace") from None
+    except OSError as exc:
+        raise BadInput(f"{p}: cannot read: {exc.strerror}") from None
+    with f:
+        size = os.fstat(f.fileno()).st_size
+        head = f.read(len(MCAP_MAGIC))
+        if head != MCAP_MAGIC:
+            raise BadInput(f"{p}: not an MCAP file (bad magic at byte 0)")
+        f.seek(0)
+        src = _PositionedFile(f)
+        data = TraceData(path=p)
+        channels: dict[int, str] = {}
+        good, complete, problem = 0, False, ""
+        reader = StreamReader(src, emit_chunks=True, validate_crcs=True, record_size_limit=64 << 20)
+        try:
+            for record in reader.records:
+                if isinstance(record, Chunk):
+                    inner = breakup_chunk(record, validate_crc=True)
+                else:
+                    inner = [record]
+                for rec in inner:
+                    _take(rec, data, channels, load_samples)
+                good = src.pos
+                if isinstance(record, Footer):
+                    complete = True
+        except (McapError, InvalidMagic) as exc:
+            problem = _problem_text(exc, src.pos, size)
+        except Exception as exc:  # noqa: BLE001 - any damage beyond this point: keep what was read
+            problem = f"corrupt record ({type(exc).__name__}: {exc})"
+        if complete and src.pos < size:
+            complete, problem = False, f"{size - src.pos} unexpected bytes after the footer"
+        data.recovery = Recovery(file_bytes=size, good_bytes=good, complete=complete, problem=problem)
+        return data
+
+
+def _problem_text(exc: Exception, pos: int, size: int) -> str:
+    if type(exc).__name__ == "EndOfFile" or pos >= size:
+        return "the file ends inside a record (recording cut short, e.g. killed)"
+    return f"corrupt record ({exc})"
+
+
+def _take(rec, data: TraceData, channels: dict, load_samples: bool) -> None:
+    if isinstance(rec, Channel):
+        channels[rec.id] = rec.topic
+    elif isinstance(rec, Message):
+        topic = channels.get(rec.channel_id, f"channel {rec.channel_id}")
+        data.topic_counts[topic] = data.topic_counts.get(topic, 0) + 1
+        if topic == RAW_TOPIC:
+            data.raw.append((rec.log_time, bytes(rec.data)))
+        elif topic == SAMPLES_TOPIC and load_samples:
+            data.samples_json.append(json.loads(rec.data))
+    elif isinstance(rec, Metadata):
+        data.metadata[rec.name] = dict(rec.metadata)
+
+
+def decode_raw(raw: list[tuple[int, bytes]]) -> tuple[list, P.DecoderStats]:
+    """Decode raw chunks in order: (list of (recv_ns, frame)), decoder stats)."""
+    dec = P.Decoder()
+    out = []
+    for recv_ns, chunk in raw:
+        for frame in dec.feed(chunk):
+            out.append((recv_ns, frame))
+    return out, dec.stats
+
+
+def summarize(trace: TraceData) -> dict:
+    """A JSON-ready summary of a trace: file, recovery, metadata, frames, rates, tilt range, stats."""
+    frames, stats = decode_raw(trace.raw)
+    samples = [f for _, f in frames if isinstance(f, P.Sample)]
+    kinds: dict[str, int] = {}
+    for _, f in frames:
+        kinds[type(f).__name__.upper()] = kinds.get(type(f).__name__.upper(), 0) + 1
+    hello = next((f for _, f in frames if isinstance(f, P.Hello)), None)
+    statuses = [f for _, f in frames if isinstance(f, P.Status)]
+    out = {
+        "file": str(trace.path),
+        "complete": trace.recovery.complete,
+        "recovery": trace.recovery.describe(),
+        "recovered_bytes": trace.recovery.good_bytes,
+        "file_bytes": trace.recovery.file_bytes,
+        "metadata": trace.metadata.get("rig", {}),
+        "hello": frame_json(hello) if hello else None,
+        "raw_chunks": len(trace.raw),
+        "raw_bytes": sum(len(d) for _, d in trace.raw),
+        "topics": trace.topic_counts,
+        "frames": kinds,
+        "decoder": stats.as_dict(),
+        "sensor_lost_reports": sum(1 for s in statuses if s.sensor_lost),
+    }
+    if trace.raw:
+        out["receive_span_s"] = (trace.raw[-1][0] - trace.raw[0][0]) * 1e-9
+    if samples:
+        t = [s.t_us for s in samples]
+        span = (t[-1] - t[0]) * 1e-6
+        pitch = [math.degrees(s.pitch) for s in samples]
+        roll = [math.degrees(s.roll) for s in samples]
+        steps = sorted(b - a for a, b in zip(t, t[1:]))
+        out.update({
+            "samples": len(samples),
+            "device_span_s": span,
+            "sample_rate_hz": 1e6 / steps[len(steps) // 2] if steps and steps[len(steps) // 2] > 0 else None,
+            "mean_rate_hz": (len(samples) - 1) / span if span > 0 else None,
+            "median_step_us": steps[len(steps) // 2] if steps else None,
+            "pitch_deg": [min(pitch), max(pitch)],
+            "roll_deg": [min(roll), max(roll)],
+        })
+    return out
+
+
+def format_summary(s: dict) -> str:
+    """Human-readable lines of a summary."""
+    lines = [f"trace      {s['file']}", f"file       {s['recovery']}"]
+    meta = s["metadata"]
+    if meta:
+        lines.append(f"recorded   {meta.get('date', '?')} on {meta.get('host', '?')} from {meta.get('port', '?')} "
+                     f"at {meta.get('baud', '?')} baud ({meta.get('tool_version', '?')}, source {meta.get('source', '?')})")
+    h = s["hello"]
+    if h:
+        lines.append(f"board      {h['name'] or '(unnamed)'} firmware {h['fw_major']}.{h['fw_minor']}.{h['fw_patch']}, "
+                     f"WHO_AM_I 0x{h['who_am_i']:02x}, {h['rate_hz']} Hz, {h['baud']} baud")
+    lines.append(f"raw        {s['raw_chunks']} chunks, {s['raw_bytes']} bytes")
+    lines.append("frames     " + (", ".join(f"{k} {v}" for k, v in sorted(s["frames"].items())) or "none"))
+    if s.get("samples"):
+        lines.append(f"samples    {s['samples']} over {s['device_span_s']:.3f} s device time, "
+                     f"{s['sample_rate_hz'] or 0:.1f} Hz (median step {s['median_step_us']} us, "
+                     f"mean {s['mean_rate_hz'] or 0:.1f} Hz)")
+        lines.append(f"tilt       pitch {s['pitch_deg'][0]:+.1f} .. {s['pitch_deg'][1]:+.1f} deg, "
+                     f"roll {s['roll_deg'][0]:+.1f} .. {s['roll_deg'][1]:+.1f} deg")
+    d = s["decoder"]
+    lines.append("decoder    " + ", ".join(f"{k} {v}" for k, v in d.items()))
+    if s["sensor_lost_reports"]:
+        lines.append(f"board      {s['sensor_lost_reports']} STATUS reports with SENSOR_LOST")
+    return "\n".join(lines)
+
+
+CSV_COLUMNS = ["t_s", "t_us", "seq", "gravity_x", "gravity_y", "gravity_z", "pitch_deg", "roll_deg",
+               "accel_x_counts", "accel_y_counts", "accel_z_counts", "gyro_x_counts", "gyro_y_counts",
+               "gyro_z_counts", "accel_x_g", "accel_y_g", "accel_z_g", "gyro_x_dps", "gyro_y_dps",
+               "gyro_z_dps", "flags", "recv_s"]
+
+
+def write_csv(trace: TraceData, out_path) -> int:
+    """Write the trace's samples as CSV with units in the column names; returns the row count."""
+    frames, _ = decode_raw(trace.raw)
+    t0 = trace.raw[0][0] if trace.raw else 0
+    rows = 0
+    try:
+        fh = open(out_path, "w", newline="")
+    except OSError as exc:
+        raise BadInput(f"{out_path}: cannot write: {exc.strerror}") from None
+    with fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for recv_ns, s in frames:
+            if not isinstance(s, P.Sample):
+                continue
+            g = s.gravity
+            w.writerow([f"{s.t:.6f}", s.t_us, s.seq, f"{g[0]:.6f}", f"{g[1]:.6f}", f"{g[2]:.6f}",
+                        f"{math.degrees(s.pitch):.4f}", f"{math.degrees(s.roll):.4f}", *s.accel, *s.gyro,
+                        *(f"{a / 8192.0:.5f}" for a in s.accel), *(f"{w_ / 65.5:.4f}" for w_ in s.gyro),
+                        s.flags, f"{(recv_ns - t0) * 1e-9:.6f}"])
+            rows += 1
+    return rows
