@@ -210,8 +210,8 @@ class Renderer:
         if draw_hud:
             hud = dict(frame.hud)
             self._hud_painter.draw(self.hud.layout(hud, frame.gravity_board, self.last_triangles, self.size), self.size)
-        if previous is not None:
-            previous.use()
+        if previous is not None and not isinstance(previous.mglo, moderngl.InvalidObject):
+            previous.use()  # the framebuffer bound before (a window's), unless already released
 
     def _drop_spheres(self, frame: FrameState, model: np.ndarray) -> np.ndarray:
         """(k, 4) display-world centres and radii of the water meshes, for the contact shadows."""
@@ -230,7 +230,10 @@ class Renderer:
         return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
 
     def release(self) -> None:
-        """Free every GL object the renderer made."""
+        """Free every GL object the renderer made (binding the default framebuffer if ours was bound:
+        moderngl rebinds the current framebuffer when it makes the next one, an error if deleted)."""
+        if self.ctx.fbo is self.fbo or self.ctx.fbo is self._ms_fbo:
+            (self.ctx.screen or self.ctx.detect_framebuffer(0)).use()
         objs = [self._level_vao, self._level_buf, self._water_vao, self._water_vbo, self._water_ibo, self._bg_vao,
                 self.fbo, self._color, self._depth, self._scene_tex, self._ms_fbo, self._ms_color, self._ms_depth,
                 self._bg, self._level_prog, self._water_prog]

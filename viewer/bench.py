@@ -1,0 +1,163 @@
+"""`droplet-rig bench render`: ms per frame at 640x480 and 1280x720 against the droplet's triangle count.
+
+The droplet meshes come from the real surface extraction (sim.surface.extract on the droplet's
+metaballs at cube sizes relative to the influence radius) where that code is present, else from
+icospheres of several subdivisions. Each frame uploads a fresh mesh (as the live sim does),
+renders level + water (+ HUD) and waits for the GPU (ctx.finish); read-back for video is timed
+separately. Side by side: the full frame, the frame without HUD, and the level alone.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import statistics
+import time
+
+import numpy as np
+
+from rig import benchdoc
+from sim.mesh import Mesh
+from viewer.context import create_headless
+from viewer.frame import FrameState
+from viewer.geometry import icosphere
+from viewer.renderer import Renderer
+from viewer.sample_level import sample_frame, sample_level
+
+SIZES = ((640, 480), (1280, 720))
+CUBE_SIZES = (0.2, 0.15, 0.1, 0.075, 0.05)  # relative to the influence radius (thesis ch. 7)
+GOAL_CUBE = 0.075
+FPS_GOAL_CPU = 30.0
+FPS_GOAL_GPU = 240.0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """No options beyond bench's --quick and --no-write."""
+
+
+def _metaball_meshes(scene) -> list[tuple[str, Mesh, float | None]] | None:
+    """(label, mesh, cube size) from sim.surface.extract on the droplet's metaballs, or None."""
+    try:
+        from sim.surface import extract
+    except ImportError:
+        return None
+    r = scene.droplet_radius
+    center = np.asarray(scene.start, float)
+    try:
+        from sim.droplet import MovingDroplet
+
+        droplet = MovingDroplet(center, r)
+        balls, transform, origin = droplet.balls(), droplet.transform(), "sim.droplet.MovingDroplet"
+    except ImportError:
+        from sim.fields import Balls
+
+        # One metaball whose Wyvill surface (T0 = 0.5) has radius r: R = r / 0.6266.
+        balls = Balls(centers=center[None, :], radii=np.array([r / 0.6266]), q=np.array([1.0]), density="wyvill",
+                      threshold=0.5)
+        transform, origin = None, "one Wyvill metaball"
+    influence = float(np.max(balls.radii))
+    out = []
+    for cs in CUBE_SIZES:
+        mesh = extract(balls, cs * influence, method="marching", transform=transform)
+        out.append((f"{origin}, cube {cs:g}", mesh, cs))
+    return out
+
+
+def _icosphere_meshes(scene) -> list[tuple[str, Mesh, float | None]]:
+    r = scene.droplet_radius
+    center = np.asarray(scene.start, float)
+    return [(f"icosphere {k}", icosphere(k, r, center), None) for k in range(2, 7)]
+
+
+def _fresh(mesh: Mesh) -> Mesh:
+    """A new Mesh object with copied arrays, so the renderer uploads it like a new sim frame."""
+    return Mesh(mesh.vertices.copy(), mesh.normals.copy(), mesh.triangles.copy())
+
+
+def time_frames(renderer: Renderer, frame: FrameState, frames: int, draw_hud: bool = True,
+                fresh_mesh: bool = True) -> tuple[float, float]:
+    """Median ms per frame (upload + render + finish) and median read-back ms over `frames` frames."""
+    ctx = renderer.ctx
+    renderer.render(frame, draw_hud=draw_hud)
+    ctx.finish()
+    render_ms, read_ms = [], []
+    for _ in range(frames):
+        meshes = [(n, _fresh(m)) for n, m in frame.meshes] if fresh_mesh else frame.meshes
+        f = FrameState(frame.scene, meshes, frame.focus, frame.gravity_board, frame.hud)
+        t0 = time.perf_counter()
+        renderer.render(f, draw_hud=draw_hud)
+        ctx.finish()
+        t1 = time.perf_counter()
+        renderer.read_rgb()
+        t2 = time.perf_counter()
+        render_ms.append((t1 - t0) * 1e3)
+        read_ms.append((t2 - t1) * 1e3)
+    return statistics.median(render_ms), statistics.median(read_ms)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Measure and write the "render" section of docs/benchmarks.md (unless --no-write)."""
+    frames = 8 if getattr(args, "quick", False) else 40
+    scene = sample_level()
+    ctx = create_headless()
+    meshes = _metaball_meshes(scene) or _icosphere_meshes(scene)
+    renderer_name = ctx.info.get("GL_RENDERER", "?")
+    results = {}
+    for size in SIZES:
+        renderer = Renderer(ctx, size)
+        for i in range(30):
+            renderer.hud.record_frame(12.0 + 10.0 * math.sin(i / 4.0) ** 2)
+        level_only = sample_frame(scene)
+        level_only = FrameState(scene, [], level_only.focus, level_only.gravity_board, level_only.hud)
+        results[(size, "level")] = time_frames(renderer, level_only, frames, fresh_mesh=False)
+        for label, mesh, cs in meshes:
+            base = sample_frame(scene, pitch=math.radians(6), roll=math.radians(-4))
+            hud = dict(base.hud, surface={"method": label, "cube_size": cs, "triangles": len(mesh.triangles)})
+            frame = FrameState(scene, [("moving", mesh)], base.focus, base.gravity_board, hud)
+            results[(size, label, "hud")] = time_frames(renderer, frame, frames, draw_hud=True)
+            results[(size, label, "nohud")] = time_frames(renderer, frame, frames, draw_hud=False)
+        renderer.release()
+    ctx.release()
+
+    lines = [
+        "## render: viewer frame time against droplet triangles",
+        "",
+        f"`droplet-rig bench render{' --quick' if frames == 8 else ''}` — {benchdoc.machine_line()}; "
+        f"OpenGL renderer: {renderer_name}; LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')}. "
+        f"Median of {frames} frames; each frame uploads a new droplet mesh, draws the sample level "
+        "(5 boxes, contact shadows), the water (refraction copy, Fresnel, highlights) and the HUD, then "
+        "waits for the GPU (`ctx.finish`). Read-back (for video) is the extra ms of `read_rgb()`. "
+        "No MSAA. Taken on a machine shared with other jobs: numbers are noisy.",
+        "",
+        "| droplet mesh | triangles | 640x480 ms | 640x480 fps | no HUD ms | read-back ms "
+        "| 1280x720 ms | 1280x720 fps | no HUD ms | read-back ms |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    lo, hi = SIZES
+    lvl_lo, lvl_hi = results[(lo, "level")], results[(hi, "level")]
+    lines.append(f"| none (level only, with HUD) | 0 | {lvl_lo[0]:.1f} | {1e3 / lvl_lo[0]:.0f} | - | {lvl_lo[1]:.1f} "
+                 f"| {lvl_hi[0]:.1f} | {1e3 / lvl_hi[0]:.0f} | - | {lvl_hi[1]:.1f} |")
+    goal_row = None
+    for label, mesh, cs in meshes:
+        a, an = results[(lo, label, "hud")], results[(lo, label, "nohud")]
+        b, bn = results[(hi, label, "hud")], results[(hi, label, "nohud")]
+        lines.append(f"| {label} | {len(mesh.triangles):,} | {a[0]:.1f} | {1e3 / a[0]:.0f} | {an[0]:.1f} | {a[1]:.1f} "
+                     f"| {b[0]:.1f} | {1e3 / b[0]:.0f} | {bn[0]:.1f} | {b[1]:.1f} |")
+        if cs == GOAL_CUBE:
+            goal_row = (label, len(mesh.triangles), 1e3 / a[0], 1e3 / b[0])
+    lines.append("")
+    if goal_row:
+        label, tris, fps_lo, fps_hi = goal_row
+        verdict = "reached" if fps_lo >= FPS_GOAL_CPU else "NOT reached"
+        lines.append(f"Goal >= {FPS_GOAL_CPU:.0f} fps at 640x480 with the droplet at cube size {GOAL_CUBE} "
+                     f"({tris:,} triangles): {fps_lo:.0f} fps here, {verdict}. "
+                     f"1280x720: {fps_hi:.0f} fps (the >= {FPS_GOAL_GPU:.0f} fps goal is for a GPU).")
+    else:
+        lines.append("sim.surface.extract is not available in this checkout: the droplet meshes are icospheres; "
+                     f"the cube-size-{GOAL_CUBE} row appears once the surface code is present.")
+    text = "\n".join(lines)
+    print(text)
+    if not getattr(args, "no_write", False):
+        path = benchdoc.update_section("render", text)
+        print(f"wrote {path}")
+    return 0
