@@ -1,0 +1,129 @@
+"""`extract`: the Python front of both extractors (argument checks, workspace, Mesh)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.fields import Balls
+from sim.mesh import Mesh
+from sim.surface import cells, tables
+from sim.surface.transform import KIND_IDENTITY, PointTransform, bind_kernels
+
+METHODS = ("marching", "octree")
+# A loop of 4 or more crossings gets a centre vertex on the surface when its estimated sag
+# exceeds this fraction of the cube size (see cells._needs_centre).
+SAG_TOLERANCE = 0.03
+
+
+@dataclass(frozen=True)
+class ExtractStats:
+    """What one extraction used: field evaluations, corners in the hash table, and the bytes of
+    its working buffers (hash table, queue, unused mesh-buffer capacity, ball index)."""
+
+    field_evals: int
+    corners: int
+    work_bytes: int
+
+
+def _transform_args(transform: PointTransform | None) -> tuple[int, np.ndarray]:
+    if transform is None:
+        return KIND_IDENTITY, np.zeros(1)
+    return int(transform.kind), transform.params
+
+
+def field_args(balls: Balls, transform: PointTransform | None, origin, h: float,
+               sag_tolerance: float = SAG_TOLERANCE) -> tuple:
+    """The `fa` tuple of sim.surface.cells for these balls, transform, grid origin and cube size."""
+    idx = balls.index()
+    tkind, tparams = _transform_args(transform)
+    return (int(balls.kind), balls.packed(), idx.meta, idx.dims, idx.starts, idx.items,
+            float(balls.threshold), tkind, tparams, float(origin[0]), float(origin[1]),
+            float(origin[2]), float(h), float(sag_tolerance))
+
+
+def world_reach(balls: Balls, transform: PointTransform | None) -> tuple[np.ndarray, np.ndarray]:
+    """World-space centres (n, 3) and support radii (n,) of the balls, through the transform."""
+    support = balls.support_radii()
+    if transform is None or transform.kind == KIND_IDENTITY:
+        return balls.centers, support
+    centers = np.array([transform.inverse(c) for c in balls.centers])
+    _, jac = transform.apply(centers)
+    inv_norm = np.array([np.linalg.norm(np.linalg.inv(j), 2) for j in jac])
+    return centers, support * inv_norm
+
+
+def new_workspace_for(balls: Balls, h: float, reach: np.ndarray):
+    """A workspace sized from the balls' surfaces (an estimate; it grows if short)."""
+    area = float(np.sum(4.0 * math.pi * (0.6 * reach) ** 2))
+    cells_est = area / (h * h)
+    return cells.new_workspace(int(1.1 * cells_est), int(0.6 * cells_est), int(1.2 * cells_est))
+
+
+def _mesh(ws) -> Mesh:
+    cnt = ws[8]
+    nv, nt = int(cnt[cells.N_VERTS]), int(cnt[cells.N_TRIS])
+    return Mesh(ws[4][:nv].copy(), ws[5][:nv].copy(), ws[6][:nt].copy())
+
+
+def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
+                       max_depth: int | None = None,
+                       transform: PointTransform | None = None) -> tuple[Mesh, ExtractStats]:
+    """Like `extract`, also returning what the extraction used (ExtractStats)."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if not (cube_size is not None and math.isfinite(cube_size) and cube_size > 0) and max_depth is None:
+        raise ValueError(f"cube size must be positive, got {cube_size!r}")
+    if max_depth is not None and not (isinstance(max_depth, (int, np.integer)) and 0 <= max_depth <= 16):
+        raise ValueError(f"max depth must be an integer from 0 to 16, got {max_depth!r}")
+    bind_kernels()
+    if len(balls) == 0:
+        return Mesh.empty(), ExtractStats(0, 0, 0)
+    centers, reach = world_reach(balls, transform)
+    lo, hi = (centers - reach[:, None]).min(axis=0), (centers + reach[:, None]).max(axis=0)
+    max_tris = tables.MAX_TRIS_PER_CELL
+    if method == "marching":
+        from sim.surface.marching import check_range, seed_and_flood
+
+        h = float(cube_size)
+        origin = np.zeros(3)
+        check_range(lo, hi, origin, h)
+        fa = field_args(balls, transform, origin, h)
+        ws = new_workspace_for(balls, h, reach)
+        ws = seed_and_flood(ws, fa, tables.LOOP_TABLE, tables.EDGE_TABLE,
+                            tables.FACE_MASKS, reach, max_tris)
+    else:
+        from sim.surface.octree import octree_extract, root_cube
+
+        origin, size, depth = root_cube(lo, hi, cube_size, max_depth)
+        h = size / (1 << depth)
+        fa = field_args(balls, transform, origin, h)
+        ws = new_workspace_for(balls, h, reach)
+        ws = octree_extract(ws, fa, tables.LOOP_TABLE, tables.EDGE_TABLE,
+                            tables.FACE_MASKS, depth, max_tris)
+    idx = balls.index()
+    stats = ExtractStats(int(ws[8][cells.EVALS]), int(ws[8][cells.N_KEYS]),
+                         cells.workspace_bytes(ws) + idx.starts.nbytes + idx.items.nbytes)
+    return _mesh(ws), stats
+
+
+def extract(balls: Balls, cube_size: float, method: str = "marching", max_depth: int | None = None,
+            transform: PointTransform | None = None) -> Mesh:
+    """Triangle mesh of the surface sum_i q_i f_i = T0 of `balls` (closed, outward normals).
+
+    cube_size: marching-cube edge length h in m (marching), or the finest octree cube wanted when
+    max_depth is None (octree: depth = smallest with root / 2^depth <= cube_size).
+    max_depth: octree depth (the root cube spans the balls' supports). transform: evaluate the
+    field at transform(p) (the droplet deformation), see sim.surface.transform.
+    """
+    return extract_with_stats(balls, cube_size, method, max_depth, transform)[0]
+
+
+def warm() -> None:
+    """Compile (or load from the numba cache) every kernel used by extract."""
+    bind_kernels()
+    b = Balls(np.array([[0.0, 0.0, 0.0], [0.7, 0.0, 0.0]]), np.ones(2), np.ones(2))
+    for method in METHODS:
+        extract(b, 0.25, method=method)
+        extract(b, 0.25, method=method, transform=PointTransform.affine(np.eye(3) * 1.1, (0.1, 0.0, 0.0)))

@@ -1,0 +1,57 @@
+"""Marching cubes with surface following (after Triquet et al., thesis section 2.1.1).
+
+Seeds: along the three axis lines through every ball centre, across the ball's whole support,
+each edge whose end values straddle T0 gives a seed cell; so every surface component that holds a
+ball centre with q_i >= T0 (or that those lines cross) is found. The flood (sim.surface.cells)
+then spreads over neighbouring cells across faces the surface crosses. Memory: a hash table of
+the corners the surface touches; there is no grid and so no grid bound.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from sim.surface.cells import COORD_LIMIT, ensure, flood, push, value_at
+from sim.surface.transform import inverse_point
+
+
+@njit(cache=True)
+def seed_and_flood(ws, fa, loop_t, edge_t, face_m, reach, max_tris):
+    """Seed from every ball (axis scans through its centre) and flood; returns the workspace."""
+    packed = fa[1]
+    T0 = fa[6]
+    h = fa[12]
+    for b in range(packed.shape[0]):
+        cx, cy, cz = inverse_point(fa[7], fa[8], packed[b, 0], packed[b, 1], packed[b, 2])
+        ci = int(math.floor((cx - fa[9]) / h))
+        cj = int(math.floor((cy - fa[10]) / h))
+        ck = int(math.floor((cz - fa[11]) / h))
+        n = int(reach[b] / h) + 2
+        for axis in range(3):
+            di = 1 if axis == 0 else 0
+            dj = 1 if axis == 1 else 0
+            dk = 1 if axis == 2 else 0
+            i, j, k = ci - n * di, cj - n * dj, ck - n * dk
+            prev = value_at(fa, fa[9] + i * h, fa[10] + j * h, fa[11] + k * h) > T0
+            for _ in range(2 * n):
+                i += di
+                j += dj
+                k += dk
+                cur = value_at(fa, fa[9] + i * h, fa[10] + j * h, fa[11] + k * h) > T0
+                if cur != prev:
+                    ws = ensure(ws, 2, 0, 0, 1)
+                    push(ws, i - di, j - dj, k - dk)
+                prev = cur
+            ws[8][5] += 2 * n + 1
+        ws = flood(ws, fa, loop_t, edge_t, face_m, max_tris)
+    return ws
+
+
+def check_range(lo: np.ndarray, hi: np.ndarray, origin: np.ndarray, h: float) -> None:
+    """Refuse extents whose corner indices would not fit the 21-bit keys."""
+    top = max(np.abs((lo - origin) / h).max(), np.abs((hi - origin) / h).max())
+    if not np.isfinite(top) or top > COORD_LIMIT - 8:
+        raise ValueError(f"cube size {h} is too small for balls spanning {lo} .. {hi} "
+                         f"(more than {COORD_LIMIT} cells from the origin)")
