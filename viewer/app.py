@@ -194,7 +194,7 @@ def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: 
 
     tilt: the ManualTilt the arrow keys / WASD / left-drag drive (None: no manual tilt).
     P writes a PNG snapshot into snapshot_dir; H shows the key bindings. on_frame(window,
-    renderer, controls) is called after each shown frame. Returns the number of frames shown;
+    renderer, controls) is called once each frame is in the window's back buffer, before the swap. Returns the number of frames shown;
     Failure if no window can be opened (use render_headless then).
     """
     if not display_available():
@@ -236,11 +236,11 @@ def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: 
                 stamp = time.strftime("%Y%m%d-%H%M%S")
                 save_png(renderer.read_rgb(), Path(snapshot_dir) / f"droplet-{stamp}-{snapshots}.png")
             ctx.copy_framebuffer(window.fbo, renderer.fbo)
+            if on_frame is not None:
+                on_frame(window, renderer, controls)
             window.swap_buffers()
             renderer.hud.record_frame(clock.tick())
             shown += 1
-            if on_frame is not None:
-                on_frame(window, renderer, controls)
     finally:
         renderer.release()
         window.close()

@@ -98,7 +98,7 @@ class ManualTilt:
             self._t_us = 0
             return [self._emit(0.0, 0.0)]
         step_us = int(round(1e6 / self.rate_hz))
-        now_us = int((now - self._t0) * 1e6)
+        now_us = int(round((now - self._t0) * 1e6))
         right = (1.0 if self._held.get("right") else 0.0) - (1.0 if self._held.get("left") else 0.0)
         away = (1.0 if self._held.get("up") else 0.0) - (1.0 if self._held.get("down") else 0.0)
         out = []

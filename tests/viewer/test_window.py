@@ -1,0 +1,57 @@
+"""The window path, under an Xvfb server this test starts (skipped only if Xvfb is not installed)."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent.parent
+
+
+@pytest.fixture
+def xvfb_display():
+    if shutil.which("Xvfb") is None:
+        pytest.skip("Xvfb is not installed (scripts/install-system-packages.sh installs xvfb)")
+    read_fd, write_fd = os.pipe()
+    proc = subprocess.Popen(["Xvfb", "-displayfd", str(write_fd), "-screen", "0", "800x600x24", "-nolisten", "tcp"],
+                            pass_fds=(write_fd,), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    os.close(write_fd)
+    with os.fdopen(read_fd) as r:
+        number = r.readline().strip()  # Xvfb writes the display number it chose once it is ready
+    if not number:
+        proc.kill()
+        pytest.fail(f"Xvfb did not start: {proc.stderr.read().decode(errors='replace')[-500:]}")
+    yield f":{number}"
+    proc.terminate()
+    proc.wait(timeout=10)
+
+
+def _run(display: str, extra_env: dict | None = None) -> subprocess.CompletedProcess:
+    env = dict(os.environ, DISPLAY=display, **(extra_env or {}))
+    env.pop("DROPLET_HEADLESS", None) if not extra_env or "DROPLET_HEADLESS" not in extra_env else None
+    return subprocess.run([sys.executable, str(HERE / "window_session.py")], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_window_shows_frames_takes_keys_and_resizes(xvfb_display):
+    res = _run(xvfb_display)
+    assert res.returncode == 0, res.stderr[-2000:]
+    got = json.loads(res.stdout.strip().splitlines()[-1])
+    assert got["shown"] == 16
+    assert got["window_matches_render"] == [True, True]  # the window shows the renderer's image
+    assert got["sizes"][0] == [320, 240] and got["sizes"][-1] == [400, 300]  # resized with the window
+    assert got["help"][-1] is True and got["help"][0] is False  # H shows the key bindings
+    assert got["pitch"] < 0  # RIGHT held: screen-right (board -x) lowered, as the camera looks along -y
+    assert got["samples"] > 1 and got["t_us"] == sorted(got["t_us"])
+
+
+def test_droplet_headless_refuses_the_window_even_with_a_display(xvfb_display):
+    res = _run(xvfb_display, {"DROPLET_HEADLESS": "1"})
+    assert res.returncode != 0
+    assert "DROPLET_HEADLESS=1" in res.stderr or "headless" in res.stderr
