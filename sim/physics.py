@@ -67,7 +67,15 @@ class Body:
         self.state[11] = -1.0
         self.events: list[Event] = []
         self._buffers(64)
-        # settle on the start surface without events
+        self.place(scene.start, np.zeros(3))
+
+    def place(self, center, velocity) -> None:
+        """Put the droplet at `center` (m) with `velocity` (m/s) and settle on what it touches.
+
+        The surface found becomes the current one without events (as at the start).
+        """
+        self.state[0:3] = np.asarray(center, dtype=np.float64)
+        self.state[3:6] = np.asarray(velocity, dtype=np.float64)
         up = np.array([0.0, 0.0, 1.0])
         sup, n0, n1, n2, _ = _contact_pass(self.state, up, self.centers, self.half, self.rot, self.bound)
         self.state[10] = sup
@@ -78,7 +86,7 @@ class Body:
         self._candidate = self.surface
         self._candidate_t = 0
         self._candidate_count = DEBOUNCE_STEPS
-        self._moving = False
+        self._moving = bool(np.linalg.norm(self.state[3:6]) > MOVE_SPEED)
         self._slow_count = 0
         self._slow_t = 0
         self._wall = -1

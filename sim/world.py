@@ -1,0 +1,177 @@
+"""The world: the level, the moving droplet, the static droplets, stepped on device time.
+
+`World.step(samples)` consumes TiltSamples (only `t_us` and `gravity` are used). The level lies
+in the board's frame, so the effective gravity in the level is `scene.gravity * sample.gravity`.
+Time advances in fixed substeps (default 1 ms) on the samples' device time only; the tilt of a
+sample holds until the next sample arrives (zero-order hold). Nothing here reads a clock or
+draws a random number: the same samples give the same `state_hash()`.
+
+Merging (appendix A.4): when the moving droplet touches a static one it stops, `begin_merge`,
+and `merge_step(dt)` runs each substep until it reports True; then the static droplet is gone,
+`merged` is recorded with its name, and the physics sphere takes the merged radius at the
+volume-weighted centre of the two.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import struct
+
+import numpy as np
+
+from sim.physics import Body, Event
+from sim.scene import Scene, load_scene
+
+__all__ = ["Event", "World", "warm"]
+
+
+class World:
+    """Level + moving droplet + static droplets; see the module docstring."""
+
+    def __init__(self, scene: Scene, method: str = "following", substep_us: int = 1000):
+        from sim.droplet import MovingDroplet, make_static_droplets
+
+        self.scene = scene
+        self.method = method
+        self.body = Body(scene, substep_us=substep_us)
+        self.substep_us = self.body.substep_us
+        self.droplet = MovingDroplet(self.body.center, scene.droplet_radius, method=method)
+        self.statics = list(make_static_droplets(list(scene.static_droplets), scene))
+        self._static_index = {name: i for i, name in enumerate(self.body.static_names)}
+        self.t_us: int | None = None  # device time of the last sample taken
+        self.sim_t_us: int | None = None  # device time the physics has reached (substep grid)
+        self.gravity_board = np.array([0.0, 0.0, -1.0])
+        self.ignored_samples = 0  # samples out of time order or with an unusable gravity vector
+        self._merging: int = -1  # index (body order) of the static droplet being merged, -1 none
+        self._shape_t_us: int | None = None  # device time the droplet's shape was last advanced
+        self._advance_shape(0.0)
+
+    @classmethod
+    def from_scene(cls, path_or_name="thesis", method: str = "following", substep_us: int = 1000) -> "World":
+        """A world on the bundled level `path_or_name` ("thesis") or a scene file path."""
+        return cls(load_scene(path_or_name), method=method, substep_us=substep_us)
+
+    # --- what others read --------------------------------------------------------------
+    @property
+    def events(self) -> list[Event]:
+        """Milestones so far: merged on_ramp airborne landed on_slide reached_floor stopped hit."""
+        return self.body.events
+
+    @property
+    def droplet_position(self) -> np.ndarray:
+        """Centre of the moving droplet (3,), m, level frame."""
+        return self.body.center
+
+    @property
+    def droplet_velocity(self) -> np.ndarray:
+        """Velocity of the moving droplet (3,), m/s, level frame."""
+        return self.body.velocity
+
+    @property
+    def gravity_world(self) -> np.ndarray:
+        """Effective gravity in the level frame (3,), m/s^2."""
+        return self.scene.gravity * self.gravity_board
+
+    @property
+    def merging(self) -> bool:
+        """True while the moving droplet is merging with a static one."""
+        return self._merging >= 0
+
+    def meshes(self, cube_size=None) -> list:
+        """[(name, Mesh)]: the moving droplet first, then the static droplets still there."""
+        out = [("droplet", self.droplet.mesh(cube_size))]
+        out.extend((s.name, s.mesh(cube_size)) for s in self.statics)
+        return out
+
+    # --- stepping -----------------------------------------------------------------------
+    def step(self, samples) -> None:
+        """Consume TiltSamples in order (uses t_us and gravity); see the module docstring."""
+        for sample in samples:
+            self.step_one(int(sample.t_us), sample.gravity)
+
+    def step_one(self, t_us: int, gravity_board) -> None:
+        """One sample: advance to device time t_us (us) under the previous tilt, then take this one."""
+        g = np.asarray(gravity_board, dtype=np.float64).reshape(3)
+        norm = math.sqrt(float(g @ g))
+        if not math.isfinite(norm) or norm < 0.5 or (self.t_us is not None and t_us < self.t_us):
+            self.ignored_samples += 1
+            return
+        if self.t_us is None:
+            self.sim_t_us = t_us
+            self._shape_t_us = t_us
+        else:
+            self._advance_to(t_us)
+        self.t_us = t_us
+        self.gravity_board = g / norm
+
+    def _advance_to(self, t_us: int) -> None:
+        step = self.substep_us
+        gravity = self.gravity_world
+        while self.sim_t_us + step <= t_us:
+            n = (t_us - self.sim_t_us) // step
+            if self._merging >= 0:
+                self.sim_t_us += step
+                if self.droplet.merge_step(self.body.dt):
+                    self._finish_merge(self.sim_t_us)
+                continue
+            done, touched = self.body.run(gravity, n, self.sim_t_us)
+            self.sim_t_us += done * step
+            if touched >= 0:
+                self._begin_merge(touched)
+        if self._merging < 0:
+            dt = (self.sim_t_us - self._shape_t_us) * 1e-6
+            if dt > 0:
+                self._advance_shape(dt)
+
+    def _advance_shape(self, dt: float) -> None:
+        if self.sim_t_us is not None:
+            self._shape_t_us = self.sim_t_us
+        self.droplet.advance(dt, self.body.center, self.body.velocity, self.body.surface_normal,
+                             self.body.contact_angle, self.body.support < 0)
+
+    def _static_by_name(self, name: str):
+        for s in self.statics:
+            if s.name == name:
+                return s
+        raise KeyError(name)
+
+    def _begin_merge(self, index: int) -> None:
+        self.body.stop()
+        self._merging = index
+        self.droplet.begin_merge(self._static_by_name(self.body.static_names[index]))
+
+    def _finish_merge(self, t_us: int) -> None:
+        index, self._merging = self._merging, -1
+        name = self.body.static_names[index]
+        static = self._static_by_name(name)
+        r_moving, r_static = self.body.radius, float(self.body.static_radii[index])
+        w_moving, w_static = r_moving ** 3, r_static ** 3
+        center = (self.body.center * w_moving + self.body.static_centers[index] * w_static) / (w_moving + w_static)
+        self.body.state[0:3] = center
+        self.body.set_radius(self.droplet.radius)
+        self.body.deactivate_static(index)
+        self.statics.remove(static)
+        self.body.events.append(Event(t_us, "merged", name))
+        self._shape_t_us = t_us
+
+    # --- determinism ----------------------------------------------------------------------
+    def state_hash(self) -> str:
+        """SHA-256 (hex) of the full state in a canonical little-endian float64 serialisation."""
+        h = hashlib.sha256()
+        h.update(np.ascontiguousarray(self.body.state_array(), dtype="<f8").tobytes())
+        h.update(np.ascontiguousarray(self.gravity_board, dtype="<f8").tobytes())
+        times = [-1 if v is None else v for v in (self.t_us, self.sim_t_us, self._shape_t_us)]
+        h.update(struct.pack("<4q", *times, self._merging))
+        h.update(np.ascontiguousarray(self.droplet.state_array(), dtype="<f8").tobytes())
+        for s in self.statics:
+            h.update(s.name.encode() + b"\0")
+        for e in self.events:
+            h.update(struct.pack("<q", e.t_us) + e.kind.encode() + b"\0" + e.subject.encode() + b"\0")
+        return h.hexdigest()
+
+
+def warm() -> None:
+    """Compile the physics kernel into numba's on-disk cache."""
+    from sim.physics import warm as warm_physics
+
+    warm_physics()
