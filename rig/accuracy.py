@@ -129,7 +129,8 @@ def calibrate(kind: str, sensor: SensorErrors, seed: int, rate_hz: int) -> filte
     if kind == "six":
         code = cal.six([pose_samples(up, sensor, rng, rate_hz) for up in POSES_UP])
     elif kind == "level":
-        code = cal.level(pose_samples(POSES_UP[4], sensor, rng, rate_hz))
+        # the method takes the desk as level: a tilted desk would become an offset
+        code = cal.level(pose_samples(POSES_UP[4], sensor, rng, rate_hz, tilt_deg=0.0))
     elif kind == "none":
         code = filterlib.CAL_OK
     else:

@@ -2,7 +2,7 @@
  * Tilt filter (see tilt_filter.h). Fixed-point formats used below:
  *   Qn      value * 2^n in an int32
  *   g_q30   gravity unit vector, Q30
- *   theta   rotation angle of one step, rad in Q32 (max 0.5 rad per step)
+ *   theta   rotation angle of one step, rad in Q32 (at most 0.15 rad per step in use)
  *   d_q8    bias-corrected gyro rate, counts in Q8
  * mulh(a, b) = (a * b) >> 32 is the only multiplication in the hot path: on AVR it is one
  * 32x32->64 multiply whose high word is kept (no 64-bit shift or division).
@@ -24,8 +24,9 @@
 #define TF_ONE_G_SQ (1UL << 26) /* 8192^2 counts^2 */
 #define TF_MAG_SQ_LO (TF_ONE_G_SQ / 100UL * 81UL)
 #define TF_MAG_SQ_HI (TF_ONE_G_SQ / 100UL * 121UL)
-/* Direction gate: cos(10 deg) in Q28. */
+/* Direction gate: cos(10 deg) in Q28; a recovery ends once within 1 deg: cos(1 deg) in Q28. */
 #define TF_COS_GATE_Q28 264357318L
+#define TF_COS_RECOVERED_Q28 268394572L
 /* Start-up learning restarts when a rate departs from the running mean by 3 deg/s (counts). */
 #define TF_LEARN_MOTION_COUNTS 197L
 /* Still: every bias-corrected rate under 2 deg/s (counts in Q8). */
@@ -254,7 +255,7 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
                     f->bias_q16[i] = clamp32(f->bias_q16[i] - mulh(e[i], f->ki_dt), -TF_BIAS_MAX_Q16,
                                              TF_BIAS_MAX_Q16);
             }
-            f->recovering = dot < TF_COS_GATE_Q28; /* stay open until the estimate agrees */
+            f->recovering = gate_open && dot < TF_COS_RECOVERED_Q28; /* open until it agrees */
             f->reject_n = 0;
         } else {
             flags |= TF_FLAG_ACCEL_REJECTED;
@@ -284,10 +285,19 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
         f->still_n = 0;
     }
 
-    /* Rotate: dg/dt = g x w, one first-order step, then renormalise (one Newton step). */
-    f->g_q30[0] = g[0] + mulh(g[1], theta[2]) - mulh(g[2], theta[1]);
-    f->g_q30[1] = g[1] + mulh(g[2], theta[0]) - mulh(g[0], theta[2]);
-    f->g_q30[2] = g[2] + mulh(g[0], theta[1]) - mulh(g[1], theta[0]);
+    /* Rotate: dg/dt = g x w. Rodrigues to third order in the step angle theta:
+     * g' = g + (1 - |theta|^2 / 6) (g x theta) + (g x theta) x theta / 2, then renormalise. */
+    {
+        int32_t c[3], t2, s_q30;
+        c[0] = mulh(g[1], theta[2]) - mulh(g[2], theta[1]);
+        c[1] = mulh(g[2], theta[0]) - mulh(g[0], theta[2]);
+        c[2] = mulh(g[0], theta[1]) - mulh(g[1], theta[0]);
+        t2 = mulh(theta[0], theta[0]) + mulh(theta[1], theta[1]) + mulh(theta[2], theta[2]); /* Q32 */
+        s_q30 = TF_Q30_ONE - mulh(t2, 178956971L); /* 1 - |theta|^2 / 6: 178956971 = 2^32 / 24 */
+        f->g_q30[0] = g[0] + (mulh(c[0], s_q30) << 2) + ((mulh(c[1], theta[2]) - mulh(c[2], theta[1])) >> 1);
+        f->g_q30[1] = g[1] + (mulh(c[1], s_q30) << 2) + ((mulh(c[2], theta[0]) - mulh(c[0], theta[2])) >> 1);
+        f->g_q30[2] = g[2] + (mulh(c[2], s_q30) << 2) + ((mulh(c[0], theta[1]) - mulh(c[1], theta[0])) >> 1);
+    }
     n2 = mulh(f->g_q30[0], f->g_q30[0]) + mulh(f->g_q30[1], f->g_q30[1]) + mulh(f->g_q30[2], f->g_q30[2]);
     inv = TF_Q30_THREE_HALVES - (n2 << 1); /* 1.5 - |g|^2 / 2, Q30 */
     for (i = 0; i < 3; i++)
