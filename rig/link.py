@@ -70,12 +70,19 @@ class Link:
         self.ended = threading.Event()  # set when the thread stops (stop(), or a lost port without reconnect)
 
     # --- life cycle ---
-    def start(self, open_first: bool = True) -> "Link":
-        """Start the reader thread. open_first: open the port now, raising BadInput if that fails."""
-        if open_first:
+    def open(self) -> "Link":
+        """Open the port now (before start), raising BadInput if that fails."""
+        if self._port is None:
             self._set_port(open_port(self.port_name, self.baud, self.read_timeout_s))
             self.stats.connects += 1
             self.stats.connected = True
+        return self
+
+    def start(self, open_first: bool = True) -> "Link":
+        """Start the reader thread. open_first: open the port now, raising BadInput if that fails
+        (otherwise the thread keeps trying)."""
+        if open_first:
+            self.open()
         self._thread = threading.Thread(target=self._run, name=f"link {self.port_name}", daemon=True)
         self._thread.start()
         return self
@@ -144,6 +151,18 @@ class Link:
     @property
     def connected(self) -> bool:
         return self.stats.connected
+
+    def drain_pending(self) -> bool:
+        """True while frames are queued."""
+        with self._cond:
+            return bool(self._queue)
+
+    @property
+    def port_finished(self) -> bool:
+        """True when the port is a replay that has played out (a real port never finishes)."""
+        with self._port_lock:
+            port = self._port
+        return bool(getattr(port, "finished", False))
 
     # --- reader thread ---
     def _set_port(self, port) -> None:

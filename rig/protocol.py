@@ -337,7 +337,7 @@ class Decoder:
         if not data:
             return []
         try:
-            return self._feed(bytes(data))
+            return self._feed(data if type(data) is bytes else bytes(data))
         except Exception:  # noqa: BLE001 - the decoder must survive any input; count, drop, go on
             self.stats.bytes_skipped += len(self._pending)
             self._pending = b""
@@ -353,23 +353,25 @@ class Decoder:
             pending = keep
         self._pending = pending
         out = []
-        stats = self.stats
-        sample_body = _SAMPLE_BODY
+        append = out.append
+        unpack = _SAMPLE_BODY.unpack
+        n_ok = 0
         for seg in parts:
-            if not seg:
-                continue
             if len(seg) == 30:  # fast path: a SAMPLE
                 try:
                     body = _cobs_decode(seg)
                 except _CobsError:
                     body = b""
                 if len(body) == 29 and body[0] == 1 and body[1] == 2:
-                    v = sample_body.unpack(body)
+                    v = unpack(body)
                     if crc_hqx(body[:27], 0xFFFF) == v[14]:
-                        out.append(self._sample(v))
-                        stats.frames_ok += 1
+                        append(self._sample(v))
+                        n_ok += 1
                         continue
+            elif not seg:
+                continue
             self._slow_segment(seg, out)
+        self.stats.frames_ok += n_ok
         return out
 
     def _sample(self, v) -> Sample:

@@ -31,6 +31,11 @@ class SynthResult:
     samples_total: int
 
 
+def _span(t: np.ndarray, start: float, end: float) -> np.ndarray:
+    """Mask of times in [start, end), robust to float rounding of the bounds (1 ns)."""
+    return (t >= start - 1e-9) & (t < end - 1e-9)
+
+
 def _corrupt_crc(wire: bytes) -> bytes:
     """The same frame with one CRC bit flipped, correctly COBS-encoded again."""
     body = bytearray(cobs.decode(wire[:-1]))
@@ -60,17 +65,17 @@ def synthesize(script: TiltScript, name: str = "synth") -> SynthResult:
     events: list[tuple[float, int, bytes]] = []  # (time s, order, bytes)
     for fault in script.faults:
         if fault.kind == "gap":
-            sent[(t >= fault.at) & (t < fault.at + fault.duration)] = False
+            sent[_span(t, fault.at, fault.at + fault.duration)] = False
         elif fault.kind == "unplug":
-            span = (t >= fault.at) & (t < fault.at + fault.duration)
+            span = _span(t, fault.at, fault.at + fault.duration)
             sent[span] = advance[span] = False
             lost_spans.append((fault.at, fault.at + fault.duration))
-            flags[(t >= fault.at + fault.duration) & (t < fault.at + fault.duration + RECOVERING_S)] |= \
+            flags[_span(t, fault.at + fault.duration, fault.at + fault.duration + RECOVERING_S)] |= \
                 P.SampleFlag.RECOVERING
         elif fault.kind == "garbage":
             events.append((fault.at, 0, rng.integers(0, 256, fault.bytes, dtype=np.uint8).tobytes()))
         else:  # crc_error, truncate: the first sample at or after `at`
-            idx = int(np.searchsorted(t, fault.at - 1e-12))
+            idx = int(np.searchsorted(t, fault.at - 1e-9))
             if idx < len(t):
                 faults_at.setdefault(idx, []).append(fault.kind)
 

@@ -27,7 +27,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mcap.exceptions import InvalidMagic, McapError
+from mcap.exceptions import EndOfFile
 from mcap.records import Channel, Chunk, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
@@ -243,10 +243,8 @@ def read_trace(path, *, load_samples: bool = False) -> TraceData:
                 good = src.pos
                 if isinstance(record, Footer):
                     complete = True
-        except (McapError, InvalidMagic) as exc:
-            problem = _problem_text(exc, src.pos, size)
         except Exception as exc:  # noqa: BLE001 - any damage beyond this point: keep what was read
-            problem = f"corrupt record ({type(exc).__name__}: {exc})"
+            complete, problem = False, _problem_text(exc, src.pos, size)
         if complete and src.pos < size:
             complete, problem = False, f"{size - src.pos} unexpected bytes after the footer"
         data.recovery = Recovery(file_bytes=size, good_bytes=good, complete=complete, problem=problem)
@@ -254,9 +252,9 @@ def read_trace(path, *, load_samples: bool = False) -> TraceData:
 
 
 def _problem_text(exc: Exception, pos: int, size: int) -> str:
-    if type(exc).__name__ == "EndOfFile" or pos >= size:
+    if isinstance(exc, EndOfFile) or pos >= size:
         return "the file ends inside a record (recording cut short, e.g. killed)"
-    return f"corrupt record ({exc})"
+    return f"corrupt record ({type(exc).__name__}: {exc})"
 
 
 def _take(rec, data: TraceData, channels: dict, load_samples: bool) -> None:

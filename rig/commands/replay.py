@@ -1,0 +1,99 @@
+"""`droplet-rig replay TRACE`: play a trace as a serial port (a pty) or print its frames live."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import serial
+
+from rig import protocol as P
+from rig.errors import BadInput
+from rig.pty import PtyServer
+from rig.replay_source import load_schedule
+from rig.trace import frame_json, sample_json
+
+HELP = "replay a trace (.mcap or .yaml) on a pseudo-terminal (--pty) or print its frames as they come"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("trace", type=Path, help="trace (.mcap) or tilt script (.yaml)")
+    parser.add_argument("--pty", action="store_true", help="serve the bytes on a pseudo-terminal and print its path")
+    parser.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = real time, 0 = as fast as read)")
+    parser.add_argument("--loop", action="store_true", help="start over at the end, until Ctrl-C")
+    parser.add_argument("--link", type=Path, metavar="PATH", help="with --pty: also make PATH a symlink to the pty")
+    parser.add_argument("--linger", type=float, default=1.0, metavar="S",
+                        help="with --pty: keep the pty open S seconds after the last byte (default 1)")
+    parser.add_argument("--json", action="store_true", help="without --pty: print frames as JSON lines")
+
+
+def _check(args) -> None:
+    if not (args.speed >= 0) or math.isinf(args.speed):
+        raise BadInput(f"--speed must be 0 or positive, not {args.speed}")
+    if args.pty and args.speed == 0:
+        raise BadInput("--speed 0 needs a reader that sets the pace; use a positive speed with --pty")
+    if args.link and not args.pty:
+        raise BadInput("--link only applies with --pty")
+
+
+def run(args: argparse.Namespace) -> int:
+    _check(args)
+    schedule = load_schedule(args.trace, args.speed, args.loop)
+    if schedule.warning:
+        print(f"droplet-rig replay: warning: {schedule.warning}", file=sys.stderr)
+    return _serve_pty(args, schedule) if args.pty else _print_frames(args)
+
+
+def _serve_pty(args, schedule) -> int:
+    server = PtyServer(schedule, link=args.link)
+    print(server.path, flush=True)
+    if args.link:
+        print(f"linked {args.link} -> {server.path}", file=sys.stderr, flush=True)
+    try:
+        server.start()
+        while not server.wait(0.2):
+            pass
+        time.sleep(max(0.0, args.linger))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.close()
+    print(f"replay: sent {server.bytes_sent} bytes ({server.bytes_dropped} dropped while no one read), "
+          f"received {sum(len(d) for _, d in server.writes)} bytes from the host", file=sys.stderr)
+    return 0
+
+
+def _print_frames(args) -> int:
+    url = f"replay://{args.trace.resolve()}?speed={args.speed}&loop={int(args.loop)}"
+    port = serial.serial_for_url(url, timeout=0.2)
+    dec = P.Decoder()
+    try:
+        while True:
+            data = port.read(4096)
+            for frame in dec.feed(data):
+                _print_frame(frame, args.json)
+            if not data and port.finished:
+                break
+    except KeyboardInterrupt:
+        pass
+    except BrokenPipeError:  # e.g. piped into head
+        return 0
+    finally:
+        port.close()
+    print("replay: " + ", ".join(f"{k} {v}" for k, v in dec.stats.as_dict().items()), file=sys.stderr)
+    return 0
+
+
+def _print_frame(frame, as_json: bool) -> None:
+    if isinstance(frame, P.Sample):
+        if as_json:
+            print(json.dumps(sample_json(frame)))
+        else:
+            print(f"SAMPLE t={frame.t:.6f} s seq={frame.seq:5d} pitch={math.degrees(frame.pitch):+7.2f} deg "
+                  f"roll={math.degrees(frame.roll):+7.2f} deg flags=0x{frame.flags:02x}")
+    else:
+        d = frame_json(frame)
+        print(json.dumps(d) if as_json else " ".join(f"{k}={v}" for k, v in d.items()).replace("type=", "", 1))
