@@ -1,0 +1,104 @@
+"""The strongest accuracy check: rig/data/accuracy.yaml through the emulated board (the real
+firmware .elf in simavr, its virtual MPU-6050 applying the script's sensor errors), the firmware's
+own SAMPLE gravity compared with the truth at each sample's t_us. The host library replays the
+SAMPLE's raw counts bit for bit, and Fusion runs on the same raw counts."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import serial
+
+from rig import accuracy, filterlib, protocol
+from rig.accuracy import RawRun
+from rig.board import START_BYTE, BoardOptions, EmulatedBoard
+
+pytestmark = pytest.mark.emulator_only
+SHAKING = (31.0, 41.0)
+
+
+def board_run(commands: list[protocol.Command]) -> tuple[list[protocol.Sample], list[protocol.Ack]]:
+    """Run the whole accuracy script on the emulated board (as fast as it goes); the commands are
+    sent with the start byte, so the board gets them within its first milliseconds."""
+    script = accuracy.load_default()
+    end_us = int(script.duration * 1e6)
+    samples, acks = [], []
+    with EmulatedBoard(script, BoardOptions(speed=0.0)) as board:
+        with serial.Serial(board.port, 115200, timeout=0.2) as ser:
+            ser.write(START_BYTE + b"".join(protocol.encode(c) for c in commands))
+            dec = protocol.Decoder()
+            deadline = time.monotonic() + 120.0
+            while not samples or samples[-1].t_us < end_us:
+                assert time.monotonic() < deadline, f"emulated board too slow: {len(samples)} samples"
+                for frame in dec.feed(ser.read(max(1, ser.in_waiting))):
+                    if isinstance(frame, protocol.Sample):
+                        samples.append(frame)
+                    elif isinstance(frame, protocol.Ack):
+                        acks.append(frame)
+        assert dec.stats.crc_errors == 0 and dec.stats.dropped == 0
+    return samples, acks
+
+
+def arrays(samples):
+    t = np.array([s.t_us for s in samples], dtype=np.int64) / 1e6
+    g = np.array([s.gravity_q14 for s in samples], dtype=np.int16)
+    accel = np.array([s.accel for s in samples], dtype=np.int16)
+    gyro = np.array([s.gyro for s in samples], dtype=np.int16)
+    flags = np.array([s.flags for s in samples], dtype=np.uint8)
+    return t, g, accel, gyro, flags
+
+
+@pytest.fixture(scope="module")
+def uncalibrated_board():
+    return arrays(board_run([])[0])
+
+
+@pytest.fixture(scope="module")
+def levelled_board():
+    samples, acks = board_run([protocol.Command(protocol.CommandId.LEVEL, 9, 0)])
+    return arrays(samples), acks
+
+
+def truth_gravity(t):
+    return accuracy.load_default().trajectory.truth(t).gravity
+
+
+def test_host_library_reproduces_the_firmware_bit_for_bit(uncalibrated_board):
+    t, g, accel, gyro, flags = uncalibrated_board
+    assert len(t) >= 56 * 200
+    _q30, q14, host_flags = filterlib.TiltFilter(200).run(accel, gyro)
+    assert np.array_equal(q14, g)
+    filter_bits = filterlib.FLAG_ACCEL_REJECTED | filterlib.FLAG_GYRO_BIAS_LEARNING | filterlib.FLAG_STILL | filterlib.FLAG_RECOVERING
+    assert np.array_equal(host_flags, flags & filter_bits)
+
+
+def test_uncalibrated_firmware_within_fusion_on_the_same_samples(uncalibrated_board):
+    t, g, accel, gyro, _flags = uncalibrated_board
+    truth = truth_gravity(t)
+    ours = accuracy.tilt_error_deg(g.astype(float) / 16384, truth)
+    fusion = accuracy.tilt_error_deg(accuracy.run_fusion(RawRun(t, truth, accel, gyro, 200, "none")), truth)
+    assert accuracy.rms(ours) <= 1.1 * accuracy.rms(fusion)
+    assert accuracy.rms(ours) < 3.0
+
+
+def test_levelled_firmware_meets_the_calibrated_goals(levelled_board):
+    (t, g, accel, gyro, flags), acks = levelled_board
+    assert [(a.command, a.tag, a.result) for a in acks] == [(protocol.CommandId.LEVEL, 9, protocol.AckResult.OK)]
+    calibrated = (flags & protocol.SampleFlag.ACCEL_CALIBRATED) != 0
+    assert calibrated.any() and calibrated[np.argmax(calibrated):].all()
+    t_cal = t[np.argmax(calibrated)]
+    assert t_cal < 1.5  # LEVEL averages 1 s of the still start
+    truth = truth_gravity(t)
+    err = accuracy.tilt_error_deg(g.astype(float) / 16384, truth)
+    after = t >= t_cal + 0.5
+    assert err[after & (t < 3.0)].max() < 1.0          # under 1 deg within 0.5 s of calibrating
+    assert accuracy.rms(err[after]) <= 0.2               # overall RMS goal
+    shaking = (t >= SHAKING[0]) & (t < SHAKING[1])
+    assert err[shaking].max() <= 1.5                     # maximum while shaken
+    # Fusion on the same raw counts, levelled by the same math from the same still second
+    cal = filterlib.AccelCal()
+    assert cal.level(accel[t < t_cal]) == filterlib.CAL_OK
+    fusion_est = accuracy.run_fusion(RawRun(t, truth, cal.apply(accel), gyro, 200, "level"))
+    fusion = accuracy.tilt_error_deg(fusion_est, truth)
+    assert accuracy.rms(err[after]) <= 1.3 * accuracy.rms(fusion[after])
