@@ -7,6 +7,7 @@ errors (bias, noise, scale, 16-bit quantisation) itself, so the bytes depend on 
 """
 from __future__ import annotations
 
+import collections
 import math
 import os
 import struct
@@ -162,15 +163,29 @@ class EmulatedBoard:
         self.close()
 
 
-def read_frames(ser, decoder, until, timeout_s: float = 30.0) -> list:
-    """Read `ser` into `decoder` until `until(frames)` is true for the frames so far; returns them.
-    Failure after timeout_s of wall time (the emulated board may run slower than real time)."""
-    frames: list = []
-    deadline = time.monotonic() + timeout_s
-    while not until(frames):
-        if time.monotonic() > deadline:
-            raise Failure(f"no expected frame within {timeout_s} s ({len(frames)} frames read)")
-        chunk = ser.read(max(1, ser.in_waiting))
-        if chunk:
-            frames.extend(decoder.feed(chunk))
-    return frames
+class FrameReader:
+    """Decoded frames from a serial port, in order: read_until() stops at the exact frame that
+    satisfies its condition and keeps the frames after it for the next call."""
+
+    def __init__(self, ser, decoder=None):
+        from rig.protocol import Decoder
+
+        self.ser = ser
+        self.decoder = decoder if decoder is not None else Decoder()
+        self._backlog: collections.deque = collections.deque()
+
+    def read_until(self, until, timeout_s: float = 30.0) -> list:
+        """Frames up to and including the first one for which `until(frames)` is true.
+        Failure after timeout_s of wall time (the emulated board may run slower than real time)."""
+        frames: list = []
+        deadline = time.monotonic() + timeout_s
+        while True:
+            while self._backlog:
+                frames.append(self._backlog.popleft())
+                if until(frames):
+                    return frames
+            if time.monotonic() > deadline:
+                raise Failure(f"no expected frame within {timeout_s} s ({len(frames)} frames read)")
+            chunk = self.ser.read(max(1, self.ser.in_waiting))
+            if chunk:
+                self._backlog.extend(self.decoder.feed(chunk))

@@ -9,3 +9,60 @@ def pytest_addoption(parser):
         help="serial port of a real board (e.g. /dev/ttyUSB0) for the hardware tests; "
         "without it they run on the emulated board",
     )
+
+
+# --- hardware tests: the real board with --port, else the emulated board ----------------------
+# A test taking the `emulated_board` fixture gets an open pyserial port of a board that has just
+# started (its HELLO is the first frame to come). `@pytest.mark.board(script=..., speed=...,
+# unplug=[(a, b)], who_am_i=...)` configures the emulated board; tests marked `emulator_only`
+# need the emulator's powers (unplugging the sensor, a clone's WHO_AM_I, scripted motion, byte
+# comparisons) and are skipped on real hardware.
+import pytest  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+DEFAULT_BOARD_SCRIPT = Path(__file__).resolve().parent / "firmware" / "data" / "still_biased.yaml"
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "emulator_only: needs the emulated board's powers; skipped with --port")
+    config.addinivalue_line("markers", "board(script, speed, unplug, who_am_i): how the emulated board runs")
+
+
+def pytest_collection_modifyitems(config, items):
+    if not config.getoption("--port"):
+        return
+    skip = pytest.mark.skip(reason="needs the emulated board (unplug, clone WHO_AM_I, scripted motion)")
+    for item in items:
+        if item.get_closest_marker("emulator_only"):
+            item.add_marker(skip)
+
+
+@pytest.fixture
+def emulated_board(request):
+    """An open serial port of a freshly started board: --port's real board or the emulated one."""
+    import serial
+
+    from rig.board import START_BYTE, BoardOptions, EmulatedBoard
+
+    port = request.config.getoption("--port")
+    if port:
+        ser = serial.Serial(port, 115200, timeout=0.2)  # opening resets an Uno/Nano (DTR)
+        ser.write(START_BYTE)
+        yield ser
+        ser.close()
+        return
+    kw = dict(request.node.get_closest_marker("board").kwargs) if request.node.get_closest_marker("board") else {}
+    options = BoardOptions(speed=kw.get("speed", 0.0), unplug=list(kw.get("unplug", [])),
+                           who_am_i=kw.get("who_am_i"))
+    board = EmulatedBoard(kw.get("script", DEFAULT_BOARD_SCRIPT), options)
+    board.start()
+    ser = serial.Serial(board.port, 115200, timeout=0.2)
+    ser.write(START_BYTE)
+    try:
+        yield ser
+    finally:
+        ser.close()
+        try:
+            board.wait(10)  # the emulator ends when the host closes the port
+        finally:
+            board.close()

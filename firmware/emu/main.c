@@ -34,7 +34,8 @@ static void usage(FILE *out)
             "  --accel-bias-mg X,Y,Z  --gyro-bias-dps X,Y,Z\n"
             "  --accel-scale-error X,Y,Z  --gyro-scale-error X,Y,Z   fractions\n"
             "  --link PATH            also make PATH a symlink to the pty\n"
-            "  --stop-after T         exit after T seconds of emulated time\n");
+            "  --stop-after T         exit after T seconds of emulated time\n"
+            "  --verbose              print emulated time, wall time and byte counts at the end\n");
 }
 
 static int parse_triple(const char *s, double out[3], double unit)
@@ -102,14 +103,15 @@ int main(int argc, char **argv)
         {"accel-bias-mg", required_argument, 0, 'A'}, {"gyro-bias-dps", required_argument, 0, 'G'},
         {"accel-scale-error", required_argument, 0, 'x'},
         {"gyro-scale-error", required_argument, 0, 'y'}, {"link", required_argument, 0, 'l'},
-        {"stop-after", required_argument, 0, 'T'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+        {"stop-after", required_argument, 0, 'T'}, {"verbose", no_argument, 0, 'v'},
+        {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     static mpu_model mpu;
     static pty_bridge bridge;
     const char *firmware = NULL, *table = NULL, *link = NULL;
     double speed = 1.0, stop_after = -1, start_wall;
     elf_firmware_t fw;
     avr_t *avr;
-    int c;
+    int c, verbose = 0;
 
     memset(&mpu, 0, sizeof mpu);
     mpu.who_am_i = 0x68;
@@ -146,6 +148,7 @@ int main(int argc, char **argv)
         }
         case 'l': link = optarg; break;
         case 'T': stop_after = parse_number("--stop-after", optarg); break;
+        case 'v': verbose = 1; break;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
         }
@@ -221,6 +224,10 @@ int main(int argc, char **argv)
             }
         }
     }
+    if (verbose)
+        fprintf(stderr, "tilt-emu: emulated %.6f s in %.3f s wall; %llu bytes to the host, %llu from it\n",
+                (double)avr->cycle / CPU_HZ, wall_s() - start_wall,
+                (unsigned long long)bridge.bytes_out, (unsigned long long)bridge.bytes_in);
     if (link)
         unlink(link);
     return 0;

@@ -1,0 +1,256 @@
+"""The firmware through a board: the emulated board (the real tilt.elf in libsimavr, virtual
+MPU-6050 on its TWI, UART on a pty) or, with `pytest --port /dev/ttyUSB0`, a real Uno/Nano on the
+desk. Tests marked emulator_only use scripted motion, unplugging or a clone's WHO_AM_I."""
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+
+from rig.board import FrameReader
+from rig.protocol import (Ack, AckResult, Command, CommandId, Decoder, Hello, Sample, SampleFlag,
+                          Status, StatusFlag, encode)
+
+DATA = __import__("pathlib").Path(__file__).resolve().parent / "data"
+ACCEPTED_WHO_AM_I = {0x68, 0x70, 0x98}
+
+
+class Link:
+    """Frames from the board port, decoded in order, with command helpers."""
+
+    def __init__(self, ser):
+        self.ser = ser
+        self.reader = FrameReader(ser, Decoder())
+        self.decoder = self.reader.decoder
+        self.tag = 0
+
+    def read_until(self, until, timeout_s: float = 60.0) -> list:
+        return self.reader.read_until(until, timeout_s)
+
+    def samples_until(self, t_s: float, timeout_s: float = 60.0) -> list:
+        """Frames up to and including the first SAMPLE at or after device time t_s."""
+        return self.read_until(lambda fs: bool(fs) and isinstance(fs[-1], Sample) and fs[-1].t >= t_s,
+                               timeout_s)
+
+    def send(self, command: int, arg: int = 0) -> int:
+        self.tag = (self.tag + 1) & 0xFF
+        self.ser.write(encode(Command(int(command), self.tag, arg)))
+        return self.tag
+
+    def command(self, command: int, arg: int = 0, timeout_s: float = 30.0) -> tuple[Ack, list]:
+        """Send a command; returns its ACK and the frames read until then."""
+        tag = self.send(command, arg)
+        frames = self.read_until(lambda fs: bool(fs) and isinstance(fs[-1], Ack) and fs[-1].tag == tag,
+                                 timeout_s)
+        ack = frames[-1]
+        assert ack.command == int(command)
+        return ack, frames
+
+
+def of(frames, kind) -> list:
+    return [f for f in frames if isinstance(f, kind)]
+
+
+def tilt_error_deg(sample: Sample, truth=(0.0, 0.0, -1.0)) -> float:
+    g = sample.gravity
+    dot = sum(a * b for a, b in zip(g, truth))
+    return math.degrees(math.acos(max(-1.0, min(1.0, dot))))
+
+
+def mean(xs) -> float:
+    xs = list(xs)
+    return sum(xs) / len(xs)
+
+
+def test_hello_after_start(emulated_board):
+    link = Link(emulated_board)
+    frames = link.read_until(lambda fs: len(of(fs, Sample)) >= 5, 10)
+    hello = frames[0]
+    assert isinstance(hello, Hello)
+    assert (hello.fw_major, hello.rate_hz, hello.baud) == (1, 200, 115200)
+    assert hello.who_am_i in ACCEPTED_WHO_AM_I
+    status = of(frames, Status)[0]
+    assert status.flags & StatusFlag.STREAMING and not status.flags & StatusFlag.SENSOR_LOST
+    assert link.decoder.stats.crc_errors == link.decoder.stats.bytes_skipped == 0
+
+
+def test_samples_at_rate_with_consecutive_sequence_for_60_s(emulated_board):
+    link = Link(emulated_board)
+    frames = link.samples_until(60.0, timeout_s=120)
+    samples = of(frames, Sample)
+    assert [s.seq for s in samples] == list(range(len(samples)))
+    assert link.decoder.stats.dropped == 0
+    dts = [b.t_us - a.t_us for a, b in zip(samples, samples[1:])]
+    assert max(abs(dt - 5000) for dt in dts) <= 100, "200 Hz: 5 ms between samples"
+    assert (samples[-1].t_us - samples[0].t_us) / (len(samples) - 1) == pytest.approx(5000, abs=0.5)
+    statuses = [s for s in of(frames, Status) if s.t_us >= 500_000]
+    assert len(statuses) == pytest.approx(60, abs=1), "STATUS once a second"
+    assert all(s.i2c_errors == 0 and s.tx_dropped == 0 and not s.sensor_lost for s in statuses)
+    assert not any(s.flags & SampleFlag.TX_OVERFLOW for s in samples)
+    # the start-up gyro bias learning (2 s still) ends and the filter reports the board still
+    assert samples[0].flags & SampleFlag.GYRO_BIAS_LEARNING
+    assert not samples[-1].flags & SampleFlag.GYRO_BIAS_LEARNING and samples[-1].flags & SampleFlag.STILL
+
+
+def test_set_rate(emulated_board):
+    link = Link(emulated_board)
+    link.samples_until(0.5)
+    for bad in (0, 99, 1001):
+        ack, _ = link.command(CommandId.SET_RATE, bad)
+        assert ack.result == AckResult.BAD_ARGUMENT
+    ack, _ = link.command(CommandId.SET_RATE, 100)
+    assert ack.result == AckResult.OK
+    t_ack = link.samples_until(0)[-1].t
+    samples = of(link.samples_until(t_ack + 3.0), Sample)[1:]
+    dts = [b.t_us - a.t_us for a, b in zip(samples, samples[1:])]
+    assert len(dts) > 250 and all(abs(dt - 10000) <= 100 for dt in dts)
+    assert link.decoder.stats.dropped == 0
+    ack, frames = link.command(CommandId.REQUEST_HELLO)
+    assert ack.result == AckResult.OK and of(frames, Hello)[-1].rate_hz == 100
+
+
+def test_rate_beyond_the_line_sets_tx_overflow(emulated_board):
+    link = Link(emulated_board)
+    link.samples_until(0.5)
+    assert link.command(CommandId.SET_RATE, 1000)[0].result == AckResult.OK
+    frames = link.samples_until(link.samples_until(0)[-1].t + 2.5)
+    samples = of(frames, Sample)
+    # 115200 baud carries at most 371 samples/s: the board drops whole frames and says so
+    assert link.decoder.stats.dropped > 500
+    assert any(s.flags & SampleFlag.TX_OVERFLOW for s in samples)
+    status = of(link.read_until(lambda fs: isinstance(fs[-1], Status), 5), Status)[-1]
+    assert status.tx_dropped >= 0.9 * link.decoder.stats.dropped
+    assert link.decoder.stats.crc_errors == link.decoder.stats.bytes_skipped == 0
+
+
+def test_commands_are_acknowledged(emulated_board):
+    link = Link(emulated_board)
+    link.samples_until(0.3)
+    ack, frames = link.command(CommandId.REQUEST_HELLO)
+    assert ack.result == AckResult.OK and isinstance(of(frames, Hello)[-1], Hello)
+    assert link.command(CommandId.ACCEL_CAL_POSE, 6)[0].result == AckResult.BAD_ARGUMENT
+    assert link.command(CommandId.ACCEL_CAL_SAVE)[0].result == AckResult.BAD_ARGUMENT  # no poses yet
+    assert link.command(0x42)[0].result == AckResult.UNKNOWN_COMMAND
+    corrupted = bytearray(encode(Command(CommandId.STOP, 1, 0)))
+    corrupted[4] ^= 0x10
+    emulated_board.write(bytes(corrupted))
+
+    ack, _ = link.command(CommandId.STOP)
+    assert ack.result == AckResult.OK
+    frames = link.read_until(lambda fs: len(of(fs, Status)) >= 2, 10)
+    assert not of(frames, Sample), "no SAMPLE after STOP"
+    status = of(frames, Status)[-1]
+    assert not status.flags & StatusFlag.STREAMING
+    assert status.rx_bad == 2, "the unknown command and the corrupted frame"
+    assert link.command(CommandId.START)[0].result == AckResult.OK
+    assert len(of(link.read_until(lambda fs: len(of(fs, Sample)) >= 10, 10), Sample)) == 10
+
+    ack, frames = link.command(CommandId.CALIBRATE_GYRO)
+    assert ack.result == AckResult.OK
+    assert len(of(frames, Sample)) >= 2 * 200 - 5, "acknowledged after averaging 2 s"
+
+
+def test_level_command_applied(emulated_board, request):
+    on_emulator = not request.config.getoption("--port")
+    link = Link(emulated_board)
+    before = [s for s in of(link.samples_until(4.0), Sample) if s.t >= 3.0]
+    assert not before[-1].flags & SampleFlag.ACCEL_CALIBRATED
+    ack, frames = link.command(CommandId.LEVEL)
+    assert ack.result == AckResult.OK
+    assert len(of(frames, Sample)) >= 200 - 5, "acknowledged after averaging 1 s"
+    t_ack = link.samples_until(0)[-1].t
+    after = of(link.samples_until(t_ack + 10.0), Sample)
+    assert all(s.flags & SampleFlag.ACCEL_CALIBRATED for s in after)
+    # the filter trusts the gyro while still and glides to the corrected tilt within seconds
+    err_after = mean(tilt_error_deg(s) for s in after if s.t >= t_ack + 8.0)
+    assert err_after < 0.1
+    if on_emulator:  # the script's accelerometer bias (30, -20, 25) mg tilts gravity by 2 degrees
+        assert mean(tilt_error_deg(s) for s in before) > 1.5
+    status = of(link.read_until(lambda fs: len(of(fs, Status)) >= 1, 5), Status)[-1]
+    assert status.flags & StatusFlag.ACCEL_CAL_VALID
+    assert link.command(CommandId.ACCEL_CAL_CLEAR)[0].result == AckResult.OK
+    assert not of(link.read_until(lambda fs: len(of(fs, Sample)) >= 3, 5), Sample)[-1].flags \
+        & SampleFlag.ACCEL_CALIBRATED
+
+
+@pytest.mark.emulator_only
+@pytest.mark.board(script=DATA / "moving.yaml")
+def test_level_refused_while_moving(emulated_board):
+    link = Link(emulated_board)
+    link.samples_until(4.0)
+    assert link.command(CommandId.LEVEL)[0].result == AckResult.NOT_STILL
+    assert not of(link.samples_until(link.samples_until(0)[-1].t + 0.5), Sample)[-1].flags \
+        & SampleFlag.ACCEL_CALIBRATED
+
+
+@pytest.mark.emulator_only
+@pytest.mark.board(unplug=[(3.0, 4.5)])
+def test_sensor_unplugged_and_replugged(emulated_board):
+    link = Link(emulated_board)
+    frames = link.samples_until(6.0)
+    lost = [s for s in of(frames, Status) if s.sensor_lost]
+    assert lost, "STATUS with SENSOR_LOST"
+    assert 3.0e6 <= lost[0].t_us <= 3.05e6, "within 50 ms of the unplug"
+    assert lost[0].i2c_errors >= 1
+    samples = of(frames, Sample)
+    assert not [s for s in samples if 3.0 < s.t < 4.5]
+    back = [s for s in samples if s.t >= 4.5]
+    assert back and back[0].t < 4.75, "samples again after the sensor answers"
+    assert [s.seq for s in samples] == list(range(len(samples))), "no sample invented or skipped"
+    found = [s for s in of(frames, Status) if s.t_us > lost[0].t_us and not s.sensor_lost]
+    assert found and found[0].sensor_resets == 1 and found[0].t_us <= back[0].t_us
+    assert back[0].flags & SampleFlag.RECOVERING
+    assert tilt_error_deg(back[-1]) < 3.0, "the re-initialised sensor reads sense again"
+
+
+@pytest.mark.emulator_only
+@pytest.mark.board(who_am_i=0x70)
+def test_clone_who_am_i_in_hello(emulated_board):
+    link = Link(emulated_board)
+    frames = link.read_until(lambda fs: len(of(fs, Sample)) >= 20, 10)
+    assert frames[0].who_am_i == 0x70
+
+
+@pytest.mark.emulator_only
+@pytest.mark.board(who_am_i=0x42)
+def test_unknown_sensor_is_not_accepted(emulated_board):
+    link = Link(emulated_board)
+    frames = link.read_until(lambda fs: len(of(fs, Status)) >= 3, 10)
+    assert frames[0].who_am_i == 0
+    assert all(s.sensor_lost for s in of(frames, Status)) and not of(frames, Sample)
+
+
+def _raw_bytes(script, n_bytes: int, slow: bool) -> bytes:
+    import serial
+
+    from rig.board import START_BYTE, BoardOptions, EmulatedBoard
+
+    with EmulatedBoard(script, BoardOptions(speed=0)) as board:
+        ser = serial.Serial(board.port, 115200, timeout=0.2)
+        ser.write(START_BYTE)
+        out = bytearray()
+        deadline = time.monotonic() + 60
+        while len(out) < n_bytes and time.monotonic() < deadline:
+            out += ser.read(min(512 if slow else 65536, n_bytes - len(out)))
+            if slow:
+                time.sleep(0.01)  # a slow reader: the emulator must wait, not drop
+        ser.close()
+        board.wait(10)
+    return bytes(out)
+
+
+@pytest.mark.emulator_only
+def test_two_runs_byte_identical_even_with_a_slow_reader():
+    from rig.script import load_script
+
+    script = load_script(DATA / "moving.yaml")
+    n = 80_000  # about 12 s of emulated time
+    fast = _raw_bytes(script, n, slow=False)
+    slow = _raw_bytes(script, n, slow=True)
+    assert len(fast) == n and fast == slow
+    dec = Decoder()
+    frames = dec.feed(fast)
+    assert dec.stats.crc_errors == dec.stats.dropped == 0 and len(of(frames, Sample)) > 2000
+    script.seed += 1
+    assert _raw_bytes(script, n, slow=False) != fast, "the noise follows the seed"
