@@ -114,6 +114,11 @@ class World:
                 if self.droplet.merge_step(self.body.dt):
                     self._finish_merge(self.sim_t_us)
                 continue
+            if self.droplet.held and self.body.support >= 0:
+                # interpolation re-forms to a sphere before it turns back: it holds still meanwhile
+                self.body.stop()
+                self.sim_t_us += n * step
+                continue
             done, touched = self.body.run(gravity, n, self.sim_t_us)
             self.sim_t_us += done * step
             if touched >= 0:
@@ -127,7 +132,7 @@ class World:
         if self.sim_t_us is not None:
             self._shape_t_us = self.sim_t_us
         self.droplet.advance(dt, self.body.center, self.body.velocity, self.body.surface_normal,
-                             self.body.contact_angle, self.body.support < 0)
+                             self.body.contact_angle, self.body.support < 0, gravity=self.gravity_world)
 
     def _static_by_name(self, name: str):
         for s in self.statics:

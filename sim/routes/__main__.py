@@ -1,0 +1,36 @@
+"""Regenerate the bundled route traces: `python -m sim.routes [a b c d]`.
+
+Drives each route with the autopilot, writes sim/routes/traces/<route>.yaml, replays it through
+the synthesised byte stream and prints the milestones with their device times.
+"""
+from __future__ import annotations
+
+import sys
+
+from sim.routes.autopilot import drive, write_trace
+from sim.routes.catalog import ROUTES
+from sim.routes.replay import replay
+
+
+def main(argv: list[str]) -> int:
+    names = argv or sorted(ROUTES)
+    for name in names:
+        if name not in ROUTES:
+            print(f"unknown route {name!r} (known: {', '.join(sorted(ROUTES))})", file=sys.stderr)
+            return 2
+        keyframes, events = drive(name)
+        path = write_trace(name, keyframes)
+        world, problems = replay(name, path)
+        same = [(e.t_us, e.kind, e.subject) for e in world.events] == [(e.t_us, e.kind, e.subject) for e in events]
+        print(f"route {name}: {len(keyframes)} keyframes, {keyframes[-1].t:.2f} s -> {path}")
+        for e in events:
+            print(f"  {e.t_us / 1e6:8.3f} s  {e.kind:<13} {e.subject}")
+        print(f"  replay: {'same events' if same else 'DIFFERENT events'}; "
+              f"{'milestones ok' if not problems else '; '.join(problems)}")
+        if problems or not same:
+            return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
