@@ -1,8 +1,9 @@
 """Serve a byte schedule on a pseudo-terminal, so any serial program opens it like a board.
 
-The server keeps the slave side open itself, so a client may close and reopen the port; while
-no one reads, the line's buffer fills and further bytes are dropped (counted), as a board's
-would be. Bytes the client writes are logged. `link` makes a symlink to the pty's path.
+By default the trace's clock starts when the first client opens the port (so it sees the trace
+from its first byte); a client may close and reopen the port, and the bytes go on meanwhile
+(dropped, counted, once the line's buffer is full, as a board's would be). Bytes the client
+writes are logged. `link` makes a symlink to the pty's path.
 """
 from __future__ import annotations
 
@@ -24,12 +25,17 @@ LOG = logging.getLogger("rig.pty")
 class PtyServer:
     """Plays `schedule` into a new pty on a background thread; `.path` is the port to open."""
 
-    def __init__(self, schedule: ByteSchedule, link: str | os.PathLike | None = None):
+    def __init__(self, schedule: ByteSchedule, link: str | os.PathLike | None = None,
+                 wait_for_client: bool = True):
         self.schedule = schedule
-        self._master, self._slave = os.openpty()
-        tty.setraw(self._slave, termios.TCSANOW)
+        self.wait_for_client = wait_for_client
+        self._master, slave = os.openpty()
+        tty.setraw(slave, termios.TCSANOW)
+        self.path = os.ttyname(slave)
+        os.close(slave)  # with no client the master sees POLLHUP: that is how a client is noticed
         os.set_blocking(self._master, False)
-        self.path = os.ttyname(self._slave)
+        self._poll = select.poll()
+        self._poll.register(self._master, select.POLLIN | select.POLLHUP)
         self.link = Path(link) if link else None
         if self.link:
             tmp = self.link.with_name(self.link.name + f".tmp{os.getpid()}")
@@ -57,7 +63,20 @@ class PtyServer:
         """Wait until the schedule has been played out (never, when looping)."""
         return self._done.wait(timeout)
 
+    @property
+    def client_attached(self) -> bool:
+        """True while some program has the port open."""
+        poller = select.poll()  # its own: poll objects must not be shared between threads
+        try:
+            poller.register(self._master, select.POLLIN | select.POLLHUP)
+            events = poller.poll(0)
+        except (OSError, ValueError):
+            return False
+        return not any(ev & select.POLLHUP for _, ev in events)
+
     def _serve(self) -> None:
+        while self.wait_for_client and not self._stop.is_set() and not self.client_attached:
+            self._stop.wait(0.01)
         t0 = time.monotonic()
         pos = 0
         sched = self.schedule
@@ -90,13 +109,16 @@ class PtyServer:
 
     def _read_host(self, wait: float) -> None:
         try:
-            ready, _, _ = select.select([self._master], [], [], wait)
+            events = self._poll.poll(wait * 1000.0)
         except (OSError, ValueError):
             return
-        if ready:
+        if any(ev & select.POLLHUP for _, ev in events):  # no client: nothing to read
+            self._stop.wait(wait)
+            return
+        if events:
             try:
                 data = os.read(self._master, 4096)
-            except (BlockingIOError, OSError):
+            except OSError:
                 return
             if data:
                 self.writes.append((time.monotonic(), data))
@@ -107,11 +129,10 @@ class PtyServer:
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout=2)
-        for fd in (self._master, self._slave):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
+        try:
+            os.close(self._master)
+        except OSError:
+            pass
         if self.link and self.link.is_symlink() and os.readlink(self.link) == self.path:
             self.link.unlink()
 
