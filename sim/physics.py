@@ -134,8 +134,10 @@ class Body:
         self.state[6] = float(radius)
 
     def stop(self) -> None:
-        """Zero the velocity (the droplet holds still while it merges)."""
+        """Zero the velocity (the droplet holds still while it merges); no `stopped` follows."""
         self.state[3:6] = 0.0
+        self._moving = False
+        self._slow_count = 0
 
     # --- stepping -----------------------------------------------------------------------
     def run(self, gravity: np.ndarray, n_steps: int, t0_us: int) -> tuple[int, int]:

@@ -176,7 +176,9 @@ class World:
 
 
 def warm() -> None:
-    """Compile the physics kernel into numba's on-disk cache."""
+    """Compile the physics kernel and the droplet kernels into numba's on-disk cache."""
+    from sim.droplet import warm as warm_droplet
     from sim.physics import warm as warm_physics
 
     warm_physics()
+    warm_droplet()

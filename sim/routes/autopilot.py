@@ -6,7 +6,8 @@ rolling resistance and drag) into the horizontal gravity component it needs, and
 and roll (gravity in the board frame is g (sin p, -sin r cos p, -cos r cos p)), limited to
 MAX_TILT_DEG and MAX_RATE_DEG_S. Each decision becomes the keyframe one control period ahead,
 so the trajectory is causal and piecewise linear; the world is fed SAMPLEs synthesised from that
-very trajectory (Q14 gravity as `rig.synth` makes them) at the trace's rate. Angles are rounded
+very trajectory (Q14 gravity as `rig.synth` makes them) at the trace's rate. The trace starts
+with LEAD_IN_S of a board lying still, for the firmware's gyro-bias learning. Angles are rounded
 to MILLIDEGREE and times to the control grid so that the YAML written by `rig.script` loads back
 to exactly the same keyframes.
 """
@@ -32,6 +33,8 @@ MILLIDEGREE = 3  # decimals kept of each angle (degrees)
 SPEED_GAIN = 2.5  # 1/s: acceleration per unit of velocity error
 BRAKE_DECEL = 0.8  # m/s^2 planned for arriving at a stop
 SETTLE_S = 1.0  # level board after the last leg, so the last events are seen
+STOP_LEVEL_SPEED = 0.4  # m/s: near a stop target this slow, level the board and let friction stop it
+LEAD_IN_S = 2.5  # board lying still first: the firmware learns its gyro bias in the first 2 s
 TRACES_DIR = Path(__file__).resolve().parent / "traces"
 
 
@@ -119,15 +122,18 @@ def drive_world(route: Route, world) -> Drive:
     ctrl = Controller(gravity=world.scene.gravity)
     period = 1.0 / CONTROL_HZ
     per_tick = RATE_HZ // CONTROL_HZ
-    keyframes = [Keyframe(t=0.0)]
+    tick = int(round(LEAD_IN_S * CONTROL_HZ))
+    keyframes = [Keyframe(t=0.0), Keyframe(t=round(tick * period, 6))]
     seq = 0
-    tick = 0
     path = [(0.0, *world.droplet_position)]
-    leg_index, leg_start, leg_events_from = 0, 0.0, 0
+    leg_index, leg_start, leg_events_from = 0, keyframes[-1].t, 0
     stopping = False
     settle_ticks = None
+    pause_until = 0.0
+    level = Leg((0.0, 0.0), ("near", 0.0), level=True)
 
-    def feed(t0: float, kf0: Keyframe, kf1: Keyframe, first: int, last: int) -> None:
+    def feed(kf0: Keyframe, kf1: Keyframe, first: int, last: int) -> None:
+        """Samples first..last-1 (indices at RATE_HZ) on the segment kf0 -> kf1."""
         nonlocal seq
         traj = Trajectory([kf0, kf1], interpolation="linear")
         times = np.arange(first, last) / float(RATE_HZ)
@@ -135,15 +141,19 @@ def drive_world(route: Route, world) -> Drive:
         world.step(sample_for(float(t), seq + i, g) for i, (t, g) in enumerate(zip(times, truth.gravity)))
         seq += len(times)
 
+    feed(keyframes[0], keyframes[1], 0, tick * per_tick)  # the board lies still first
     while True:
         t = round(tick * period, 6)
         position, velocity = world.droplet_position, world.droplet_velocity
         if settle_ticks is None:
             leg = route.legs[leg_index]
             new_events = world.events[leg_events_from:]
-            if not world.merging and _leg_done(leg, world, new_events, position, float(np.linalg.norm(velocity))):
+            if t < pause_until or world.merging:
+                pass
+            elif _leg_done(leg, world, new_events, position, float(np.linalg.norm(velocity))):
                 leg_index += 1
-                leg_start, leg_events_from, stopping = t, len(world.events), False
+                pause_until = t + leg.pause_s
+                leg_start, leg_events_from, stopping = pause_until, len(world.events), False
                 if leg_index == len(route.legs):
                     settle_ticks = int(SETTLE_S * CONTROL_HZ)
                 else:
@@ -152,16 +162,20 @@ def drive_world(route: Route, world) -> Drive:
                 raise RouteFailed(f"route {route.name}: leg {leg_index} {leg.until} not done after "
                                   f"{leg.timeout_s} s (droplet at {np.round(position, 2).tolist()})")
         if settle_ticks is not None:
-            pitch, roll = ctrl.command(Leg((0.0, 0.0), ("near", 0.0), level=True), position, velocity, True)
+            pitch, roll = ctrl.command(level, position, velocity, True)
             settle_ticks -= 1
+        elif world.merging or t < pause_until:
+            # a merge holds the droplet still: level the board meanwhile and for the leg's pause,
+            # so that the next leg starts from rest whenever the merge ends exactly
+            pitch, roll = ctrl.command(level, position, velocity, True)
         else:
             if leg.until[0] == "stop":
                 near = float(np.hypot(*(np.asarray(leg.target) - position[:2]))) <= leg.until[1]
-                stopping = stopping or (near and float(np.linalg.norm(velocity[:2])) < 0.15)
+                stopping = stopping or (near and float(np.linalg.norm(velocity[:2])) < STOP_LEVEL_SPEED)
             pitch, roll = ctrl.command(leg, position, velocity, stopping)
         t_next = round((tick + 1) * period, 6)
         kf = Keyframe(t=t_next, pitch=math.radians(pitch), roll=math.radians(roll))
-        feed(t, keyframes[-1], kf, tick * per_tick, (tick + 1) * per_tick)
+        feed(keyframes[-1], kf, tick * per_tick, (tick + 1) * per_tick)
         keyframes.append(kf)
         path.append((t_next, *world.droplet_position))
         tick += 1
@@ -169,7 +183,7 @@ def drive_world(route: Route, world) -> Drive:
             break
     # the trace's last SAMPLE lies at its duration: feed it too, as a replay will
     end = keyframes[-1]
-    feed(end.t, keyframes[-2], end, tick * per_tick, tick * per_tick + 1)
+    feed(keyframes[-2], end, tick * per_tick, tick * per_tick + 1)
     return Drive(route, keyframes, list(world.events), np.array(path), world.state_hash(), end.t)
 
 

@@ -17,7 +17,8 @@ class Leg:
 
     until: ("near", radius_m) to pass within that distance, ("event", kind, subject) to wait for
     an event, or ("stop", radius_m) to come to rest within that distance (brake, then level).
-    speed: cruise speed (m/s); level: hold the board level instead of steering (for falls).
+    speed: cruise speed (m/s); level: hold the board level instead of steering (for falls);
+    pause_s: hold the board level this long after the leg is done.
     """
 
     target: tuple[float, float]
@@ -25,6 +26,7 @@ class Leg:
     speed: float = 1.6
     level: bool = False
     timeout_s: float = 30.0
+    pause_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -51,7 +53,7 @@ def _cluster_legs() -> tuple[Leg, ...]:
         cols = range(4, -1, -1) if row % 2 == 0 else range(5)
         for col in cols:
             name = f"c{row * 5 + col + 1:02d}"
-            legs.append(Leg((1.5 + 1.4 * col, 1.5 + 1.4 * row), ("event", "merged", name), speed=1.0))
+            legs.append(Leg((1.5 + 1.4 * col, 1.5 + 1.4 * row), ("event", "merged", name), speed=1.0, pause_s=0.5))
     return tuple(legs)
 
 
@@ -60,7 +62,7 @@ ROUTE_A = Route(
     chapter="4, 7.2, 8",
     description="to a static droplet, merge, up the ramp, fall off its end, reach the ground",
     legs=(
-        Leg((16.0, 4.0), ("event", "merged", "drop_a"), speed=1.2),
+        Leg((16.0, 4.0), ("event", "merged", "drop_a"), speed=1.2, pause_s=0.5),
         Leg((14.0, 6.0), ("near", 0.4), speed=1.2),
         Leg((14.0, 16.0), ("event", "airborne", "ramp_air"), speed=3.0),
         Leg((14.0, 16.0), ("event", "landed", "floor_3"), level=True),

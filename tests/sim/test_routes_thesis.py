@@ -6,11 +6,12 @@ import math
 
 import pytest
 
+from rig.imu_model import SensorErrors
 from rig.script import load_script
 from sim.routes import ROUTES, RouteFailed, check_drive, drive, drive_world, write_trace
 from sim.routes.autopilot import MAX_RATE_DEG_S, MAX_TILT_DEG, event_matches
 from sim.routes.catalog import Leg, Route
-from sim.routes.replay import replay, trace_path
+from sim.routes.replay import replay, trace_path, trace_samples
 from sim.world import World
 
 
@@ -86,3 +87,17 @@ def test_check_catches_missing_and_forbidden_milestones(drives):
     assert any("milestone 0" in p for p in problems)
     strict = Route("y", "-", "-", (), (("stopped", "floor_4"),), forbidden=(("stopped", "*"),))
     assert any("forbidden stopped" in p for p in check_drive(strict, events, np.zeros((1, 4))))
+
+
+@pytest.mark.parametrize("name", sorted(ROUTES))
+def test_bundled_trace_survives_the_firmware_filter_and_sensor_errors(name):
+    """Open loop through the C tilt filter (host build) with noise and gyro bias, as the emulated
+    board will record it: the route still produces its milestones."""
+    sensor = SensorErrors(accel_noise_g=0.003, gyro_noise_rad_s=math.radians(0.05),
+                          gyro_bias_rad_s=tuple(math.radians(v) for v in (2.0, -3.0, 1.5)))
+    samples = trace_samples(trace_path(name), sensor=sensor, filtered=True)
+    exact = trace_samples(trace_path(name))
+    assert [s.t_us for s in samples] == [s.t_us for s in exact]
+    assert any(a.gravity_q14 != b.gravity_q14 for a, b in zip(samples, exact))  # really filtered
+    world, problems = replay(name, sensor=sensor, filtered=True)
+    assert problems == []
