@@ -24,6 +24,8 @@ from sim.scene import Scene, load_scene
 
 __all__ = ["Event", "World", "warm"]
 
+OUT_OF_LEVEL_M = 10.0  # a droplet this far outside the level's bounding box is put back at the start
+
 
 class World:
     """Level + moving droplet + static droplets; see the module docstring."""
@@ -44,6 +46,8 @@ class World:
         self.ignored_samples = 0  # samples out of time order or with an unusable gravity vector
         self._merging: int = -1  # index (body order) of the static droplet being merged, -1 none
         self._shape_t_us: int | None = None  # device time the droplet's shape was last advanced
+        corners = np.concatenate([s.corners() for s in scene.solids]) if scene.solids else scene.start[None, :]
+        self._bounds = (corners.min(axis=0) - OUT_OF_LEVEL_M, corners.max(axis=0) + OUT_OF_LEVEL_M)
         self._advance_shape(0.0)
 
     @classmethod
@@ -54,7 +58,8 @@ class World:
     # --- what others read --------------------------------------------------------------
     @property
     def events(self) -> list[Event]:
-        """Milestones so far: merged on_ramp airborne landed on_slide reached_floor stopped hit."""
+        """Milestones so far: merged on_ramp airborne landed on_slide reached_floor stopped, and
+        hit (touching a wall-like face) and respawned (put back after leaving the level)."""
         return self.body.events
 
     @property
@@ -101,8 +106,16 @@ class World:
             self._shape_t_us = t_us
         else:
             self._advance_to(t_us)
+            self._respawn_if_lost()
         self.t_us = t_us
         self.gravity_board = g / norm
+
+    def _respawn_if_lost(self) -> None:
+        """A board held upside down lets the droplet fall out of the open level: put it back."""
+        c = self.body.center
+        if self._merging < 0 and (np.any(c < self._bounds[0]) or np.any(c > self._bounds[1])):
+            self.body.place(self.scene.start, np.zeros(3))
+            self.body.events.append(Event(self.sim_t_us, "respawned", "start"))
 
     def _advance_to(self, t_us: int) -> None:
         step = self.substep_us

@@ -126,3 +126,14 @@ def test_meshes_list_the_moving_droplet_first_then_the_statics():
     assert len(m.triangles) > 0
     centre = m.vertices.astype(np.float64).mean(axis=0)
     assert np.linalg.norm(centre[:2] - w.droplet_position[:2]) < 0.2
+
+
+def test_upside_down_board_loses_the_droplet_and_it_comes_back_at_the_start():
+    w = World.from_scene("thesis")
+    up = np.array([0.0, 0.0, 1.0])  # gravity pointing up in the level: the board is upside down
+    w.step(sample_for(i / 200, i, up) for i in range(200 * 3))
+    kinds = [(e.kind, e.subject) for e in w.events]
+    assert kinds[:2] == [("airborne", "floor_4"), ("respawned", "start")]
+    w.step(sample_for(3.0 + i / 200, 600 + i, board_gravity()) for i in range(1, 200))
+    assert np.allclose(w.droplet_position, w.scene.start)
+    assert w.body.names[w.body.support] == "floor_4"
