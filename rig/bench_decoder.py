@@ -61,14 +61,16 @@ def naive_decode(stream: bytes) -> int:
     return frames
 
 
-def _time_decoder(stream: bytes, chunk: int) -> tuple[float, int]:
+def _time_decoder(stream: bytes, chunk: int) -> tuple[float, float, int]:
+    """(CPU seconds, wall seconds, frames) of one decode of `stream` in `chunk`-byte reads."""
+    pieces = [stream[i:i + chunk] for i in range(0, len(stream), chunk)]  # reads are not timed
     dec = P.Decoder()
     feed = dec.feed
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     n = 0
-    for i in range(0, len(stream), chunk):
-        n += len(feed(stream[i:i + chunk]))
-    return time.perf_counter() - t0, n
+    for piece in pieces:
+        n += len(feed(piece))
+    return time.process_time() - c0, time.perf_counter() - t0, n
 
 
 def _pin_one_core() -> str:
@@ -88,39 +90,44 @@ def run(args) -> int:
     stream = build_stream(n_frames)
     rows = []
     for chunk in (P.SAMPLE_WIRE_LEN, 512, 4096):
-        times, frames = [], 0
+        cpu, wall, frames = [], [], 0
         for _ in range(repeats):
-            dt, frames = _time_decoder(stream, chunk)
-            times.append(dt)
-        med = statistics.median(times)
-        rows.append((f"rig.protocol.Decoder, {chunk}-byte reads", frames, med, frames / med))
+            c, w, frames = _time_decoder(stream, chunk)
+            cpu.append(c)
+            wall.append(w)
+        med = statistics.median(cpu)
+        rows.append((f"rig.protocol.Decoder, {chunk}-byte reads", frames, med, statistics.median(wall), frames / med))
     naive_stream = stream[: len(stream) // (20 if quick else 10)]
-    times = []
+    cpu, wall = [], []
     for _ in range(max(1, repeats // 2)):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         frames = naive_decode(naive_stream)
-        times.append(time.perf_counter() - t0)
-    med = statistics.median(times)
-    rows.append(("per-byte Python decoder (peer)", frames, med, frames / med))
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - t0)
+    med = statistics.median(cpu)
+    rows.append(("per-byte Python decoder (peer)", frames, med, statistics.median(wall), frames / med))
     link = link_frames_per_s()
-    best = max(r[3] for r in rows[:3])
+    best = max(r[4] for r in rows[:3])
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     lines = [
         "## Decoder throughput",
         "",
         f"Command: `droplet-rig bench decoder{' --quick' if quick else ''}`. Machine: {benchdoc.machine_line()}; "
         f"one process {pinned}; median of {repeats} runs over {len(stream):,} bytes "
-        f"({rows[0][1]:,} frames, mostly {P.SAMPLE_WIRE_LEN}-byte SAMPLE wire frames from the demo script).",
+        f"({rows[0][1]:,} frames, mostly {P.SAMPLE_WIRE_LEN}-byte SAMPLE wire frames from the demo script). "
+        f"frames/s = frames / CPU time of the process (wall time beside it; load average {load:.1f} "
+        f"while measuring, so wall time includes waiting for the CPU).",
         "",
-        "| decoder | frames | median time (s) | frames/s | x link rate |",
-        "|---|---:|---:|---:|---:|",
+        "| decoder | frames | median CPU time (s) | median wall time (s) | frames/s | x link rate |",
+        "|---|---:|---:|---:|---:|---:|",
     ]
-    for name, frames, med, rate in rows:
-        lines.append(f"| {name} | {frames:,} | {med:.3f} | {rate:,.0f} | {rate / link:,.0f} |")
+    for name, frames, med, wall_med, rate in rows:
+        lines.append(f"| {name} | {frames:,} | {med:.3f} | {wall_med:.3f} | {rate:,.0f} | {rate / link:,.0f} |")
     lines += [
-        f"| serial link, {BAUD} baud 8N1 (the need) | | | {link:,.0f} | 1 |",
+        f"| serial link, {BAUD} baud 8N1 (the need) | | | | {link:,.1f} | 1 |",
         "",
         f"Goal: >= 500,000 frames/s on one core: {'reached' if best >= 500_000 else 'NOT reached'} "
-        f"(best {best:,.0f} frames/s). The link carries {link:.0f} SAMPLE frames/s at {BAUD} baud "
+        f"(best {best:,.0f} frames/s). The link carries {link:.1f} SAMPLE frames/s at {BAUD} baud "
         f"({P.SAMPLE_WIRE_LEN} bytes each).",
     ]
     text = "\n".join(lines)

@@ -355,34 +355,43 @@ class Decoder:
         out = []
         append = out.append
         unpack = _SAMPLE_BODY.unpack
-        n_ok = 0
+        decode = _cobs_decode
+        crc = crc_hqx
+        sample = Sample
+        n_ok = dropped = 0
+        # sequence/time tracking in locals on the hot path; written back around the slow path
+        last_seq, last_t, offset = self._last_seq, self._last_t, self._t_offset
         for seg in parts:
             if len(seg) == 30:  # fast path: a SAMPLE
                 try:
-                    body = _cobs_decode(seg)
+                    body = decode(seg)
                 except _CobsError:
                     body = b""
                 if len(body) == 29 and body[0] == 1 and body[1] == 2:
                     v = unpack(body)
-                    if crc_hqx(body[:27], 0xFFFF) == v[14]:
-                        append(self._sample(v))
+                    if crc(body[:27], 0xFFFF) == v[14]:
+                        seq = v[2]
+                        if last_seq is not None:
+                            gap = (seq - last_seq - 1) & 0xFFFF
+                            if gap < 0x8000:
+                                dropped += gap
+                        last_seq = seq
+                        t = v[3]
+                        if last_t is not None and last_t - t > 0x80000000:
+                            offset += 0x100000000
+                        last_t = t
+                        append(sample(seq, t + offset, v[4:7], v[7:10], v[10:13], v[13]))
                         n_ok += 1
                         continue
             elif not seg:
                 continue
+            self._last_seq, self._last_t, self._t_offset = last_seq, last_t, offset
             self._slow_segment(seg, out)
+            last_seq, last_t, offset = self._last_seq, self._last_t, self._t_offset
+        self._last_seq, self._last_t, self._t_offset = last_seq, last_t, offset
         self.stats.frames_ok += n_ok
+        self.stats.dropped += dropped
         return out
-
-    def _sample(self, v) -> Sample:
-        seq = v[2]
-        last = self._last_seq
-        if last is not None:
-            gap = (seq - last - 1) & 0xFFFF
-            if gap < 0x8000:
-                self.stats.dropped += gap
-        self._last_seq = seq
-        return Sample(seq, self._unwrap(v[3]), v[4:7], v[7:10], v[10:13], v[13])
 
     def _accept(self, frame, out: list) -> None:
         if isinstance(frame, Sample):

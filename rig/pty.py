@@ -20,6 +20,7 @@ from pathlib import Path
 from rig.replay_source import ByteSchedule
 
 LOG = logging.getLogger("rig.pty")
+CLIENT_SETTLE_S = 0.05
 
 
 class PtyServer:
@@ -75,8 +76,11 @@ class PtyServer:
         return not any(ev & select.POLLHUP for _, ev in events)
 
     def _serve(self) -> None:
-        while self.wait_for_client and not self._stop.is_set() and not self.client_attached:
-            self._stop.wait(0.01)
+        if self.wait_for_client:
+            while not self._stop.is_set() and not self.client_attached:
+                self._stop.wait(0.01)
+            # let the client finish opening: pyserial flushes the input right after open()
+            self._stop.wait(CLIENT_SETTLE_S)
         t0 = time.monotonic()
         pos = 0
         sched = self.schedule

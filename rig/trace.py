@@ -23,6 +23,7 @@ import math
 import os
 import platform
 import socket
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -112,6 +113,7 @@ class TraceWriter:
         self._last_flush = time.monotonic()
         self._file.flush()
         self._closed = False
+        self._lock = threading.Lock()
 
     def write_chunk(self, data: bytes, recv_ns: int | None = None) -> list:
         """Record one chunk as received (receive time in ns, default now); returns its frames."""
@@ -119,6 +121,13 @@ class TraceWriter:
             return []
         recv_ns = _now_ns() if recv_ns is None else int(recv_ns)
         data = bytes(data)
+        with self._lock:
+            frames = self._write_locked(data, recv_ns)
+            if time.monotonic() - self._last_flush >= self._flush_interval:
+                self._flush_locked()
+        return frames
+
+    def _write_locked(self, data: bytes, recv_ns: int) -> list:
         w = self._writer
         w.add_message(self._raw, recv_ns, data, recv_ns, self.chunks)
         self.chunks += 1
@@ -134,23 +143,32 @@ class TraceWriter:
                     self.hello = frame
                     w.add_metadata("hello", {k: str(v) for k, v in frame_json(frame).items()})
                 w.add_message(self._board, recv_ns, json.dumps(frame_json(frame)).encode(), recv_ns, self._seq)
-        if time.monotonic() - self._last_flush >= self._flush_interval:
-            self.flush()
         return frames
 
     def flush(self) -> None:
         """Close the chunk in progress and hand everything to the OS (survives kill -9)."""
+        with self._lock:
+            self._flush_locked()
+
+    def flush_if_due(self) -> None:
+        """Flush if the last flush is older than the flush interval (call it while idle too)."""
+        with self._lock:
+            if not self._closed and time.monotonic() - self._last_flush >= self._flush_interval:
+                self._flush_locked()
+
+    def _flush_locked(self) -> None:
         self._writer.flush()
         self._last_flush = time.monotonic()
 
     def close(self) -> None:
         """Write the decoder counters, the index and the footer; close the file."""
-        if self._closed:
-            return
-        self._closed = True
-        self._writer.add_metadata("decoder", {k: str(v) for k, v in self.decoder.stats.as_dict().items()})
-        self._writer.finish()
-        self._file.close()
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self._writer.add_metadata("decoder", {k: str(v) for k, v in self.decoder.stats.as_dict().items()})
+            self._writer.finish()
+            self._file.close()
 
     def __enter__(self) -> "TraceWriter":
         return self

@@ -12,6 +12,7 @@ import math
 import time
 from importlib import resources
 from pathlib import Path
+from urllib.parse import quote
 
 import numpy as np
 
@@ -39,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     if args.speed < 0:
         raise BadInput(f"--speed must be 0 or positive, not {args.speed}")
     script = load_script(path)
-    url = f"replay://{path.resolve()}?speed={args.speed}"
+    url = f"replay://{quote(str(path.resolve()))}?speed={args.speed}"
     started = time.perf_counter()
     link = Link(url, queue_size=1 << 20).start()
     frames = []

@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
             if link.port_finished or link.ended.is_set():
                 break  # a replay:// port played out
             link.drain()
+            writer.flush_if_due()  # also while the port is quiet: what came is on disk within 0.25 s
             now = time.monotonic()
             if not args.quiet and now - last_report >= 1.0:
                 last_report = now

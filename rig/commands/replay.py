@@ -7,6 +7,7 @@ import math
 import sys
 import time
 from pathlib import Path
+from urllib.parse import quote
 
 import serial
 
@@ -67,7 +68,7 @@ def _serve_pty(args, schedule) -> int:
 
 
 def _print_frames(args) -> int:
-    url = f"replay://{args.trace.resolve()}?speed={args.speed}&loop={int(args.loop)}"
+    url = f"replay://{quote(str(args.trace.resolve()))}?speed={args.speed}&loop={int(args.loop)}"
     port = serial.serial_for_url(url, timeout=0.2)
     dec = P.Decoder()
     try:

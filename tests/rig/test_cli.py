@@ -208,3 +208,31 @@ def test_bench_decoder_quick_runs_without_writing(cli):
     proc = cli("bench", "decoder", "--quick", "--no-write", timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "frames/s" in proc.stdout and "per-byte Python decoder" in proc.stdout
+
+
+def test_record_killed_with_sigkill_then_inspect_reports_the_recovery(script_path, tmp_path, cli, one_line_error):
+    import signal
+
+    from rig.pty import PtyServer
+    from rig.replay_source import load_schedule
+
+    out = tmp_path / "killed.mcap"
+    with PtyServer(load_schedule(script_path, speed=1, loop=True)) as server:
+        proc = subprocess.Popen([CLI_PATH, "record", "--port", server.path, "-o", str(out), "--quiet"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        try:
+            deadline = time.monotonic() + 15
+            while time.monotonic() < deadline and not server.client_attached:
+                time.sleep(0.05)
+            time.sleep(1.5)
+        finally:
+            proc.send_signal(signal.SIGKILL)
+            proc.wait(timeout=15)
+    trace = read_trace(out)
+    assert not trace.recovery.complete
+    stream = read_trace_bytes_prefix(script_path, 10**9)
+    assert len(trace.raw_bytes) > 31 * 100  # about 1 s at 200 Hz was on disk (flushed every 0.25 s)
+    assert (stream * 3).startswith(trace.raw_bytes)
+    proc = cli("inspect", out)
+    one_line_error(proc, 2, "recovered the first")
+    assert "SAMPLE" in proc.stdout
