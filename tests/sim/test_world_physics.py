@@ -188,3 +188,13 @@ def test_kernel_matches_its_python_reference(scene):
     assert r1 == r2
     np.testing.assert_allclose(s1, s2, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(outs[0][0], outs[1][0])
+
+
+def test_climbs_the_link_ramp_from_floor_3_up_to_floor_4(scene):
+    body = Body(scene)
+    r = body.radius
+    body.place([17.0, 19.0, 2.0 + r], [0.0, 0.0, 0.0])
+    body.run(gravity(roll_deg=20.0), 8000, 0)  # roll > 0 tilts the board toward -y
+    assert kinds(body)[:2] == [("on_ramp", "ramp_link"), ("reached_floor", "floor_4")]
+    assert body.center[2] == pytest.approx(3.0 + r, abs=1e-9)
+    assert body.center[1] < 12.0
