@@ -82,6 +82,7 @@ class BoardOptions:
     unplug: list[tuple[float, float]] = field(default_factory=list)
     who_am_i: int | None = None
     stop_after_s: float | None = None
+    verbose: bool = False  # tilt-emu prints emulated/wall time and CPU load at exit (to stderr)
 
 
 def emulator_command(script: TiltScript, table: Path, options: BoardOptions) -> list[str]:
@@ -102,6 +103,8 @@ def emulator_command(script: TiltScript, table: Path, options: BoardOptions) -> 
         cmd += ["--unplug", f"{a!r}:{b!r}"]
     if options.stop_after_s is not None:
         cmd += ["--stop-after", repr(float(options.stop_after_s))]
+    if options.verbose:
+        cmd.append("--verbose")
     return cmd
 
 
@@ -110,10 +113,14 @@ class EmulatedBoard:
     sends its first byte (see START_BYTE) and stops when the host closes the port.
     Use as a context manager, or call start() and close()."""
 
-    def __init__(self, script: TiltScript | str | os.PathLike, options: BoardOptions | None = None):
+    def __init__(self, script: TiltScript | str | os.PathLike, options: BoardOptions | None = None,
+                 link: str | None = None, capture_stderr: bool = True):
         self.script = script if isinstance(script, TiltScript) else load_script(script)
         self.options = options or BoardOptions()
+        self.link = link
+        self.capture_stderr = capture_stderr
         self.port: str | None = None
+        self.stderr_text = ""  # what tilt-emu wrote to stderr (when captured), read at close()
         self.process: subprocess.Popen | None = None
         self._tmp: tempfile.TemporaryDirectory | None = None
 
@@ -123,11 +130,15 @@ class EmulatedBoard:
         self._tmp = tempfile.TemporaryDirectory(prefix="tilt-emu-")
         table = Path(self._tmp.name) / "truth.bin"
         write_table(table, self.script)
-        self.process = subprocess.Popen(emulator_command(self.script, table, self.options),
-                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        cmd = emulator_command(self.script, table, self.options)
+        if self.link:
+            cmd += ["--link", str(self.link)]
+        self.process = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True,
+                                        stderr=subprocess.PIPE if self.capture_stderr else None)
         line = self.process.stdout.readline().strip()
         if not line.startswith("/dev/"):
-            err = self.process.stderr.read().strip() if self.process.poll() is not None else ""
+            self.process.wait(5)
+            err = self.process.stderr.read().strip() if self.capture_stderr else ""
             self.close()
             raise Failure(f"tilt-emu did not start: {err or line or 'no pty path printed'}")
         self.port = line
@@ -147,6 +158,8 @@ class EmulatedBoard:
                 except subprocess.TimeoutExpired:
                     self.process.kill()
                     self.process.wait()
+            if self.capture_stderr and self.process.stderr:
+                self.stderr_text = self.process.stderr.read()
             for stream in (self.process.stdout, self.process.stderr):
                 if stream:
                     stream.close()

@@ -377,10 +377,17 @@ int main(void)
         count(&i2c_errors);
 
     for (;;) {
+        uint8_t ticks;
         wdt_reset();
         poll_commands();
-        if (clock_take_ticks())
-            tick(); /* ticks missed while busy are skipped: samples keep their true times */
+        ticks = clock_take_ticks();
+        if (ticks) {
+            /* Ticks missed while busy produce no sample; their sequence numbers are skipped so
+             * the host counts them as dropped. */
+            if (streaming && sensor_ok)
+                seq = (uint16_t)(seq + ticks - 1u);
+            tick();
+        }
         cli();
         if (!uart_receive_pending() && !clock_ticks_pending()) {
             sleep_enable();

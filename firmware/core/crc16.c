@@ -1,12 +1,14 @@
-/* CRC-16/CCITT-FALSE, bitwise: 256 bytes of table would cost more RAM/flash than it saves here. */
+/* CRC-16/CCITT-FALSE, a byte at a time by shifts and XORs (no table: 512 bytes would cost an
+ * ATmega328P a quarter of its RAM); identical to the bitwise MSB-first definition. */
 #include "crc16.h"
 
 uint16_t crc16_update(uint16_t crc, uint8_t byte)
 {
-    uint8_t bit;
-    crc ^= (uint16_t)((uint16_t)byte << 8);
-    for (bit = 0; bit < 8; bit++)
-        crc = (crc & 0x8000u) ? (uint16_t)((crc << 1) ^ 0x1021u) : (uint16_t)(crc << 1);
+    crc = (uint16_t)((crc >> 8) | (crc << 8));
+    crc ^= byte;
+    crc ^= (uint16_t)((crc & 0xFFu) >> 4);
+    crc ^= (uint16_t)(crc << 12);
+    crc ^= (uint16_t)((crc & 0xFFu) << 5);
     return crc;
 }
 

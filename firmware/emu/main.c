@@ -71,11 +71,13 @@ static void twcr_write_fix(struct avr_t *avr, avr_io_addr_t addr, uint8_t v, voi
         avr->data[addr] &= (uint8_t)~0x80u;
 }
 
+static avr_cycle_count_t cycles_asleep;
+
 /* Sleep instructions cost no wall time: pacing (if any) is done by the main loop. */
 static void no_sleep(avr_t *avr, avr_cycle_count_t how_long)
 {
     (void)avr;
-    (void)how_long;
+    cycles_asleep += how_long;
 }
 
 /* simavr's messages go to stderr (stdout carries the pty path only); warnings and worse. */
@@ -225,8 +227,10 @@ int main(int argc, char **argv)
         }
     }
     if (verbose)
-        fprintf(stderr, "tilt-emu: emulated %.6f s in %.3f s wall; %llu bytes to the host, %llu from it\n",
+        fprintf(stderr, "tilt-emu: emulated %.6f s in %.3f s wall, CPU awake %.1f %%; "
+                "%llu bytes to the host, %llu from it\n",
                 (double)avr->cycle / CPU_HZ, wall_s() - start_wall,
+                100.0 * (1.0 - (double)cycles_asleep / (double)(avr->cycle ? avr->cycle : 1)),
                 (unsigned long long)bridge.bytes_out, (unsigned long long)bridge.bytes_in);
     if (link)
         unlink(link);

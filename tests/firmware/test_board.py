@@ -110,17 +110,20 @@ def test_set_rate(emulated_board):
     assert ack.result == AckResult.OK and of(frames, Hello)[-1].rate_hz == 100
 
 
-def test_rate_beyond_the_line_sets_tx_overflow(emulated_board):
+def test_sequence_numbers_count_ticks_at_1000_hz(emulated_board):
+    """At 1000 Hz the 115200-baud line (371 samples/s) cannot carry every sample: the board drops
+    whole frames (TX_OVERFLOW, tx_dropped) and skips the sequence numbers of samples it could not
+    send or compute, so the host sees every loss as a sequence gap matching the time gap."""
     link = Link(emulated_board)
     link.samples_until(0.5)
     assert link.command(CommandId.SET_RATE, 1000)[0].result == AckResult.OK
-    frames = link.samples_until(link.samples_until(0)[-1].t + 2.5)
-    samples = of(frames, Sample)
-    # 115200 baud carries at most 371 samples/s: the board drops whole frames and says so
-    assert link.decoder.stats.dropped > 500
-    assert any(s.flags & SampleFlag.TX_OVERFLOW for s in samples)
+    link.samples_until(link.samples_until(0)[-1].t + 0.1)
+    samples = of(link.samples_until(link.samples_until(0)[-1].t + 2.5), Sample)
+    assert link.decoder.stats.dropped > 1000
+    for a, b in zip(samples, samples[1:]):  # a late tick reads the sensor late, within its period
+        assert abs((b.t_us - a.t_us) - 1000 * ((b.seq - a.seq) & 0xFFFF)) < 1000
     status = of(link.read_until(lambda fs: isinstance(fs[-1], Status), 5), Status)[-1]
-    assert status.tx_dropped >= 0.9 * link.decoder.stats.dropped
+    assert status.tx_dropped > 0 and any(s.flags & SampleFlag.TX_OVERFLOW for s in samples)
     assert link.decoder.stats.crc_errors == link.decoder.stats.bytes_skipped == 0
 
 
