@@ -137,3 +137,29 @@ def test_upside_down_board_loses_the_droplet_and_it_comes_back_at_the_start():
     w.step(sample_for(3.0 + i / 200, 600 + i, board_gravity()) for i in range(1, 200))
     assert np.allclose(w.droplet_position, w.scene.start)
     assert w.body.names[w.body.support] == "floor_4"
+
+
+HASH_SCRIPT = """
+import math, sys
+import numpy as np
+from sim.routes.autopilot import sample_for
+from sim.world import World
+w = World.from_scene("thesis")
+for i in range(600):
+    p, r = math.radians(10.0 * math.sin(i / 90.0)), math.radians(-12.0)
+    g = np.array([math.sin(p), -math.sin(r) * math.cos(p), -math.cos(r) * math.cos(p)])
+    w.step([sample_for(i / 200, i, g)])
+print(w.state_hash())
+"""
+
+
+def test_state_hash_is_the_same_in_a_fresh_process():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", HASH_SCRIPT], capture_output=True, text=True, timeout=300,
+                         check=True).stdout.strip()
+    here = {}
+    exec(compile(HASH_SCRIPT.replace("print(w.state_hash())", "here['h'] = w.state_hash()"), "<hash>", "exec"),
+         {"here": here})
+    assert out == here["h"] and len(out) == 64
