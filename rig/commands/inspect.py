@@ -6,7 +6,9 @@ import json
 from pathlib import Path
 
 from rig.errors import BadInput
-from rig.trace import TraceData, format_summary, read_trace, summarize, write_csv
+from rig.script import load_script
+from rig.synth import synthesize
+from rig.trace import Recovery, TraceData, format_summary, read_trace, summarize, write_csv
 
 HELP = "summarize a trace (.mcap, or a .yaml script synthesized): frames, rates, tilt, recovery; CSV export"
 
@@ -20,10 +22,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def load(path: Path) -> TraceData:
     """A trace from an MCAP file, or synthesized from a tilt script."""
     if path.suffix.lower() in (".yaml", ".yml"):
-        from rig.script import load_script
-        from rig.synth import synthesize
-        from rig.trace import Recovery
-
         chunks = synthesize(load_script(path)).chunks
         return TraceData(path=path, raw=chunks, topic_counts={"/rig/raw": len(chunks)},
                          metadata={"rig": {"source": "synth", "port": f"synth:{path}"}},
