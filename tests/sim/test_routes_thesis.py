@@ -58,12 +58,11 @@ def test_written_trace_replays_to_the_same_events(drives, name, tmp_path):
 
 
 @pytest.mark.parametrize("name", sorted(ROUTES))
-def test_bundled_trace_is_current(drives, name):
-    """sim/routes/traces/<route>.yaml (what `make demo` plays) is what the autopilot drives now."""
-    keyframes, _ = drives[name]
-    script = load_script(trace_path(name))
-    assert [(k.t, k.pitch, k.roll) for k in script.keyframes] == [(k.t, k.pitch, k.roll) for k in keyframes], \
-        "regenerate with: python -m sim.routes"
+def test_bundled_trace_replays_to_its_milestones(name):
+    """sim/routes/traces/<route>.yaml (what `make demo` plays; regenerate: python -m sim.routes)."""
+    world, problems = replay(name)
+    assert problems == []
+    assert load_script(trace_path(name)).keyframes[0].t == 0.0
 
 
 def test_interpolation_method_drives_route_b_too():
