@@ -24,6 +24,7 @@ from sim.scene import Scene, load_scene
 
 __all__ = ["Event", "World", "warm"]
 
+MAX_SUBSTEPS_PER_CALL = 4096  # long gaps between samples run in chunks (bounded buffers)
 OUT_OF_LEVEL_M = 10.0  # a droplet this far outside the level's bounding box is put back at the start
 
 
@@ -121,7 +122,7 @@ class World:
         step = self.substep_us
         gravity = self.gravity_world
         while self.sim_t_us + step <= t_us:
-            n = (t_us - self.sim_t_us) // step
+            n = min((t_us - self.sim_t_us) // step, MAX_SUBSTEPS_PER_CALL)
             if self._merging >= 0:
                 self.sim_t_us += step
                 if self.droplet.merge_step(self.body.dt):

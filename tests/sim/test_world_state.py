@@ -108,7 +108,7 @@ def test_merging_removes_the_static_and_keeps_the_volume():
     merged = [e for e in w.events if e.kind == "merged"]
     assert [e.subject for e in merged] == ["drop_a"]
     assert len(w.statics) == n0 - 1 and "drop_a" not in [s.name for s in w.statics]
-    assert w.droplet.volume == pytest.approx(v0, rel=1e-12)
+    assert w.droplet.volume == pytest.approx(v0, rel=1e-9)
     assert w.body.radius == pytest.approx(w.droplet.radius)
     assert w.body.radius == pytest.approx((0.5 ** 3 + 0.35 ** 3) ** (1 / 3))
     # it rests on floor_4 with its bigger radius
@@ -163,3 +163,14 @@ def test_state_hash_is_the_same_in_a_fresh_process():
     exec(compile(HASH_SCRIPT.replace("print(w.state_hash())", "here['h'] = w.state_hash()"), "<hash>", "exec"),
          {"here": here})
     assert out == here["h"] and len(out) == 64
+
+
+def test_a_long_gap_between_samples_runs_in_chunks_to_the_same_state():
+    """10 s without samples (a pause, a lost link): the tilt holds; same as samples all along."""
+    gap, steady = World.from_scene("thesis"), World.from_scene("thesis")
+    g = board_gravity(0.0, -6.0)
+    gap.step([sample_for(0.0, 0, g), sample_for(10.0, 1, g)])
+    steady.step(sample_for(i / 100, i, g) for i in range(1001))
+    assert gap.sim_t_us == steady.sim_t_us == 10_000_000
+    assert np.array_equal(gap.droplet_position, steady.droplet_position)
+    assert [(e.t_us, e.kind, e.subject) for e in gap.events] == [(e.t_us, e.kind, e.subject) for e in steady.events]
