@@ -17,7 +17,8 @@ from numba import njit
 from sim.contact.cap import sink_closed_form
 from sim.contact.search import lower_step_by_step, match_height
 from sim.movement.following import following_step
-from sim.movement.interpolation import I_FORM, I_HELD, N_STATE, interpolation_step
+from sim.movement.interpolation import I_FORM, I_HELD, N_STATE, interpolation_step  # noqa: F401
+from sim.droplet.tables import FOLLOW_SLOPE_STEP
 from sim.shape.yu_kernel import extra_term
 
 FOLLOWING, INTERPOLATION = 0, 1
@@ -63,6 +64,18 @@ def table_lookup(table, step: float, x: float) -> float:
 
 
 @njit(cache=True)
+def table_lookup_2d(table, step0: float, step1: float, x0: float, x1: float) -> float:
+    """Bilinear interpolation in table[i, j] sampled at (i step0, j step1), clamped."""
+    u = min(max(x0 / step0, 0.0), table.shape[0] - 1.0)
+    v = min(max(x1 / step1, 0.0), table.shape[1] - 1.0)
+    i = min(int(u), table.shape[0] - 2)
+    j = min(int(v), table.shape[1] - 2)
+    fu, fv = u - i, v - j
+    return ((table[i, j] * (1.0 - fv) + table[i, j + 1] * fv) * (1.0 - fu)
+            + (table[i + 1, j] * (1.0 - fv) + table[i + 1, j + 1] * fv) * fu)
+
+
+@njit(cache=True)
 def _normalize(v, fallback0: float, fallback1: float, fallback2: float) -> None:
     n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     if n < 1e-12:
@@ -93,10 +106,11 @@ def layout(state, cfg, yu_table, yu_step: float, sep_table, sep_step: float) -> 
     up = state[S_NORMAL:S_NORMAL + 3]
     r_cap = state[S_CAP_R]
     ball_r = r_cap / cfg[C_SURFACE_RATIO]
+    slope = state[S_EFF_SLOPE]
     if int(cfg[C_METHOD]) == FOLLOWING:
         off = state[S_OFFSET:S_OFFSET + 3]
         d = math.sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2])
-        ball_r *= table_lookup(sep_table, sep_step, d / ball_r)
+        ball_r *= table_lookup_2d(sep_table, FOLLOW_SLOPE_STEP, sep_step, slope, d / ball_r)
     for i in range(3):
         state[S_TRAIL + i] = state[S_LEAD + i]
         if int(cfg[C_METHOD]) == FOLLOWING:
@@ -122,8 +136,7 @@ def layout(state, cfg, yu_table, yu_step: float, sep_table, sep_step: float) -> 
     p[3], p[4], p[5] = side0, side1, side2
     p[6], p[7], p[8] = up[0], up[1], up[2]
     p[9], p[10], p[11] = fwd[0], fwd[1], fwd[2]
-    slope = state[S_EFF_SLOPE]
-    p[12] = r_cap if r_cap > 0.0 else r0
+    p[12] = ball_r * cfg[C_SURFACE_RATIO]  # the cap radius, scaled with the balls (Following)
     p[13] = slope
     p[14] = extra_term(slope)
     p[15] = table_lookup(yu_table, yu_step, slope)

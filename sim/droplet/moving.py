@@ -26,7 +26,7 @@ import numpy as np
 
 from sim.contact.cap import sphere_radius, sphere_volume
 from sim.droplet import kernel as K
-from sim.droplet.tables import BALL_Q, SEP_STEP, separation_table, surface_ratio, unit_sphere_mesh
+from sim.droplet.tables import BALL_Q, FOLLOW_U_STEP, following_table, surface_ratio, unit_sphere_mesh
 from sim.fields import Balls
 from sim.mesh import Mesh
 from sim.shape.deform import TABLE_STEP, volume_table
@@ -80,7 +80,8 @@ class MovingDroplet:
         cfg[K.C_SINK] = 1.0 if sink_method == "thesis" else 0.0
         self._cfg = cfg
         self._yu_table = volume_table()
-        self._sep_table = separation_table(density, self.threshold)
+        # interpolation never reads it (one ball): a 2x2 table of ones spares it the computation
+        self._sep_table = following_table(density, self.threshold) if method == "following" else np.ones((2, 2))
         if sink_method == "thesis":
             self._unit_v, self._unit_n = unit_sphere_mesh(density, self.threshold)
         else:
@@ -90,12 +91,13 @@ class MovingDroplet:
         s[K.S_R0] = float(radius)
         s[K.S_CENTER:K.S_CENTER + 3] = np.asarray(center, dtype=np.float64)
         s[K.S_HEADING:K.S_HEADING + 3] = (1.0, 0.0, 0.0)
+        s[K.S_INTERP + K.I_FORM] = 1.0  # the shape follows the slope fully unless held
         s[K.S_NORMAL:K.S_NORMAL + 3] = (0.0, 0.0, 1.0)
         s[K.S_CAP_R] = radius
         s[K.S_LEAD:K.S_LEAD + 3] = s[K.S_CENTER:K.S_CENTER + 3]
         s[K.S_MERGE_U] = -1.0
         self._s = s
-        K.layout(s, cfg, self._yu_table, TABLE_STEP, self._sep_table, SEP_STEP)
+        K.layout(s, cfg, self._yu_table, TABLE_STEP, self._sep_table, FOLLOW_U_STEP)
         self._merge: dict | None = None
 
     # --- what the world reads ------------------------------------------------------------------
@@ -143,7 +145,7 @@ class MovingDroplet:
             return
         g = np.array([0.0, 0.0, -9.80665]) if gravity is None else np.asarray(gravity, dtype=np.float64)
         n = np.zeros(3) if surface_normal is None else np.asarray(surface_normal, dtype=np.float64)
-        K.advance_kernel(self._s, self._cfg, self._yu_table, TABLE_STEP, self._sep_table, SEP_STEP, float(dt),
+        K.advance_kernel(self._s, self._cfg, self._yu_table, TABLE_STEP, self._sep_table, FOLLOW_U_STEP, float(dt),
                          np.asarray(center, dtype=np.float64), np.asarray(velocity, dtype=np.float64), n, g,
                          float(contact_angle), bool(airborne), self._unit_v, self._unit_n)
 
@@ -232,7 +234,12 @@ class MovingDroplet:
         s = self._s
         s[K.S_VOLUME] += m["volume"]
         s[K.S_R0] = sphere_radius(s[K.S_VOLUME])
-        s[K.S_CENTER:K.S_CENTER + 3] = m["meet"]
+        meet = m["meet"]
+        if self.on_surface:  # rest the merged sphere on the plane the moving droplet sat on
+            n = s[K.S_NORMAL:K.S_NORMAL + 3]
+            plane = s[K.S_LEAD:K.S_LEAD + 3] - s[K.S_CAP_ZC] * n
+            meet = meet - float(np.dot(meet - plane, n)) * n + s[K.S_R0] * n
+        s[K.S_CENTER:K.S_CENTER + 3] = meet
         s[K.S_OFFSET:K.S_OFFSET + 3] = 0.0
         s[K.S_TRAIL_VEL:K.S_TRAIL_VEL + 3] = 0.0
         s[K.S_MERGE_U] = -1.0
@@ -245,7 +252,7 @@ class MovingDroplet:
         n = self._s[K.S_NORMAL:K.S_NORMAL + 3].copy()
         on = self.on_surface
         angle = self._last_contact_angle()
-        K.advance_kernel(self._s, self._cfg, self._yu_table, TABLE_STEP, self._sep_table, SEP_STEP, 0.0,
+        K.advance_kernel(self._s, self._cfg, self._yu_table, TABLE_STEP, self._sep_table, FOLLOW_U_STEP, 0.0,
                          self.center, np.zeros(3), n if on else np.zeros(3), -9.80665 * n,
                          angle, not on, self._unit_v, self._unit_n)
 

@@ -3,10 +3,8 @@ unit sphere mesh for the thesis's normal search. Each is computed once per (dens
 
 - surface ratio rho: one ball of influence radius R and q = 1 has its surface at rho R (Wyvill at
   T0 = 1/2: exactly 1/2).
-- separation table: Following splits the droplet into two balls of q = 1/2 each; apart they
-  enclose less than one ball (at d = R Wyvill's halves vanish). The volume of two balls at
-  distance d, by axisymmetric integration (slices along the axis, the slice radius by bisection),
-  gives the factor on R that keeps the volume, tabulated over d / R_rest.
+- following table: Following splits the droplet into two balls of q = 1/2 each; the factor on R
+  that keeps its volume for a ball distance and a slope (see `following_table`).
 """
 from __future__ import annotations
 
@@ -17,10 +15,14 @@ import numpy as np
 from numba import njit
 
 from sim.fields.density import DENSITY_CODES, density
+from sim.shape.yu_kernel import deform_local, extra_term
 
-SEP_STEP = 0.01  # table step in d / R_rest
-SEP_MAX = 1.5  # table end (d / R_rest); the following's max distance stays below it
 BALL_Q = 0.5
+FOLLOW_SLOPE_STEP = math.radians(5.0)
+FOLLOW_U_STEP = 0.05  # d / R_rest
+FOLLOW_U_MAX = 1.2  # the Following's maximum distance stays below this
+FOLLOW_POLAR = 32  # Gauss-Legendre nodes in the cosine to the forward axis
+FOLLOW_AZIMUTHS = 12  # per quarter turn
 
 
 @njit(cache=True)
@@ -30,7 +32,8 @@ def _field_two(kind: int, q: float, delta: float, x: float, rho: float) -> float
 
 @njit(cache=True)
 def two_ball_volume(kind: int, q: float, threshold: float, delta: float, slices: int) -> float:
-    """Volume enclosed by two balls (R = 1, q each) at distance delta, by slices along the axis."""
+    """Volume enclosed by two balls (R = 1, q each) at distance delta, by slices along the axis
+    (an independent check of `following_volume` at slope 0, used by the tests)."""
     x0, x1 = -1.0, delta + 1.0
     dx = (x1 - x0) / slices
     total = 0.0
@@ -65,28 +68,93 @@ def surface_ratio(density_name: str, threshold: float) -> float:
     return 0.5 * (lo + hi)
 
 
-@lru_cache(maxsize=None)
-def separation_table(density_name: str, threshold: float) -> np.ndarray:
-    """Factor on R (>= 1) keeping the two-ball volume, sampled at d / R_rest = 0, SEP_STEP, ...
+@njit(cache=True)
+def _inside(kind: int, threshold: float, delta: float, rho: float, slope: float, extra: float, c: float,
+            x: float, y: float, z: float) -> bool:
+    """In local (side, up, forward) coordinates: lead ball at 0, trail at -delta forward (R = 1)."""
+    d = deform_local(c * x, c * y, c * z, rho, slope, extra)
+    f = BALL_Q * density(kind, d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    f += BALL_Q * density(kind, d[0] * d[0] + d[1] * d[1] + (d[2] + delta) ** 2)
+    return f >= threshold
 
-    For a wanted distance u = d / R_rest the balls get R = R_rest s with delta = d / R = u / s
-    and V(delta) R^3 = V(0) R_rest^3, i.e. s = (V(0) / V(delta))^(1/3); solved by tabulating
-    u(delta) = delta s(delta) and inverting it (monotonic while the pair stays one body).
+
+@njit(cache=True)
+def _ray_length(kind: int, threshold: float, delta: float, rho: float, slope: float, extra: float, c: float,
+                ux: float, uy: float, uz: float) -> float:
+    """Distance from the lead's centre to the first surface crossing along a unit direction."""
+    lo, hi, t = 0.0, 6.0, 0.05
+    while t < 6.0:
+        if not _inside(kind, threshold, delta, rho, slope, extra, c, t * ux, t * uy, t * uz):
+            hi = t
+            break
+        lo = t
+        t += 0.05
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        if _inside(kind, threshold, delta, rho, slope, extra, c, mid * ux, mid * uy, mid * uz):
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True)
+def following_volume(kind: int, threshold: float, delta: float, rho: float, slope: float, extra: float, c: float,
+                     mu, weights, azimuths: int) -> float:
+    """Volume of the Following droplet: balls (R = 1, q = 1/2) at 0 and at -delta forward, seen
+    through Yu's map (radius rho, volume scale c); V = integral of t^3 / 3 over directions.
+
+    Directions: Gauss-Legendre nodes mu (weights) in the cosine to the forward axis, where the
+    tail lies, times the midpoint rule in azimuth over a quarter turn (the shape is mirror
+    symmetric in side and in up).
     """
-    kind = DENSITY_CODES[density_name]
-    v0 = two_ball_volume(kind, BALL_Q, threshold, 0.0, 1200)
-    deltas = np.linspace(0.0, 1.0, 401)
-    s = np.array([(v0 / max(two_ball_volume(kind, BALL_Q, threshold, float(d), 1200), 1e-12)) ** (1 / 3) for d in deltas])
-    u = deltas * s
-    ok = np.concatenate([[True], np.diff(u) > 0])
-    last = int(np.argmin(ok)) if not ok.all() else len(u)
-    u, s = u[:last], s[:last]
-    grid = np.arange(0.0, SEP_MAX + 1e-12, SEP_STEP)
-    return np.interp(grid, u, s)
+    total = 0.0
+    dphi = 0.5 * math.pi / azimuths
+    for i in range(mu.shape[0]):
+        uz = mu[i]
+        rxy = math.sqrt(max(0.0, 1.0 - uz * uz))
+        for j in range(azimuths):
+            phi = (j + 0.5) * dphi
+            r = _ray_length(kind, threshold, delta, rho, slope, extra, c, rxy * math.cos(phi), rxy * math.sin(phi), uz)
+            total += weights[i] * dphi * r * r * r / 3.0
+    return 4.0 * total
 
 
 @lru_cache(maxsize=None)
-def unit_sphere_mesh(density_name: str, threshold: float, cells_per_radius: int = 8):
+def following_table(density_name: str, threshold: float) -> np.ndarray:
+    """Factor s on the balls' R (and Yu's radius) that keeps the Following droplet's volume,
+    at slopes 0, FOLLOW_SLOPE_STEP, ... 90 deg (rows) and u = d / R_rest = 0, FOLLOW_U_STEP, ...
+    (columns); d the distance of the two balls.
+
+    Two balls of q = 1/2 enclose less than one ball once apart (Wyvill's halves vanish at
+    d = R), and Yu's map changes that further. The droplet is homogeneous in R (with Yu's radius
+    rho R and d scaled alike), so V(R, d) = R^3 v(d / R): s = (V_sphere / v(delta))^(1/3) at
+    delta = u / s, tabulated over delta and inverted (u(delta) rises while the pair is one body).
+    About 0.3 s once per process and (density, threshold).
+    """
+    from sim.shape.deform import volume_scale
+
+    kind = DENSITY_CODES[density_name]
+    rho = surface_ratio(density_name, threshold)
+    sphere = 4.0 / 3.0 * math.pi * rho**3
+    slopes = np.arange(0.0, math.pi / 2 + 1e-12, FOLLOW_SLOPE_STEP)
+    grid = np.arange(0.0, FOLLOW_U_MAX + 1e-12, FOLLOW_U_STEP)
+    deltas = np.linspace(0.0, 1.0, 21)
+    mu, w = np.polynomial.legendre.leggauss(FOLLOW_POLAR)
+    table = np.empty((len(slopes), len(grid)))
+    for i, slope in enumerate(slopes):
+        e, c = extra_term(float(slope)), volume_scale(float(slope))
+        s = np.array([(sphere / max(following_volume(kind, threshold, float(d), rho, float(slope), e, c, mu, w,
+                                                     FOLLOW_AZIMUTHS), 1e-12)) ** (1 / 3) for d in deltas])
+        u = deltas * s
+        rising = np.concatenate([[True], np.diff(u) > 0])
+        last = len(u) if rising.all() else int(np.argmin(rising))
+        table[i] = np.interp(grid, u[:last], s[:last])
+    return table
+
+
+@lru_cache(maxsize=None)
+def unit_sphere_mesh(density_name: str, threshold: float, cells_per_radius: int = 16):
     """The droplet's resting metaball sphere of radius 1 m, extracted (for the normal search)."""
     from sim.fields import Balls
     from sim.surface import extract

@@ -1,0 +1,233 @@
+"""Moving and static droplets: rest, sink-in every frame, resolution, merging, ramps, falls."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim.contact import cap_volume, sink_closed_form, sphere_volume
+from sim.droplet import CELLS_PER_RADIUS, MovingDroplet, StaticDroplet, make_static_droplets
+
+UP = np.array([0.0, 0.0, 1.0])
+G = np.array([0.0, 0.0, -9.80665])
+
+
+def tilt(deg):
+    t = math.radians(deg)
+    return 9.80665 * np.array([math.sin(t), 0.0, -math.cos(t)])
+
+
+@pytest.mark.parametrize("method", ["following", "interpolation"])
+def test_a_droplet_at_rest_keeps_its_shape_and_volume(method):
+    c = np.array([1.0, 2.0, 0.5])
+    d = MovingDroplet(c, 0.5, method=method)
+    d.advance(0.01, c, np.zeros(3), UP, math.radians(80), False, gravity=G)
+    first = d.state_array()
+    m0 = d.mesh()
+    for _ in range(300):
+        d.advance(0.005, c, np.zeros(3), UP, math.radians(80), False, gravity=G)
+    np.testing.assert_array_equal(d.state_array(), first)
+    m1 = d.mesh()
+    np.testing.assert_array_equal(m1.vertices, m0.vertices)
+    assert d.transform() is None  # slope 0: a round cap
+    assert m1.volume() == pytest.approx(d.volume, rel=0.01)
+    assert d.volume == pytest.approx(sphere_volume(0.5))
+    assert m1.vertices[:, 2].min() == pytest.approx(0.0, abs=1e-6)  # sits on the floor (z = 0)
+
+
+@pytest.mark.parametrize("deg", [60, 90, 120])
+def test_the_moving_droplet_sinks_in_by_the_contact_angle_every_frame(deg):
+    c = np.array([0.0, 0.0, 0.4])
+    d = MovingDroplet(c, 0.4)
+    d.advance(0.01, c, np.zeros(3), UP, math.radians(deg), False, gravity=G)
+    r, h, zc = sink_closed_form(sphere_volume(0.4), math.radians(deg))
+    assert d.cap == pytest.approx((r, zc))
+    m = d.mesh()
+    assert m.vertices[:, 2].max() == pytest.approx(h, rel=0.01)
+    assert m.volume() == pytest.approx(cap_volume(h, r), rel=0.015)
+    # the next frame on another surface sinks in by that surface's angle
+    d.advance(0.01, c, np.zeros(3), UP, math.radians(150), False, gravity=G)
+    r2, _, zc2 = sink_closed_form(sphere_volume(0.4), math.radians(150))
+    assert d.cap == pytest.approx((r2, zc2))
+
+
+def test_thesis_sink_method_for_the_moving_droplet_agrees_with_closed_form():
+    c = np.array([0.0, 0.0, 0.4])
+    a = MovingDroplet(c, 0.4, sink_method="closed")
+    b = MovingDroplet(c, 0.4, sink_method="thesis")
+    for deg in (70, 100, 140):
+        a.advance(0.01, c, np.zeros(3), UP, math.radians(deg), False, gravity=G)
+        b.advance(0.01, c, np.zeros(3), UP, math.radians(deg), False, gravity=G)
+        assert b.cap[0] == pytest.approx(a.cap[0], rel=0.02)
+
+
+@pytest.mark.parametrize("method", ["following", "interpolation"])
+@pytest.mark.parametrize("deg", [0, 10, 45])
+def test_volume_kept_while_moving_on_a_slope(method, deg):
+    d = MovingDroplet(np.array([0.0, 0.0, 0.5]), 0.5, method=method)
+    c, v = np.array([0.0, 0.0, 0.5]), np.array([1.0, 0.0, 0.0])
+    for _ in range(200):
+        c = c + v * 0.005
+        d.advance(0.005, c, v, UP, math.radians(90), False, gravity=tilt(deg))
+    assert d.slope == pytest.approx(math.radians(deg), abs=1e-4)  # eased over shape_time = 0.08 s
+    assert d.mesh().volume() == pytest.approx(d.volume, rel=0.012)
+
+
+def test_slope_shape_is_longer_behind():
+    d = MovingDroplet(np.array([0.0, 0.0, 0.5]), 0.5, method="interpolation")
+    c, v = np.array([0.0, 0.0, 0.5]), np.array([1.0, 0.0, 0.0])
+    for _ in range(100):
+        c = c + v * 0.005
+        d.advance(0.005, c, v, UP, math.radians(90), False, gravity=tilt(45))
+    m = d.mesh()
+    lead = d.balls().centers[0]
+    front = m.vertices[:, 0].max() - lead[0]
+    back = lead[0] - m.vertices[:, 0].min()
+    assert back > 1.5 * front
+    assert m.vertices[:, 2].max() < 0.7 * 0.5 * 2 ** (1 / 3)  # flatter than the resting hemisphere
+
+
+def test_default_resolution_keeps_the_triangle_count_as_the_droplet_grows():
+    counts = []
+    for r in (0.2, 0.5, 1.3):
+        c = np.array([0.0, 0.0, r])
+        d = MovingDroplet(c, r)
+        d.advance(0.01, c, np.zeros(3), UP, math.radians(90), False, gravity=G)
+        assert d.default_cube_size() == pytest.approx(r * 2 ** (1 / 3) / CELLS_PER_RADIUS)
+        counts.append(len(d.mesh().triangles))
+    assert max(counts) <= 1.05 * min(counts)
+
+
+def test_following_trail_stays_behind_on_a_ramp():
+    d = MovingDroplet(np.array([0.0, 0.0, 0.3]), 0.3, method="following")
+    ramp = math.radians(25)
+    n_ramp = np.array([-math.sin(ramp), 0.0, math.cos(ramp)])
+    c, dt, speed = np.array([0.0, 0.0, 0.3]), 0.005, 1.0
+    for _ in range(100):  # along the floor
+        c = c + np.array([speed * dt, 0, 0])
+        d.advance(dt, c, np.array([speed, 0, 0]), UP, math.radians(90), False, gravity=G)
+    v_up = speed * np.array([math.cos(ramp), 0.0, math.sin(ramp)])
+    for _ in range(40):  # up the ramp
+        c = c + v_up * dt
+        d.advance(dt, c, v_up, n_ramp, math.radians(90), False, gravity=G)
+    lead, trail = d.balls().centers
+    assert trail[2] < lead[2] - 0.05  # part of the droplet is still low
+    assert trail[0] < lead[0]
+
+
+def test_following_stretches_in_a_fall_and_interpolation_rounds():
+    out = {}
+    for method in ("following", "interpolation"):
+        d = MovingDroplet(np.array([0.0, 0.0, 5.0]), 0.5, method=method)
+        c, v = np.array([0.0, 0.0, 5.0]), np.array([1.0, 0.0, 0.0])
+        for _ in range(80):
+            v = v + G * 0.005
+            c = c + v * 0.005
+            d.advance(0.005, c, v, np.zeros(3), math.pi / 2, True, gravity=G)
+        m = d.mesh()
+        ext = m.vertices.max(axis=0) - m.vertices.min(axis=0)
+        out[method] = ext
+        assert m.volume() == pytest.approx(d.volume, rel=0.012)
+        assert d.transform() is None or d.slope < 1e-3
+    assert out["following"][2] > 1.1 * out["following"][1]  # taller than wide: stretched
+    assert out["interpolation"][2] == pytest.approx(out["interpolation"][1], rel=0.02)  # a sphere
+
+
+def test_interpolation_holds_for_the_opposite_direction():
+    d = MovingDroplet(np.array([0.0, 0.0, 0.5]), 0.5, method="interpolation")
+    c = np.array([0.0, 0.0, 0.5])
+    for _ in range(50):
+        d.advance(0.005, c, np.array([0.8, 0, 0]), UP, math.pi / 2, False, gravity=tilt(15))
+    assert not d.held and d.slope > 0.2
+    d.advance(0.005, c, np.array([-0.8, 0, 0]), UP, math.pi / 2, False, gravity=tilt(-15))
+    assert d.held
+    slopes = []
+    while d.held:
+        d.advance(0.005, c, np.array([-0.8, 0, 0]), UP, math.pi / 2, False, gravity=tilt(-15))
+        slopes.append(d.slope)
+    assert slopes[-1] == 0.0  # round again before it goes
+    heading = d.state_array()[11:14]
+    np.testing.assert_allclose(heading, [-1, 0, 0], atol=1e-12)
+
+
+def test_same_inputs_same_state():
+    def run():
+        d = MovingDroplet(np.array([0.0, 0.0, 0.5]), 0.5, method="following")
+        c, v = np.array([0.0, 0.0, 0.5]), np.zeros(3)
+        for i in range(300):
+            g = tilt(10 * math.sin(i * 0.02))
+            v = v + np.array([g[0], 0, 0]) * 0.004
+            c = c + v * 0.004
+            d.advance(0.004, c, v, UP, math.radians(85), False, gravity=g)
+        return d.state_array().tobytes()
+    assert run() == run()
+
+
+@pytest.mark.parametrize("method", ["following", "interpolation"])
+def test_merge_keeps_the_volume_within_one_percent(method):
+    angle = math.radians(85)
+    c = np.array([0.0, 0.0, 0.5])
+    d = MovingDroplet(c, 0.5, method=method)
+    d.advance(0.01, c, np.zeros(3), UP, angle, False, gravity=G)
+    s = StaticDroplet("s1", [0.8, 0.1, 0.0], 0.35, UP, angle)
+    before = d.mesh().volume() + s.mesh().volume()
+    d.begin_merge(s)
+    assert d.held
+    steps, distances = 0, []
+    meet = (0.5 ** 3 * c + 0.35 ** 3 * np.array([0.8, 0.1, 0.35])) / (0.5 ** 3 + 0.35 ** 3)
+    while not d.merge_step(0.002):
+        steps += 1
+        distances.append(float(np.linalg.norm(d.balls().centers[0, :2] - meet[:2])))
+    assert steps > 10  # step by step
+    assert all(b < a for a, b in zip(distances, distances[1:]))
+    assert d.volume == pytest.approx(sphere_volume(0.5) + sphere_volume(0.35))
+    assert d.radius == pytest.approx((0.5 ** 3 + 0.35 ** 3) ** (1 / 3))
+    assert not d.held
+    after = d.mesh().volume()
+    assert after == pytest.approx(before, rel=0.01)
+    assert d.mesh().vertices[:, 2].min() == pytest.approx(0.0, abs=1e-6)
+    np.testing.assert_allclose(d.center[:2], meet[:2])
+
+
+def test_static_droplets_from_the_scene():
+    from sim.scene import load_scene
+
+    scene = load_scene("thesis")
+    statics = make_static_droplets(list(scene.static_droplets), scene)
+    assert [s.name for s in statics] == [s.name for s in scene.static_droplets]
+    for st, spec in zip(statics, scene.static_droplets):
+        solid = scene.solid(spec.surface)
+        assert st.contact_angle == solid.contact_angle
+        np.testing.assert_allclose(st.surface_normal, solid.top_normal())
+        r, h, zc = sink_closed_form(sphere_volume(spec.radius), solid.contact_angle)
+        assert (st.cap_radius, st.cap_center_height) == pytest.approx((r, zc))
+    m = statics[0].mesh()
+    assert m.volume() == pytest.approx(statics[0].volume, rel=0.012)
+    # the instanced default mesh and an own extraction at the same cube size agree
+    own = statics[0].mesh(statics[0].default_cube_size())
+    assert own.volume() == pytest.approx(m.volume(), rel=0.01)
+
+
+def test_static_droplet_thesis_method_and_bad_input():
+    a = StaticDroplet("a", [0, 0, 0], 0.3, UP, math.radians(110), sink_method="closed")
+    b = StaticDroplet("b", [0, 0, 0], 0.3, UP, math.radians(110), sink_method="thesis")
+    assert b.cap_radius == pytest.approx(a.cap_radius, rel=0.015)
+    with pytest.raises(ValueError):
+        StaticDroplet("c", [0, 0, 0], -1.0, UP, 1.0)
+    with pytest.raises(ValueError):
+        MovingDroplet(np.zeros(3), 0.5, method="hop")
+    from sim.scene import StaticDropletSpec, load_scene
+
+    scene = load_scene("thesis")
+    with pytest.raises(ValueError, match="unknown solid"):
+        make_static_droplets([StaticDropletSpec("x", np.zeros(3), 0.2, "nowhere")], scene)
+
+
+def test_tilted_static_droplet_rests_on_its_plane():
+    n = np.array([0.0, -math.sin(0.4), math.cos(0.4)])
+    s = StaticDroplet("t", [1.0, 1.0, 1.0], 0.3, n, math.radians(95))
+    m = s.mesh()
+    heights = (m.vertices.astype(np.float64) - [1.0, 1.0, 1.0]) @ n
+    assert heights.min() == pytest.approx(0.0, abs=1e-5)
+    assert m.volume() == pytest.approx(s.volume, rel=0.012)
