@@ -8,6 +8,7 @@ errors (bias, noise, scale, 16-bit quantisation) itself, so the bytes depend on 
 from __future__ import annotations
 
 import collections
+import fcntl
 import math
 import os
 import struct
@@ -35,8 +36,14 @@ START_BYTE = b"\x00"  # the emulated board runs once the host has sent a byte; 0
 
 
 def ensure_built() -> None:
-    """Build the firmware and the emulator (`make -C firmware all`, incremental); Failure if not."""
-    proc = subprocess.run(["make", "-s", "-C", str(FIRMWARE_DIR), "all"], capture_output=True, text=True)
+    """Build the firmware and the emulator (`make -C firmware all`, incremental; serialised with
+    rig.filterlib's builds by the same lock file, as parallel test workers share the tree);
+    Failure if it does not build."""
+    lock_path = BUILD_DIR / ".host-build.lock"
+    lock_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock_path, "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        proc = subprocess.run(["make", "-s", "-C", str(FIRMWARE_DIR), "all"], capture_output=True, text=True)
     if proc.returncode != 0 or not ELF.exists() or not EMULATOR.exists():
         tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
         raise Failure("building the firmware failed: " + " | ".join(tail))
@@ -83,6 +90,7 @@ class BoardOptions:
     who_am_i: int | None = None
     stop_after_s: float | None = None
     verbose: bool = False  # tilt-emu prints emulated/wall time and CPU load at exit (to stderr)
+    eeprom: str | os.PathLike | None = None  # file keeping the board's EEPROM between runs
 
 
 def emulator_command(script: TiltScript, table: Path, options: BoardOptions) -> list[str]:
@@ -105,6 +113,8 @@ def emulator_command(script: TiltScript, table: Path, options: BoardOptions) -> 
         cmd += ["--stop-after", repr(float(options.stop_after_s))]
     if options.verbose:
         cmd.append("--verbose")
+    if options.eeprom is not None:
+        cmd += ["--eeprom", str(options.eeprom)]
     return cmd
 
 

@@ -25,7 +25,7 @@ DEFAULT_BOARD_SCRIPT = Path(__file__).resolve().parent / "firmware" / "data" / "
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "emulator_only: needs the emulated board's powers; skipped with --port")
-    config.addinivalue_line("markers", "board(script, speed, unplug, who_am_i): how the emulated board runs")
+    config.addinivalue_line("markers", "board(script, speed, unplug, who_am_i, eeprom): how the emulated board runs")
 
 
 def pytest_collection_modifyitems(config, items):
@@ -53,7 +53,7 @@ def emulated_board(request):
         return
     kw = dict(request.node.get_closest_marker("board").kwargs) if request.node.get_closest_marker("board") else {}
     options = BoardOptions(speed=kw.get("speed", 0.0), unplug=list(kw.get("unplug", [])),
-                           who_am_i=kw.get("who_am_i"))
+                           who_am_i=kw.get("who_am_i"), eeprom=kw.get("eeprom"))
     board = EmulatedBoard(kw.get("script", DEFAULT_BOARD_SCRIPT), options)
     board.start()
     ser = serial.Serial(board.port, 115200, timeout=0.2)

@@ -11,6 +11,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <avr_eeprom.h>
 #include <sim_avr.h>
 #include <sim_elf.h>
 #include <sim_io.h>
@@ -21,6 +22,7 @@
 #define CPU_HZ 16000000u
 #define TWCR_ADDR 0xBCu
 #define STEPS_PER_PUMP 4000
+#define EEPROM_SIZE 1024u
 
 static void usage(FILE *out)
 {
@@ -35,6 +37,7 @@ static void usage(FILE *out)
             "  --accel-scale-error X,Y,Z  --gyro-scale-error X,Y,Z   fractions\n"
             "  --link PATH            also make PATH a symlink to the pty\n"
             "  --stop-after T         exit after T seconds of emulated time\n"
+            "  --eeprom FILE          EEPROM contents: loaded at start if FILE exists, saved at exit\n"
             "  --verbose              print emulated time, wall time and byte counts at the end\n");
 }
 
@@ -88,6 +91,40 @@ static void stderr_logger(avr_t *avr, const int level, const char *format, va_li
         vfprintf(stderr, format, ap);
 }
 
+/* A board's EEPROM outlives its power: keep it in a file between runs (absent file: erased). */
+static int load_eeprom(avr_t *avr, const char *path)
+{
+    static uint8_t image[EEPROM_SIZE];
+    avr_eeprom_desc_t d = {image, 0, EEPROM_SIZE};
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return errno == ENOENT ? 0 : (perror(path), -1);
+    if (fread(image, 1, EEPROM_SIZE, f) != EEPROM_SIZE) {
+        fprintf(stderr, "tilt-emu: %s: byte 0: expected %u bytes of EEPROM\n", path, EEPROM_SIZE);
+        fclose(f);
+        return -1;
+    }
+    fclose(f);
+    avr_ioctl(avr, AVR_IOCTL_EEPROM_SET, &d);
+    return 0;
+}
+
+static int save_eeprom(avr_t *avr, const char *path)
+{
+    avr_eeprom_desc_t d = {NULL, 0, EEPROM_SIZE};
+    FILE *f;
+    avr_ioctl(avr, AVR_IOCTL_EEPROM_GET, &d);
+    f = fopen(path, "wb");
+    if (!f || !d.ee || fwrite(d.ee, 1, EEPROM_SIZE, f) != EEPROM_SIZE) {
+        perror(path);
+        if (f)
+            fclose(f);
+        return -1;
+    }
+    fclose(f);
+    return 0;
+}
+
 static double wall_s(void)
 {
     struct timespec ts;
@@ -106,10 +143,11 @@ int main(int argc, char **argv)
         {"accel-scale-error", required_argument, 0, 'x'},
         {"gyro-scale-error", required_argument, 0, 'y'}, {"link", required_argument, 0, 'l'},
         {"stop-after", required_argument, 0, 'T'}, {"verbose", no_argument, 0, 'v'},
+        {"eeprom", required_argument, 0, 'e'},
         {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     static mpu_model mpu;
     static pty_bridge bridge;
-    const char *firmware = NULL, *table = NULL, *link = NULL;
+    const char *firmware = NULL, *table = NULL, *link = NULL, *eeprom = NULL;
     double speed = 1.0, stop_after = -1, start_wall;
     elf_firmware_t fw;
     avr_t *avr;
@@ -151,6 +189,7 @@ int main(int argc, char **argv)
         case 'l': link = optarg; break;
         case 'T': stop_after = parse_number("--stop-after", optarg); break;
         case 'v': verbose = 1; break;
+        case 'e': eeprom = optarg; break;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
         }
@@ -180,6 +219,8 @@ int main(int argc, char **argv)
     avr->sleep = no_sleep;
     avr->log = LOG_WARNING;
     avr_register_io_write(avr, TWCR_ADDR, twcr_write_fix, NULL);
+    if (eeprom && load_eeprom(avr, eeprom) != 0)
+        return 2;
 
     mpu_model_attach(&mpu, avr);
     if (bridge_open(&bridge, avr) != 0)
@@ -226,6 +267,8 @@ int main(int argc, char **argv)
             }
         }
     }
+    if (eeprom && save_eeprom(avr, eeprom) != 0)
+        return 1;
     if (verbose)
         fprintf(stderr, "tilt-emu: emulated %.6f s in %.3f s wall, CPU awake %.1f %%; "
                 "%llu bytes to the host, %llu from it\n",

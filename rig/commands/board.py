@@ -27,6 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="take the sensor off the bus from A to B seconds (repeatable)")
     parser.add_argument("--who-am-i", type=_who_am_i, default=None, metavar="0xNN",
                         help="WHO_AM_I the virtual sensor reports (0x68; clones 0x70, 0x98)")
+    parser.add_argument("--eeprom", default=None, metavar="FILE",
+                        help="keep the board's EEPROM (accelerometer calibration) in FILE between runs")
     parser.add_argument("--link", default=None, metavar="PATH", help="also make PATH a symlink to the pty")
 
 
@@ -36,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     if args.speed < 0:
         raise BadInput(f"--speed {args.speed}: must be 0 (as fast as possible) or positive")
     options = BoardOptions(speed=args.speed, unplug=[parse_interval(u) for u in args.unplug_sensor],
-                           who_am_i=args.who_am_i)
+                           who_am_i=args.who_am_i, eeprom=args.eeprom)
     board = EmulatedBoard(args.trajectory, options, link=args.link, capture_stderr=False)
     try:
         print(board.start(), flush=True)

@@ -3,6 +3,7 @@ MPU-6050 on its TWI, UART on a pty) or, with `pytest --port /dev/ttyUSB0`, a rea
 desk. Tests marked emulator_only use scripted motion, unplugging or a clone's WHO_AM_I."""
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 
@@ -46,6 +47,23 @@ class Link:
         ack = frames[-1]
         assert ack.command == int(command)
         return ack, frames
+
+
+@contextlib.contextmanager
+def board_link(script, **options):
+    """A Link to a fresh emulated board (speed 0 unless given) on `script`."""
+    import serial
+
+    from rig.board import START_BYTE, BoardOptions, EmulatedBoard
+
+    with EmulatedBoard(script, BoardOptions(**{"speed": 0.0, **options})) as board:
+        ser = serial.Serial(board.port, 115200, timeout=0.2)
+        ser.write(START_BYTE)
+        try:
+            yield Link(ser)
+        finally:
+            ser.close()
+            board.wait(10)  # a normal exit: the emulator saves its EEPROM file
 
 
 def of(frames, kind) -> list:
@@ -257,3 +275,54 @@ def test_two_runs_byte_identical_even_with_a_slow_reader():
     assert dec.stats.crc_errors == dec.stats.dropped == 0 and len(of(frames, Sample)) > 2000
     script.seed += 1
     assert _raw_bytes(script, n, slow=False) != fast, "the noise follows the seed"
+
+
+@pytest.mark.emulator_only
+def test_level_calibration_survives_a_power_cycle_in_eeprom(tmp_path):
+    eeprom = tmp_path / "eeprom.bin"
+    with board_link(DATA / "still_biased.yaml", eeprom=eeprom) as link:
+        assert not of(link.samples_until(2.5), Status)[0].flags & StatusFlag.ACCEL_CAL_VALID
+        assert link.command(CommandId.LEVEL)[0].result == AckResult.OK
+    with board_link(DATA / "still_biased.yaml", eeprom=eeprom) as link:
+        frames = link.samples_until(4.0)
+        assert of(frames, Status)[0].flags & StatusFlag.ACCEL_CAL_VALID
+        samples = of(frames, Sample)
+        assert all(s.flags & SampleFlag.ACCEL_CALIBRATED for s in samples)
+        # calibrated from the first sample: the start-up fast gain settles on the true level
+        assert mean(tilt_error_deg(s) for s in samples if s.t >= 3.0) < 0.1
+        assert link.command(CommandId.ACCEL_CAL_CLEAR)[0].result == AckResult.OK
+    with board_link(DATA / "still_biased.yaml", eeprom=eeprom) as link:
+        frames = link.samples_until(1.0)
+        assert not of(frames, Status)[0].flags & StatusFlag.ACCEL_CAL_VALID
+        assert not of(frames, Sample)[-1].flags & SampleFlag.ACCEL_CALIBRATED
+
+
+@pytest.mark.emulator_only
+def test_six_position_calibration_removes_bias_and_scale_error():
+    import numpy as np
+
+    from rig.script import load_script
+
+    script = load_script(DATA / "six_pose.yaml")
+    truth = script.trajectory
+    hold_starts = [4.5, 11.0, 17.5, 24.0, 30.5, 37.0]  # each pose is held 5 s from here
+    with board_link(script) as link:
+        assert link.command(CommandId.ACCEL_CAL_SAVE)[0].result == AckResult.BAD_ARGUMENT
+        for pose, start in enumerate(hold_starts):
+            link.samples_until(start + 1.0)
+            ack, frames = link.command(CommandId.ACCEL_CAL_POSE, pose)
+            assert ack.result == AckResult.OK, f"pose {pose}"
+            window = [s for s in of(frames, Sample) if s.t > frames[-2].t - 1.0]
+            assert window[0].t >= start and window[-1].t < start + 5.0, "averaged within the hold"
+        before = [s for s in of(link.samples_until(51.0), Sample) if s.t >= 47.0]
+        assert link.command(CommandId.ACCEL_CAL_SAVE)[0].result == AckResult.OK
+        t_save = link.samples_until(0)[-1].t
+        after = [s for s in of(link.samples_until(t_save + 9.0), Sample) if s.t >= t_save + 7.0]
+
+    def error(samples):
+        g_true = truth.truth(np.array([s.t for s in samples])).gravity
+        return mean(tilt_error_deg(s, tuple(g)) for s, g in zip(samples, g_true))
+
+    assert all(s.flags & SampleFlag.ACCEL_CALIBRATED for s in after)
+    assert error(before) > 1.0, "uncalibrated: bias and scale error tilt gravity"
+    assert error(after) < 0.2

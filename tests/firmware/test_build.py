@@ -1,0 +1,43 @@
+"""The firmware build (`make -C firmware all`) and the emulator's and CLI's handling of bad input."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from rig.bench_firmware import FLASH_MAX, RAM_MAX, sizes
+from rig.board import BUILD_DIR, ELF, EMULATOR, ensure_built
+
+
+def test_firmware_fits_beside_the_bootloader():
+    ensure_built()
+    flash, ram = sizes()
+    assert 2000 < flash <= FLASH_MAX and 100 < ram <= RAM_MAX
+    out = subprocess.run(["make", "-C", str(ELF.parent.parent), "size"], capture_output=True, text=True)
+    assert out.returncode == 0 and f"flash {flash} B" in out.stdout and f"RAM (static) {ram} B" in out.stdout
+    hex_lines = (BUILD_DIR / "tilt.hex").read_text().split()
+    assert all(line.startswith(":") for line in hex_lines) and hex_lines[-1] == ":00000001FF"
+    assert (BUILD_DIR / "host" / "libtiltcore.so").exists()
+
+
+def test_emulator_rejects_bad_arguments_and_tables(tmp_path):
+    ensure_built()
+    assert subprocess.run([str(EMULATOR), "--help"], capture_output=True).returncode == 0
+    bad_table = tmp_path / "bad.bin"
+    bad_table.write_bytes(b"NOTATABLE" + bytes(40))
+    proc = subprocess.run([str(EMULATOR), "--firmware", str(ELF), "--table", str(bad_table)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "byte 0" in proc.stderr and proc.stdout == ""
+    proc = subprocess.run([str(EMULATOR), "--firmware", str(ELF), "--table", str(bad_table), "--unplug", "5:1"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "--unplug" in proc.stderr
+
+
+def test_board_command_bad_input_is_one_line(tmp_path):
+    script = tmp_path / "s.yaml"
+    script.write_text("keyframes:\n  - {t: 0, pitch: 0, roll: 0}\n  - {t: 1, pitch: 95, roll: 0}\n")
+    for args, needle in ([str(tmp_path / "missing.yaml")], "missing.yaml"), ([str(script)], "s.yaml:3"), \
+            ([str(script), "--unplug-sensor", "4:2"], "--unplug-sensor"):
+        proc = subprocess.run([sys.executable, "-m", "rig.cli", "board", "--trajectory", *args],
+                              capture_output=True, text=True, timeout=30)
+        assert proc.returncode == 2, proc.stderr
+        assert needle in proc.stderr and "Traceback" not in proc.stderr
