@@ -2,7 +2,7 @@
 import os
 import pwd
 import subprocess
-import sys
+from pathlib import Path
 
 import pytest
 import serial
@@ -70,20 +70,26 @@ def test_permission_error_text_has_the_dialout_hint():
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="needs root to run a check as an unprivileged user")
 def test_permission_denied_for_a_real_unprivileged_user():
-    """A pty owned by root with mode 0600, opened by 'nobody': the real EACCES path."""
+    """A pty owned by root with mode 0600, opened by 'nobody': the real EACCES path.
+
+    Runs the system Python as 'nobody' (the venv's interpreter may sit in root's home) with the
+    project and pyserial (pure Python) on its path."""
     try:
         nobody = pwd.getpwnam("nobody")
     except KeyError:
         pytest.skip("no 'nobody' user")
+    python = next((p for p in ("/usr/bin/python3", "/usr/local/bin/python3") if os.access(p, os.X_OK)), None)
+    if python is None:
+        pytest.skip("no system python3 to run as 'nobody'")
+    root = Path(__file__).resolve().parents[2]
+    env = {"PYTHONPATH": f"{root}{os.pathsep}{Path(serial.__file__).resolve().parents[1]}", "PATH": "/usr/bin:/bin"}
+    code = ("import sys; from rig.ports import open_port; from rig.errors import BadInput\n"
+            "try:\n open_port(sys.argv[1])\nexcept BadInput as e:\n print(e)\n")
     with PtyServer(ByteSchedule(b"", [], []), wait_for_client=False) as server:
         os.chmod(server.path, 0o600)
-        code = ("import sys; from rig.ports import open_port; from rig.errors import BadInput\n"
-                "try:\n open_port(sys.argv[1])\nexcept BadInput as e:\n print(e)\n")
-        try:
-            proc = subprocess.run([sys.executable, "-c", code, server.path], capture_output=True, text=True,
-                                  user=nobody.pw_uid, group=nobody.pw_gid, cwd="/", timeout=60)
-        except PermissionError:
-            pytest.skip("the Python interpreter is not executable by 'nobody' here")
-    if "No module named" in proc.stderr or "Permission denied: '" in proc.stderr:
-        pytest.skip("the project is not readable by 'nobody' here")
-    assert "permission denied" in proc.stdout and "dialout" in proc.stdout, (proc.stdout, proc.stderr)
+        proc = subprocess.run([python, "-c", code, server.path], capture_output=True, text=True, env=env,
+                              user=nobody.pw_uid, group=nobody.pw_gid, extra_groups=[], cwd="/", timeout=60)
+    if "ModuleNotFoundError" in proc.stderr or "PermissionError" in proc.stderr:
+        pytest.skip(f"the project is not importable by 'nobody' here: {proc.stderr.strip().splitlines()[-1]}")
+    assert proc.stdout.startswith(f"{server.path}: permission denied"), (proc.stdout, proc.stderr)
+    assert "dialout" in proc.stdout
