@@ -139,7 +139,7 @@ def following_table(density_name: str, threshold: float) -> np.ndarray:
     sphere = 4.0 / 3.0 * math.pi * rho**3
     slopes = np.arange(0.0, math.pi / 2 + 1e-12, FOLLOW_SLOPE_STEP)
     grid = np.arange(0.0, FOLLOW_U_MAX + 1e-12, FOLLOW_U_STEP)
-    deltas = np.linspace(0.0, 1.0, 21)
+    deltas = np.linspace(0.0, 1.0, 11)
     mu, w = np.polynomial.legendre.leggauss(FOLLOW_POLAR)
     table = np.empty((len(slopes), len(grid)))
     for i, slope in enumerate(slopes):
