@@ -95,11 +95,16 @@ class Controller:
                 accel *= limit / norm
             want_p = math.degrees(math.asin(accel[0] / self.g))
             want_r = math.degrees(math.asin(max(-1.0, min(1.0, -accel[1] / (self.g * math.cos(math.radians(want_p)))))))
-        step = MAX_RATE_DEG_S / CONTROL_HZ
-        clamp = lambda v: max(-MAX_TILT_DEG, min(MAX_TILT_DEG, v))  # noqa: E731
-        self.pitch = round(clamp(self.pitch + max(-step, min(step, want_p - self.pitch))), MILLIDEGREE)
-        self.roll = round(clamp(self.roll + max(-step, min(step, want_r - self.roll))), MILLIDEGREE)
+        self.pitch = _limited(self.pitch, want_p)
+        self.roll = _limited(self.roll, want_r)
         return self.pitch, self.roll
+
+
+def _limited(now: float, want: float) -> float:
+    """One control period from `now` toward `want` (deg): rate and tilt limits, millidegrees."""
+    step = MAX_RATE_DEG_S / CONTROL_HZ
+    moved = now + max(-step, min(step, want - now))
+    return round(max(-MAX_TILT_DEG, min(MAX_TILT_DEG, moved)), MILLIDEGREE)
 
 
 def _leg_done(leg: Leg, world, new_events, position, speed) -> bool:
