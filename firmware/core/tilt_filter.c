@@ -1,60 +1,117 @@
 /*
- * Tilt filter (see tilt_filter.h). Fixed-point formats used below:
- *   Qn      value * 2^n in an int32
- *   g_q30   gravity unit vector, Q30
- *   theta   rotation angle of one step, rad in Q32 (at most 0.15 rad per step in use)
- *   d_q8    bias-corrected gyro rate, counts in Q8
- * mulh(a, b) = (a * b) >> 32 is the only multiplication in the hot path: on AVR it is one
- * 32x32->64 multiply whose high word is kept (no 64-bit shift or division).
+ * Tilt filter (see tilt_filter.h).
+ *
+ * Fixed-point formats (Qn: value * 2^n):
+ *   g_q30      gravity unit vector, int32 Q30: the state, kept at full precision
+ *   g14        the state rounded to int16 Q14, the operand of every product with it
+ *   theta      rotation angle of one step, rad, int32 Q32 (|theta| < 0.25 rad per step)
+ *   bias_step  gyro bias as the angle it adds per step, rad Q32: the trapezoid of two samples
+ *              is half_prev + half - bias_step, with half = gyro * dt/2 in rad Q32
+ *   m15, e13   accelerometer direction (int16 Q15) and error axis m x g (int16 Q13)
+ * Every product has 16-bit operands (a 32-bit operand is split into its two 16-bit halves), so
+ * the ATmega328P runs them on its hardware multiplier through libgcc's 16x16->32 helpers; taking
+ * the high half of a 32-bit value is a byte move, not a shift loop. 64-bit arithmetic appears
+ * only in tf_set_rate and the bias accessors.
  */
 #include "tilt_filter.h"
 
-/* Gains (rad/s, and rad/s^2 for the integral), in Q16. */
-#define TF_KP_Q16 32768L         /* 0.5 rad/s: accelerometer pull, time constant 2 s */
-#define TF_KP_FAST_Q16 327680L   /* 5 rad/s: during start-up learning and recovery */
-#define TF_KI_Q16 328L           /* 0.005 rad/s^2: slow bias correction while moving */
-#define TF_FAST_TIME_DIV 2u      /* fast gain for 1/2 s after an (re)initialisation */
+/* Gains: Kp pulls toward the accelerometer (rad/s), Ki corrects the gyro bias (rad/s^2). */
+#define TF_KP_X_2P19 262144L        /* Kp = 0.5 rad/s (time constant 2 s), times 2^19 */
+#define TF_KP_FAST_X_2P19 2621440L  /* 5 rad/s during start-up learning and recovery */
+#define TF_KI_X_2P35 171798692LL    /* Ki = 0.005 rad/s^2, times 2^35 */
+#define TF_FAST_TIME_DIV 2u         /* fast gain for 1/2 s after an (re)initialisation */
 
-#define TF_LEARN_TIME_S 2u       /* start-up gyro average, s */
-#define TF_RECOVERY_TIME_S 2u    /* continuous rejection before the direction gate opens, s */
-#define TF_STILL_TIME_S 1u       /* still this long before the bias tracker runs, s */
-#define TF_STILL_TAU_S 8u        /* bias tracker time constant, s (Fusion: 0.02 Hz) */
+#define TF_LEARN_TIME_S 2u          /* start-up gyro average, s */
+#define TF_RECOVERY_TIME_S 2u       /* continuous rejection before the direction gate opens, s */
+#define TF_STILL_TIME_S 1u          /* still this long before the bias tracker runs, s */
+#define TF_STILL_TAU_S 8u           /* bias tracker time constant, s (Fusion: 0.02 Hz) */
 
 /* |a|^2 window for accepting the accelerometer: |a| within 0.9 .. 1.1 g. */
 #define TF_ONE_G_SQ (1UL << 26) /* 8192^2 counts^2 */
 #define TF_MAG_SQ_LO (TF_ONE_G_SQ / 100UL * 81UL)
 #define TF_MAG_SQ_HI (TF_ONE_G_SQ / 100UL * 121UL)
-/* Direction gate: cos(10 deg) in Q28; a recovery ends once within 1 deg: cos(1 deg) in Q28. */
-#define TF_COS_GATE_Q28 264357318L
-#define TF_COS_RECOVERED_Q28 268394572L
+/* Direction gate: cos(10 deg) in Q29. A recovery ends once within 0.5 deg: |m x g|^2 below
+ * sin^2(0.5 deg) with m x g in Q13 (the cross product resolves small angles, the dot does not). */
+#define TF_COS_GATE_Q29 528714636L
+#define TF_SIN2_RECOVERED_Q26 5111L
 /* Start-up learning restarts when a rate departs from the running mean by 3 deg/s (counts). */
-#define TF_LEARN_MOTION_COUNTS 197L
-/* Still: every bias-corrected rate under 2 deg/s (counts in Q8). */
-#define TF_STILL_Q8 (131L << 8)
-/* Bias clamp: +-4096 counts (62.5 deg/s) in Q16; keeps the theta arithmetic in range. */
-#define TF_BIAS_MAX_Q16 (4096L << 16)
-/* dt * pi / 180 / 65.5 * 2^49 divided by the rate gives rad_per_count (see tf_set_rate). */
-#define TF_RAD_PER_COUNT_Q49 150005041392LL /* 2^49 * pi / (180 * 65.5) */
-/* Gyro counts per rad/s (65.5 * 180 / pi), Q8, for the integral gain. */
-#define TF_COUNTS_PER_RAD_Q8 960736L
+#define TF_LEARN_MOTION_COUNTS 197
+/* Still: every bias-corrected rate within 127 counts (1.94 deg/s). */
+#define TF_STILL_COUNTS 127L
+/* Bias clamp: +-4096 counts (62.5 deg/s); keeps the theta arithmetic in range. */
+#define TF_BIAS_MAX_COUNTS 4096L
+/* Half-step angle per gyro count at 1 Hz, rad Q32 * 2^16: 2^47 * pi / (180 * 65.5). */
+#define TF_HALF_STEP_PER_COUNT_HZ 37501260348LL
 
 #define TF_Q30_ONE 1073741824L
-#define TF_Q30_THREE_HALVES 1610612736L
+#define TF_Q27_UNDER_ONE (134217728L - 4096L) /* just under 1.0 in Q27, so Q15 stays in int16 */
 
-/* High word of the 64-bit product, i.e. floor(a * b / 2^32). On little-endian targets it is read
- * from the product's upper half: avr-gcc 5 would otherwise call a bit-by-bit 64-bit shift. */
-static int32_t mulh(int32_t a, int32_t b)
-{
-#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
-    union {
-        int64_t product;
-        int32_t word[2];
-    } u;
-    u.product = (int64_t)a * (int64_t)b;
-    return u.word[1];
+/* The two 16-bit halves of an int32 (little-endian layout unless the compiler says otherwise). */
+typedef union tf_split {
+    int32_t w;
+    struct {
+#if defined(__BYTE_ORDER__) && defined(__ORDER_BIG_ENDIAN__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
+        int16_t hi;
+        uint16_t lo;
 #else
-    return (int32_t)(((int64_t)a * (int64_t)b) >> 32);
+        uint16_t lo;
+        int16_t hi;
 #endif
+    } h;
+} tf_split;
+
+/* floor(v / 2^16) */
+static int16_t hi16(int32_t v)
+{
+    tf_split s;
+    s.w = v;
+    return s.h.hi;
+}
+
+/* v mod 2^16 */
+static uint16_t lo16(int32_t v)
+{
+    tf_split s;
+    s.w = v;
+    return s.h.lo;
+}
+
+/* round(v / 2^16) */
+static int16_t round16(int32_t v)
+{
+    return hi16(v + 32768L);
+}
+
+/* 16x16 -> 32 products (typed so that avr-gcc uses its widening multiply helpers). */
+static int32_t mul_ss(int16_t a, int16_t b)
+{
+    return (int32_t)a * b;
+}
+
+static int32_t mul_su(int16_t a, uint16_t b)
+{
+    return (int32_t)a * (int32_t)b;
+}
+
+static uint32_t mul_uu(uint16_t a, uint16_t b)
+{
+    return (uint32_t)a * b;
+}
+
+/* floor(a * x / 2^16) for int32 a and int16 x: two partial products, exact. */
+static int32_t mul_l16(int32_t a, int16_t x)
+{
+    return mul_ss(hi16(a), x) + hi16(mul_su(x, lo16(a)));
+}
+
+/* floor(a * b / 2^32) for int32 a and b: four partial products, exact. */
+static int32_t mulh32(int32_t a, int32_t b)
+{
+    int16_t ah = hi16(a), bh = hi16(b);
+    uint16_t al = lo16(a), bl = lo16(b);
+    int32_t mid = mul_su(ah, bl) + (int32_t)(mul_uu(al, bl) >> 16);
+    int32_t mid2 = mul_su(bh, al) + lo16(mid);
+    return mul_ss(ah, bh) + hi16(mid) + hi16(mid2);
 }
 
 static int32_t clamp32(int32_t v, int32_t lo, int32_t hi)
@@ -62,9 +119,14 @@ static int32_t clamp32(int32_t v, int32_t lo, int32_t hi)
     return v < lo ? lo : (v > hi ? hi : v);
 }
 
-static uint32_t isqrt64(uint64_t v)
+static int16_t sat16(int32_t v)
 {
-    uint64_t bit = (uint64_t)1 << 62, r = 0;
+    return (int16_t)clamp32(v, -32767L, 32767L);
+}
+
+static uint16_t isqrt32(uint32_t v)
+{
+    uint32_t bit = 1UL << 30, r = 0;
     while (bit > v)
         bit >>= 2;
     while (bit != 0) {
@@ -76,38 +138,55 @@ static uint32_t isqrt64(uint64_t v)
         }
         bit >>= 2;
     }
-    return (uint32_t)r;
+    return (uint16_t)r;
 }
 
-/* Exact start from one accelerometer sample: g = -a / |a| (init / reset only: 64-bit division). */
+/* Start from one accelerometer sample: g = -a / |a| (init / reset only: 32-bit divisions). */
 static void init_from_accel(tf_filter *f, const int16_t a[3], uint32_t mag_sq)
 {
-    uint32_t norm_q16 = isqrt64((uint64_t)mag_sq << 32); /* |a| counts, Q16 */
+    int32_t norm = isqrt32(mag_sq); /* |a| in counts, > 0 */
     uint8_t i;
-    for (i = 0; i < 3; i++)
-        f->g_q30[i] = (int32_t)(-((int64_t)a[i] * ((int64_t)1 << 46)) / (int64_t)norm_q16);
+    for (i = 0; i < 3; i++) {
+        int32_t num = -((int32_t)a[i] * 32768L); /* a / |a| in Q15 plus a remainder */
+        int32_t q = num / norm, r = num % norm;
+        f->g_q30[i] = q * 32768L + (r * 32768L) / norm;
+    }
     f->initialised = 1;
     f->fast_n = (uint16_t)(f->rate_hz / TF_FAST_TIME_DIV);
     f->reject_n = 0;
 }
 
+/* Gyro bias in counts Q16 -> angle per step, rad Q32. */
+static int32_t bias_to_step(const tf_filter *f, int32_t bias_q16)
+{
+    return mulh32(bias_q16, 2 * f->half_c);
+}
+
 void tf_set_rate(tf_filter *f, uint16_t rate_hz)
 {
+    uint16_t old_rate = f->rate_hz;
+    uint8_t i;
     if (rate_hz < TF_RATE_MIN_HZ)
         rate_hz = TF_RATE_MIN_HZ;
     if (rate_hz > TF_RATE_MAX_HZ)
         rate_hz = TF_RATE_MAX_HZ;
     f->rate_hz = rate_hz;
-    /* theta_q32 = mulh(d_q8 << 7, rad_per_count): (d * 2^15 * c * 2^17) >> 32 = d * c. */
-    f->rad_per_count = (int32_t)((TF_RAD_PER_COUNT_Q49 + rate_hz / 2) / rate_hz);
-    /* theta_q32 = mulh(e_q30, k_dt) with k_dt = K * dt * 2^34. */
-    f->kp_dt = (int32_t)((((int64_t)TF_KP_Q16) << 18) / rate_hz);
-    f->kp_fast_dt = (int32_t)((((int64_t)TF_KP_FAST_Q16) << 18) / rate_hz);
-    /* bias_q16 -= mulh(e_q30, ki_dt) with ki_dt = Ki * dt * counts_per_rad * 2^18. */
-    f->ki_dt = (int32_t)(((int64_t)TF_KI_Q16 * TF_COUNTS_PER_RAD_Q8 / rate_hz) >> 6);
-    f->still_alpha_q16 = (int32_t)((65536L + (int32_t)(TF_STILL_TAU_S * rate_hz) / 2) /
-                                   (int32_t)(TF_STILL_TAU_S * rate_hz));
+    f->half_c = (int32_t)((TF_HALF_STEP_PER_COUNT_HZ + rate_hz / 2) / rate_hz);
+    f->bias_max = mul_l16(2 * f->half_c, (int16_t)TF_BIAS_MAX_COUNTS);
+    f->still_max = mul_l16(2 * f->half_c, (int16_t)TF_STILL_COUNTS);
+    /* theta_q32 += e13 * kp13 */
+    f->kp13 = (int16_t)((TF_KP_X_2P19 + rate_hz / 2) / rate_hz);
+    f->kp_fast13 = (int16_t)((TF_KP_FAST_X_2P19 + rate_hz / 2) / rate_hz);
+    /* bias_step -= (e13 * ki13) / 2^16 */
+    f->ki13 = (int16_t)((TF_KI_X_2P35 + (int64_t)rate_hz * rate_hz / 2) / ((int64_t)rate_hz * rate_hz));
+    f->still_alpha16 = (int16_t)((65536L + (int32_t)(TF_STILL_TAU_S * rate_hz) / 2) /
+                                 (int32_t)(TF_STILL_TAU_S * rate_hz));
     f->learn_target = (uint16_t)(TF_LEARN_TIME_S * rate_hz);
+    /* the bias in rad/s stays: its angle per step scales with the step */
+    if (old_rate >= TF_RATE_MIN_HZ && old_rate != rate_hz)
+        for (i = 0; i < 3; i++)
+            f->bias_step[i] = (int32_t)((int64_t)f->bias_step[i] * old_rate / rate_hz);
+    f->have_prev = 0;
 }
 
 void tf_init(tf_filter *f, uint16_t rate_hz)
@@ -115,17 +194,17 @@ void tf_init(tf_filter *f, uint16_t rate_hz)
     uint8_t i;
     for (i = 0; i < 3; i++) {
         f->g_q30[i] = 0;
-        f->bias_q16[i] = 0;
+        f->bias_step[i] = 0;
+        f->half_prev[i] = 0;
         f->learn_sum[i] = 0;
-        f->gyro_prev[i] = 0;
     }
     f->g_q30[2] = -TF_Q30_ONE;
+    f->rate_hz = 0;
     f->learn_n = 0;
     f->still_n = 0;
     f->reject_n = 0;
     f->fast_n = 0;
     f->initialised = 0;
-    f->have_prev = 0;
     f->learning = 1;
     f->recovering = 1;
     f->flags = TF_FLAG_GYRO_BIAS_LEARNING | TF_FLAG_RECOVERING;
@@ -150,57 +229,56 @@ void tf_set_gyro_bias(tf_filter *f, const int16_t bias_counts[3])
 {
     uint8_t i;
     for (i = 0; i < 3; i++)
-        f->bias_q16[i] = clamp32((int32_t)bias_counts[i] * 65536L, -TF_BIAS_MAX_Q16, TF_BIAS_MAX_Q16);
+        f->bias_step[i] = mul_l16(2 * f->half_c, (int16_t)clamp32(bias_counts[i], -TF_BIAS_MAX_COUNTS,
+                                                                   TF_BIAS_MAX_COUNTS));
     f->learning = 0;
     f->still_n = 0;
 }
 
-/* Start-up gyro bias: running mean of the samples since the board was last seen moving. */
+/* Start-up gyro bias: mean of the samples since the board was last seen moving. The estimate in
+ * use is refreshed at 1, 2, 4 ... 2^k samples (a shift) and at the end (one division). */
 static void learn_bias(tf_filter *f, const int16_t gyro[3])
 {
-    uint8_t i;
-    int32_t n = f->learn_n;
+    uint8_t i, k;
+    uint16_t n = f->learn_n;
+    int32_t limit = mul_su(TF_LEARN_MOTION_COUNTS, n);
     for (i = 0; i < 3; i++) {
-        int32_t dev = (int32_t)gyro[i] * n - f->learn_sum[i];
-        if (n > 0 && (dev > TF_LEARN_MOTION_COUNTS * n || dev < -TF_LEARN_MOTION_COUNTS * n)) {
-            f->learn_n = 0; /* moved: start the average again */
+        int32_t dev = mul_su(gyro[i], n) - f->learn_sum[i];
+        if (n > 0 && (dev > limit || dev < -limit)) {
+            n = 0; /* moved: start the average again */
             f->learn_sum[0] = f->learn_sum[1] = f->learn_sum[2] = 0;
-            n = 0;
             break;
         }
     }
     n++;
-    for (i = 0; i < 3; i++) {
-        int32_t sum = f->learn_sum[i] + gyro[i];
-        int32_t q = sum / n, r = sum % n; /* 32-bit divisions: start-up only */
-        f->learn_sum[i] = sum;
-        f->bias_q16[i] = clamp32(q * 65536L + (r * 65536L) / n, -TF_BIAS_MAX_Q16, TF_BIAS_MAX_Q16);
-    }
-    f->learn_n = (uint16_t)n;
-    if (f->learn_n >= f->learn_target)
-        f->learning = 0;
-}
-
-/* Unit accelerometer direction a/|a| in Q30 for |a| within the acceptance window (Newton, 2 steps). */
-static void accel_unit(const int16_t a[3], uint32_t mag_sq, int32_t out[3])
-{
-    int32_t y = TF_Q30_THREE_HALVES - (int32_t)(mag_sq << 3); /* 1.5 - r/2, r = |a|^2 / g^2 */
-    int32_t y2 = mulh(y, y) << 2;
-    int32_t ry2 = mulh((int32_t)(mag_sq << 4), y2) << 2;
-    uint8_t i;
-    y = mulh(y, TF_Q30_THREE_HALVES - (ry2 >> 1)) << 2; /* 1/|a| in 1/g, Q30 */
     for (i = 0; i < 3; i++)
-        out[i] = mulh((int32_t)a[i] * 65536L, y) << 3;
+        f->learn_sum[i] += gyro[i];
+    f->learn_n = n;
+    if (n >= f->learn_target) {
+        for (i = 0; i < 3; i++) {
+            int32_t q = clamp32(f->learn_sum[i] / n, -TF_BIAS_MAX_COUNTS, TF_BIAS_MAX_COUNTS);
+            int32_t r = f->learn_sum[i] % n;
+            f->bias_step[i] = bias_to_step(f, q * 65536L + (r * 65536L) / n);
+        }
+        f->learning = 0;
+    } else if ((n & (n - 1u)) == 0) {
+        for (k = 0; (1u << k) < n; k++)
+            ;
+        for (i = 0; i < 3; i++) { /* mean * 2^16 = sum * 2^(16 - k), in two exact halves */
+            int32_t q = clamp32(f->learn_sum[i] >> k, -TF_BIAS_MAX_COUNTS, TF_BIAS_MAX_COUNTS);
+            f->bias_step[i] = bias_to_step(f, q * 65536L + (int32_t)(((uint32_t)f->learn_sum[i] << (16 - k)) & 0xFFFFu));
+        }
+    }
 }
 
 void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
 {
-    int32_t theta[3], d_q8[3], g[3];
-    uint32_t mag_sq = (uint32_t)((int32_t)accel[0] * accel[0]) + (uint32_t)((int32_t)accel[1] * accel[1]) +
-                      (uint32_t)((int32_t)accel[2] * accel[2]);
+    int32_t theta[3], half[3], c[3];
+    int16_t g14[3], t16[3], c16[3];
+    uint32_t mag_sq = (uint32_t)mul_ss(accel[0], accel[0]) + (uint32_t)mul_ss(accel[1], accel[1]) +
+                      (uint32_t)mul_ss(accel[2], accel[2]);
     uint8_t mag_ok = mag_sq >= TF_MAG_SQ_LO && mag_sq <= TF_MAG_SQ_HI;
     uint8_t flags = 0, still = mag_ok, i;
-    int32_t n2, inv;
 
     if (!f->initialised) {
         if (mag_sq != 0 && (mag_ok || f->reject_n >= f->rate_hz / 2u)) {
@@ -215,47 +293,50 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
     }
     if (f->learning)
         learn_bias(f, gyro);
-    if (!f->have_prev) {
-        for (i = 0; i < 3; i++)
-            f->gyro_prev[i] = gyro[i];
-        f->have_prev = 1;
-    }
 
-    /* Gyro: trapezoid of this and the previous sample, bias removed; angle of this step. */
+    /* Gyro: trapezoid of this and the previous sample, bias removed: the angle of this step. */
     for (i = 0; i < 3; i++) {
-        int32_t b_q8 = (f->bias_q16[i] + 128) >> 8;
-        int32_t avg_q8 = (((int32_t)gyro[i] + f->gyro_prev[i]) << 7) - b_q8;
-        d_q8[i] = ((int32_t)gyro[i] << 8) - b_q8;
-        theta[i] = mulh(avg_q8 << 7, f->rad_per_count);
-        if (d_q8[i] > TF_STILL_Q8 || d_q8[i] < -TF_STILL_Q8)
+        half[i] = mul_l16(f->half_c, gyro[i]);
+        if (!f->have_prev)
+            f->half_prev[i] = half[i];
+        theta[i] = f->half_prev[i] + half[i] - f->bias_step[i];
+        f->half_prev[i] = half[i];
+        if (2 * half[i] - f->bias_step[i] > f->still_max || 2 * half[i] - f->bias_step[i] < -f->still_max)
             still = 0;
-        f->gyro_prev[i] = gyro[i];
         if (gyro[i] == 32767 || gyro[i] == -32768)
             f->reject_n = 0xFFFFu; /* rotation lost at the range end: reopen the gate */
+        g14[i] = round16(f->g_q30[i]);
     }
-    for (i = 0; i < 3; i++)
-        g[i] = f->g_q30[i];
+    f->have_prev = 1;
 
     /* Accelerometer: pull toward m = -a/|a| unless |a| is off 1 g or m disagrees (gated). */
     if (mag_ok) {
-        int32_t m[3], e[3], dot;
+        int16_t m[3], r_q14 = (int16_t)(mag_sq >> 12), y, y2, ry2;
+        int32_t dot;
         uint8_t gate_open = f->recovering || f->reject_n >= (uint16_t)(TF_RECOVERY_TIME_S * f->rate_hz);
-        accel_unit(accel, mag_sq, m);
-        for (i = 0; i < 3; i++)
-            m[i] = -m[i];
-        dot = mulh(m[0], g[0]) + mulh(m[1], g[1]) + mulh(m[2], g[2]);
-        if (dot >= TF_COS_GATE_Q28 || gate_open) {
-            int32_t k = (f->learning || f->fast_n > 0 || gate_open) ? f->kp_fast_dt : f->kp_dt;
-            e[0] = (mulh(m[1], g[2]) - mulh(m[2], g[1])) << 2; /* m x g, Q30 */
-            e[1] = (mulh(m[2], g[0]) - mulh(m[0], g[2])) << 2;
-            e[2] = (mulh(m[0], g[1]) - mulh(m[1], g[0])) << 2;
+        /* 1/|a| in 1/g, Q14: two Newton steps from 1 (|a| within 0.9 .. 1.1 g) */
+        y = (int16_t)(24576 - (r_q14 >> 1));
+        y2 = hi16(mul_ss(y, y) << 2);
+        ry2 = hi16(mul_ss(r_q14, y2) << 2);
+        y = hi16(mul_ss(y, (int16_t)(24576 - (ry2 >> 1))) << 2);
+        for (i = 0; i < 3; i++) /* counts (Q13) * Q14 = Q27; Q15 = Q27 * 2^4 / 2^16, kept < 1 */
+            m[i] = (int16_t)-round16(clamp32(mul_ss(accel[i], y), -TF_Q27_UNDER_ONE, TF_Q27_UNDER_ONE) << 4);
+        dot = mul_ss(m[0], g14[0]) + mul_ss(m[1], g14[1]) + mul_ss(m[2], g14[2]); /* Q29 */
+        if (dot >= TF_COS_GATE_Q29 || gate_open) {
+            int16_t k = (f->learning || f->fast_n > 0 || gate_open) ? f->kp_fast13 : f->kp13;
+            int16_t e[3];
+            e[0] = round16(mul_ss(m[1], g14[2]) - mul_ss(m[2], g14[1])); /* m x g, Q29 -> Q13 */
+            e[1] = round16(mul_ss(m[2], g14[0]) - mul_ss(m[0], g14[2]));
+            e[2] = round16(mul_ss(m[0], g14[1]) - mul_ss(m[1], g14[0]));
             for (i = 0; i < 3; i++) {
-                theta[i] += mulh(e[i], k);
+                theta[i] += mul_ss(e[i], k);
                 if (!f->learning)
-                    f->bias_q16[i] = clamp32(f->bias_q16[i] - mulh(e[i], f->ki_dt), -TF_BIAS_MAX_Q16,
-                                             TF_BIAS_MAX_Q16);
+                    f->bias_step[i] = clamp32(f->bias_step[i] - round16(mul_ss(e[i], f->ki13)), -f->bias_max,
+                                              f->bias_max);
             }
-            f->recovering = gate_open && dot < TF_COS_RECOVERED_Q28; /* open until it agrees */
+            /* the gate stays open until the estimate agrees */
+            f->recovering = gate_open && (dot < 0 || (uint32_t)mul_ss(e[0], e[0]) + (uint32_t)mul_ss(e[1], e[1]) +
+                                                             (uint32_t)mul_ss(e[2], e[2]) > TF_SIN2_RECOVERED_Q26);
             f->reject_n = 0;
         } else {
             flags |= TF_FLAG_ACCEL_REJECTED;
@@ -263,10 +344,8 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
     } else {
         flags |= TF_FLAG_ACCEL_REJECTED;
     }
-    if (flags & TF_FLAG_ACCEL_REJECTED) {
-        if (f->reject_n < 0xFFFFu)
-            f->reject_n++;
-    }
+    if ((flags & TF_FLAG_ACCEL_REJECTED) && f->reject_n < 0xFFFFu)
+        f->reject_n++;
     if (f->fast_n > 0)
         f->fast_n--;
 
@@ -279,7 +358,7 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
         if (f->still_n >= (uint16_t)(TF_STILL_TIME_S * f->rate_hz)) {
             flags |= TF_FLAG_STILL;
             for (i = 0; i < 3; i++)
-                f->bias_q16[i] += (d_q8[i] * f->still_alpha_q16) >> 8;
+                f->bias_step[i] += mul_l16(2 * half[i] - f->bias_step[i], f->still_alpha16);
         }
     } else {
         f->still_n = 0;
@@ -288,20 +367,32 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
     /* Rotate: dg/dt = g x w. Rodrigues to third order in the step angle theta:
      * g' = g + (1 - |theta|^2 / 6) (g x theta) + (g x theta) x theta / 2, then renormalise. */
     {
-        int32_t c[3], t2, s_q30;
-        c[0] = mulh(g[1], theta[2]) - mulh(g[2], theta[1]);
-        c[1] = mulh(g[2], theta[0]) - mulh(g[0], theta[2]);
-        c[2] = mulh(g[0], theta[1]) - mulh(g[1], theta[0]);
-        t2 = mulh(theta[0], theta[0]) + mulh(theta[1], theta[1]) + mulh(theta[2], theta[2]); /* Q32 */
-        s_q30 = TF_Q30_ONE - mulh(t2, 178956971L); /* 1 - |theta|^2 / 6: 178956971 = 2^32 / 24 */
-        f->g_q30[0] = g[0] + (mulh(c[0], s_q30) << 2) + ((mulh(c[1], theta[2]) - mulh(c[2], theta[1])) >> 1);
-        f->g_q30[1] = g[1] + (mulh(c[1], s_q30) << 2) + ((mulh(c[2], theta[0]) - mulh(c[0], theta[2])) >> 1);
-        f->g_q30[2] = g[2] + (mulh(c[2], s_q30) << 2) + ((mulh(c[0], theta[1]) - mulh(c[1], theta[0])) >> 1);
+        uint32_t t2;
+        int16_t t6, delta;
+        int32_t n2;
+        c[0] = mul_l16(theta[2], g14[1]) - mul_l16(theta[1], g14[2]); /* Q32 * Q14 / 2^16 = Q30 */
+        c[1] = mul_l16(theta[0], g14[2]) - mul_l16(theta[2], g14[0]);
+        c[2] = mul_l16(theta[1], g14[0]) - mul_l16(theta[0], g14[1]);
+        for (i = 0; i < 3; i++) {
+            t16[i] = round16(theta[i]);            /* Q16 */
+            c16[i] = round16(c[i] << 2);           /* Q16 (|c| <= |theta| < 0.25) */
+        }
+        t2 = (uint32_t)mul_ss(t16[0], t16[0]) + (uint32_t)mul_ss(t16[1], t16[1]) +
+             (uint32_t)mul_ss(t16[2], t16[2]);      /* |theta|^2, Q32 */
+        t6 = (int16_t)(mul_uu((uint16_t)(t2 >> 16), 10923u) >> 16); /* |theta|^2 / 6, Q16 */
+        /* products Q16 * Q16 = Q32; to Q30: / 4 (and / 2 more for the half) */
+        f->g_q30[0] += c[0] - (mul_ss(c16[0], t6) >> 2) + ((mul_ss(c16[1], t16[2]) - mul_ss(c16[2], t16[1])) >> 3);
+        f->g_q30[1] += c[1] - (mul_ss(c16[1], t6) >> 2) + ((mul_ss(c16[2], t16[0]) - mul_ss(c16[0], t16[2])) >> 3);
+        f->g_q30[2] += c[2] - (mul_ss(c16[2], t6) >> 2) + ((mul_ss(c16[0], t16[1]) - mul_ss(c16[1], t16[0])) >> 3);
+        /* |g| back to 1: g += g (1 - |g|^2) / 2 (one Newton step; the same factor on every
+         * component, so the direction is untouched by the rounding of |g|^2) */
+        for (i = 0; i < 3; i++)
+            g14[i] = round16(f->g_q30[i]);
+        n2 = mul_ss(g14[0], g14[0]) + mul_ss(g14[1], g14[1]) + mul_ss(g14[2], g14[2]); /* Q28 */
+        delta = sat16(round16((TF_Q30_ONE / 4 - n2) << 3)); /* (1 - |g|^2) / 2, Q16 */
+        for (i = 0; i < 3; i++)
+            f->g_q30[i] += mul_l16(f->g_q30[i], delta);
     }
-    n2 = mulh(f->g_q30[0], f->g_q30[0]) + mulh(f->g_q30[1], f->g_q30[1]) + mulh(f->g_q30[2], f->g_q30[2]);
-    inv = TF_Q30_THREE_HALVES - (n2 << 1); /* 1.5 - |g|^2 / 2, Q30 */
-    for (i = 0; i < 3; i++)
-        f->g_q30[i] = mulh(f->g_q30[i], inv) << 2;
 
     if (f->learning)
         flags |= TF_FLAG_GYRO_BIAS_LEARNING;
@@ -332,8 +423,8 @@ uint8_t tf_flags(const tf_filter *f)
 void tf_gyro_bias_q16(const tf_filter *f, int32_t out[3])
 {
     uint8_t i;
-    for (i = 0; i < 3; i++)
-        out[i] = f->bias_q16[i];
+    for (i = 0; i < 3; i++) /* counts Q16 = angle per step * 2^16 / (angle per count) */
+        out[i] = (int32_t)(((int64_t)f->bias_step[i] << 31) / f->half_c);
 }
 
 uint16_t tf_filter_size(void)

@@ -11,8 +11,8 @@
  * direction gate opens again (RECOVERING) so a wrong estimate re-converges.
  *
  * Portable C99, <stdint.h> only, fixed point only (no float): the AVR build and the host build
- * give bit-identical results. Hot-path arithmetic is 32x32->64 multiplications keeping the high
- * word; no 64-bit division outside tf_init / tf_set_rate / tf_reset.
+ * give bit-identical results. Every product in the hot path has 16-bit operands (16x16->32, the
+ * ATmega328P's hardware multiply); 64-bit arithmetic only in tf_init / tf_set_rate.
  */
 #ifndef TILT_FILTER_H
 #define TILT_FILTER_H
@@ -33,14 +33,16 @@
 
 typedef struct tf_filter {
     int32_t g_q30[3];        /* gravity direction (down), board frame, Q30 unit vector */
-    int32_t bias_q16[3];     /* gyro bias, counts in Q16 (65536 = 1 count) */
+    int32_t bias_step[3];    /* gyro bias as the angle it adds per step, rad Q32 */
+    int32_t half_prev[3];    /* previous sample's half-step angle, rad Q32 (trapezoid) */
     int32_t learn_sum[3];    /* start-up gyro sum, counts */
-    int16_t gyro_prev[3];    /* previous gyro sample, counts (trapezoidal integration) */
-    int32_t rad_per_count;   /* dt * rad per count, scaled: see tf_set_rate */
-    int32_t kp_dt;           /* proportional gain * dt, Q34 */
-    int32_t kp_fast_dt;      /* start-up / recovery gain * dt, Q34 */
-    int32_t ki_dt;           /* integral gain * dt, converted to bias counts, Q18 */
-    int32_t still_alpha_q16; /* still-tracker low-pass factor per sample, Q16 */
+    int32_t half_c;          /* half-step angle per gyro count, rad Q32 * 2^16 (= dt/2 * scale) */
+    int32_t bias_max;        /* bias clamp (4096 counts), rad Q32 per step */
+    int32_t still_max;       /* still: |rate - bias| below this (127 counts), rad Q32 per step */
+    int16_t kp13;            /* proportional gain * dt * 2^19 (error in Q13) */
+    int16_t kp_fast13;       /* start-up / recovery gain * dt * 2^19 */
+    int16_t ki13;            /* integral gain * dt^2 * 2^35 */
+    int16_t still_alpha16;   /* still-tracker low-pass factor per sample, Q16 */
     uint16_t rate_hz;        /* sample rate, Hz */
     uint16_t learn_n;        /* start-up samples averaged so far */
     uint16_t learn_target;   /* start-up samples to average (2 s) */
@@ -48,7 +50,7 @@ typedef struct tf_filter {
     uint16_t reject_n;       /* consecutive samples with the accelerometer rejected */
     uint16_t fast_n;         /* samples left with the fast gain after an (re)initialisation */
     uint8_t initialised;     /* g_q30 holds an estimate */
-    uint8_t have_prev;       /* gyro_prev is valid */
+    uint8_t have_prev;       /* half_prev is valid */
     uint8_t learning;        /* start-up gyro-bias averaging in progress */
     uint8_t recovering;      /* direction gate open until the estimate agrees with the accel */
     uint8_t flags;           /* TF_FLAG_* of the last update */
