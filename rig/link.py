@@ -45,12 +45,13 @@ class Link:
     """Reader thread over `port` (device path or pyserial URL); see the module doc.
 
     raw_sink(data, recv_ns), if given, is called on the reader thread with every chunk as read
-    (the recorder writes it to the trace).
+    (the recorder writes it to the trace). finished_port_ends: when the port is a replay that
+    has played out (`finished`), the thread ends and sets `ended` (queued frames stay to drain).
     """
 
     def __init__(self, port: str, baud: int = 115200, queue_size: int = 8192, read_timeout_s: float = 0.05,
                  reconnect: bool = True, min_backoff_s: float = 0.02, max_backoff_s: float = 0.25,
-                 raw_sink=None):
+                 raw_sink=None, finished_port_ends: bool = True):
         self.port_name = port
         self.baud = baud
         self.reconnect = reconnect
@@ -58,6 +59,8 @@ class Link:
         self.min_backoff_s = min_backoff_s
         self.max_backoff_s = max_backoff_s
         self.raw_sink = raw_sink
+        self.finished_port_ends = finished_port_ends
+        self.port_done = False  # set when a replay port played out (and the link ended for it)
         self.decoder = P.Decoder()
         self.stats = LinkStats(decoder=self.decoder.stats)
         self._queue: collections.deque = collections.deque()
@@ -157,9 +160,16 @@ class Link:
         with self._cond:
             return bool(self._queue)
 
+    def queued(self) -> int:
+        """How many frames are queued."""
+        with self._cond:
+            return len(self._queue)
+
     @property
     def port_finished(self) -> bool:
         """True when the port is a replay that has played out (a real port never finishes)."""
+        if self.port_done:
+            return True
         with self._port_lock:
             port = self._port
         return bool(getattr(port, "finished", False))
@@ -198,6 +208,9 @@ class Link:
                     backoff = self.min_backoff_s
                 try:
                     self._read_once()
+                    if self.finished_port_ends and self.port_finished:
+                        self.port_done = True
+                        return  # a replay that played out: no byte will ever come again
                 except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
                     # TypeError/AttributeError: pyserial on a port closed under it (fd None)
                     if self._stop.is_set():

@@ -45,12 +45,9 @@ def run(args: argparse.Namespace) -> int:
     link = Link(url, queue_size=1 << 20).start()
     frames = []
     try:
-        while True:
+        while not link.ended.is_set():  # the link ends when the replay has played out
             frames += link.drain()
-            if link.port_finished and link.stats.bytes_read and not link.drain_pending():
-                frames += link.drain()
-                break
-            time.sleep(0.01)
+            link.ended.wait(0.01)
     finally:
         link.stop()
     frames += link.drain()

@@ -23,8 +23,9 @@ def _wait(pred, limit_s=5.0, step=0.01):
 def test_link_over_replay_url_delivers_every_frame_in_order(trace_path):
     expected = [f for _, f in decode_raw(read_trace(trace_path).raw)[0]]
     link = Link(f"replay://{trace_path}?speed=0", queue_size=100_000).start()
-    got = []
-    assert _wait(lambda: (got.extend(link.drain()) or len(got) >= len(expected)))
+    assert link.ended.wait(10)  # a replay that played out ends the link; its frames stay queued
+    assert link.port_finished and link.queued() == len(expected)
+    got = link.drain()
     link.stop()
     assert got == expected
     assert link.stats.frames == len(expected) and link.stats.queue_dropped == 0
@@ -33,16 +34,28 @@ def test_link_over_replay_url_delivers_every_frame_in_order(trace_path):
 
 def test_bounded_queue_drops_oldest_and_get_never_blocks(trace_path):
     link = Link(f"replay://{trace_path}?speed=0", queue_size=50).start()
-    assert _wait(lambda: link.port_finished)
-    time.sleep(0.1)
+    assert link.ended.wait(10)
+    assert link.queued() == 50 and link.drain_pending()
     frames = link.drain()
     assert len(frames) == 50
     assert link.stats.queue_dropped == link.stats.frames - 50 > 0
-    t0 = time.monotonic()
     assert link.get(timeout=0.1) is None
-    assert time.monotonic() - t0 < 1.0
+    assert link.get(timeout=None) is None  # the link has ended: no waiting for ever
     assert link.get() is None  # timeout 0: at once
     link.stop()
+
+
+def test_get_waits_for_its_timeout_on_a_quiet_port(trace_path):
+    link = Link(f"replay://{trace_path}?speed=0.001").start()  # 1000x slower: the t=0 bytes, then 5 s quiet
+    try:
+        assert isinstance(link.get(timeout=5), P.Hello)
+        time.sleep(0.1)
+        link.drain()  # the first SAMPLE came with the HELLO
+        t0 = time.monotonic()
+        assert link.get(timeout=0.2) is None
+        assert 0.15 <= time.monotonic() - t0 < 2.0
+    finally:
+        link.stop()
 
 
 def test_missing_port_raises_bad_input_on_open(tmp_path):
