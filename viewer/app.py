@@ -78,7 +78,7 @@ def _with_hud(frame: FrameState, hud: dict) -> FrameState:
 
 
 def render_headless(source: FrameSource, out: str | Path, size: tuple[int, int] = (640, 480), fps: float = 30.0,
-                    max_frames: int | None = None, samples: int = 0, draw_hud: bool = True,
+                    max_frames: int | None = None, draw_hud: bool = True,
                     camera: Camera | None = None) -> Path:
     """Render every frame of `source` offscreen (EGL) at `size` (w, h) pixels.
 
@@ -88,7 +88,7 @@ def render_headless(source: FrameSource, out: str | Path, size: tuple[int, int] 
     out = Path(out)
     pull = _puller(source)
     ctx = create_headless()
-    renderer = Renderer(ctx, size, samples=samples, camera=camera)
+    renderer = Renderer(ctx, size, camera=camera)
     clock = FrameClock()
     last = None
     count = 0
@@ -254,7 +254,7 @@ def run(source: FrameSource, out: str | Path | None = None, size: tuple[int, int
         return run_window(source, size=size or (1280, 720), **kwargs)
     if out is None:
         raise Failure("no display (or DROPLET_HEADLESS=1) and no output file given: pass a .mp4, .gif or .png path")
-    allowed = {k: v for k, v in kwargs.items() if k in ("fps", "max_frames", "samples", "draw_hud", "camera")}
+    allowed = {k: v for k, v in kwargs.items() if k in ("fps", "max_frames", "draw_hud", "camera")}
     return render_headless(source, out, size=size or (640, 480), **allowed)
 
 

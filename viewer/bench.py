@@ -43,24 +43,47 @@ def _metaball_meshes(scene) -> list[tuple[str, Mesh, float | None]] | None:
         return None
     r = scene.droplet_radius
     center = np.asarray(scene.start, float)
-    try:
-        from sim.droplet import MovingDroplet
-
-        droplet = MovingDroplet(center, r)
-        balls, transform, origin = droplet.balls(), droplet.transform(), "sim.droplet.MovingDroplet"
-    except ImportError:
+    droplet = _resting_droplet(center, r)
+    if droplet is not None:
+        balls, origin = droplet.balls(), "MovingDroplet"
+    else:
         from sim.fields import Balls
 
-        # One metaball whose Wyvill surface (T0 = 0.5) has radius r: R = r / 0.6266.
-        balls = Balls(centers=center[None, :], radii=np.array([r / 0.6266]), q=np.array([1.0]), density="wyvill",
-                      threshold=0.5)
-        transform, origin = None, "one Wyvill metaball"
+        balls = Balls(centers=center[None, :], radii=np.array([r / _wyvill_surface_fraction()]), q=np.array([1.0]),
+                      density="wyvill", threshold=0.5)
+        origin = "one Wyvill metaball"
     influence = float(np.max(balls.radii))
     out = []
     for cs in CUBE_SIZES:
-        mesh = extract(balls, cs * influence, method="marching", transform=transform)
+        if droplet is not None:
+            mesh = droplet.mesh(cube_size=cs * influence)
+        else:
+            mesh = extract(balls, cs * influence, method="marching")
         out.append((f"{origin}, cube {cs:g}", mesh, cs))
     return out
+
+
+def _resting_droplet(center: np.ndarray, radius: float):
+    """sim.droplet's MovingDroplet resting on a level floor (contact angle 90 deg), or None if absent."""
+    try:
+        from sim.droplet.moving import MovingDroplet
+    except ImportError:
+        return None
+    droplet = MovingDroplet(center, radius)
+    droplet.advance(0.01, center, np.zeros(3), np.array([0.0, 0.0, 1.0]), math.radians(90.0), False)
+    return droplet
+
+
+def _wyvill_surface_fraction() -> float:
+    """Distance / influence radius where one Wyvill ball of q = 1 reaches T0 = 0.5 (bisection)."""
+    from sim.fields import Balls, field
+
+    ball = Balls(centers=np.zeros((1, 3)), radii=np.array([1.0]), q=np.array([1.0]), density="wyvill", threshold=0.5)
+    lo, hi = 0.0, 1.0
+    for _ in range(50):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if field(ball, np.array([[mid, 0.0, 0.0]]))[0] > 0.5 else (lo, mid)
+    return (lo + hi) / 2
 
 
 def _icosphere_meshes(scene) -> list[tuple[str, Mesh, float | None]]:

@@ -24,7 +24,8 @@ class FrameState:
         "sim_ms" (ms): time the simulation and surface extraction took for this frame;
         "pitch", "roll" (rad): default derived from gravity_board;
         "link": {"frames_per_s", "dropped", "crc_errors", "latency_ms"} (no "link": "no board");
-        "surface": {"method", "cube_size", "triangles"} (triangles default: counted from meshes);
+        "surface": {"method", "cube_size" (relative to the influence radius, as in the thesis),
+            "triangles"} (triangles default: counted from meshes);
         "source": one line naming where the tilt comes from ("board /dev/ttyUSB0", "keyboard", ...);
         "t_s": device time in seconds; "status": one extra line (events, warnings).
     """

@@ -53,17 +53,17 @@ class Hud:
     def lines(self, hud: dict, gravity_board: np.ndarray, triangles: int) -> list[str]:
         """The text lines of the statistics panel."""
         fps, frame_ms = hud.get("fps"), hud.get("frame_ms")
-        out = [f"fps {_num(fps, 1)}   frame {_num(frame_ms, 1)} ms  (smooth <= {SMOOTH_MS:.0f} ms)"]
+        out = [f"fps {_num(fps, 1)}  frame {_num(frame_ms, 1)} ms (smooth <= {SMOOTH_MS:.0f})"]
         if hud.get("sim_ms") is not None:
             out.append(f"sim + surface {_num(hud['sim_ms'], 1)} ms")
         surface = hud.get("surface") or {}
         tris = surface.get("triangles", triangles)
-        out.append(f"surface {surface.get('method', '-')}  cube {_num(surface.get('cube_size'), 3)}  "
-                   f"triangles {int(tris):,}")
+        cube = f"  cube {_num(surface['cube_size'], 3)}" if surface.get("cube_size") is not None else ""
+        out.append(f"{surface.get('method', 'surface')}{cube}  {int(tris):,} triangles")
         link = hud.get("link")
         if link:
-            out.append(f"link {_num(link.get('frames_per_s'), 1)} f/s  dropped {int(link.get('dropped', 0))}  "
-                       f"crc {int(link.get('crc_errors', 0))}  latency {_num(link.get('latency_ms'), 1)} ms")
+            out.append(f"link {_num(link.get('frames_per_s'), 0)} f/s  lost {int(link.get('dropped', 0))}  "
+                       f"crc {int(link.get('crc_errors', 0))}  {_num(link.get('latency_ms'), 1)} ms")
         else:
             out.append("link: no board")
         if hud.get("source"):
@@ -84,7 +84,7 @@ class Hud:
         lh = f.cell_h * scale + 2
         parts = []
         lines = self.lines(hud, gravity_board, triangles)
-        graph_w, graph_h = 240 * scale, 40 * scale
+        graph_w, graph_h = 180 * scale, 28 * scale
         panel_w = max(max(f.text_width(s, scale) for s in lines), graph_w) + 12
         panel_h = len(lines) * lh + graph_h + 16
         parts.append(f.rect(4, 4, panel_w, panel_h, PANEL))
@@ -100,7 +100,7 @@ class Hud:
         pitch, roll = hud.get("pitch"), hud.get("roll")
         if pitch is None or roll is None:
             pitch, roll = pitch_roll(np.asarray(gravity_board, float))
-        parts.append(self._gauge(w - 110 * scale - 6, 4, 110 * scale, pitch, roll, scale))
+        parts.append(self._gauge(w - 92 * scale - 6, 4, 92 * scale, pitch, roll, scale))
         hint = "H: key bindings"
         parts.append(f.rect(4, h - lh - 8, f.text_width(hint, scale) + 10, lh + 4, PANEL))
         parts.append(f.text(hint, 9, h - lh - 5, scale, DIM))

@@ -1,7 +1,8 @@
 """Draws a FrameState (the tilted level and the water) into the renderer's own framebuffer.
 
-Passes: sky gradient, the opaque level with the droplets' contact shadows, a copy of that image
-into a texture, the water (refraction from that texture, Fresnel, highlights), the HUD.
+Passes: sky gradient, the opaque level, the droplets' contact shadows (deferred decals that read
+the level's depth), a copy of that image into a texture, the water (refraction from that
+texture, Fresnel, highlights), the HUD. No MSAA: on llvmpipe it costs about 3x the frame time.
 The renderer binds its framebuffer itself and rebinds what was bound before, so it can share a
 context with a window or anything else.
 """
@@ -32,18 +33,30 @@ def _unit(v) -> tuple[float, float, float]:
     return tuple(float(x) for x in v / np.linalg.norm(v))
 
 
-class Renderer:
-    """Renders frames of `size` (w, h) pixels; `samples` > 0 turns on MSAA (slow on llvmpipe)."""
+def _unit_box_triangles() -> np.ndarray:
+    """The 12 triangles (36, 3) float32 of the box [-1, 1]^3, counter-clockwise from outside."""
+    from viewer.geometry import _FACE_CORNERS
 
-    def __init__(self, ctx: moderngl.Context, size: tuple[int, int] = (640, 480), samples: int = 0,
-                 camera: Camera | None = None, hud: Hud | None = None) -> None:
+    rows = [corners[i] for corners in _FACE_CORNERS.values() for i in (0, 1, 2, 0, 2, 3)]
+    return np.asarray(rows, dtype=np.float32)
+
+
+class Renderer:
+    """Renders frames of `size` (w, h) pixels into its own framebuffer `fbo`."""
+
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int] = (640, 480), camera: Camera | None = None,
+                 hud: Hud | None = None) -> None:
         self.ctx = ctx
-        self.samples = int(samples)
         self.camera = camera or Camera()
         self.hud = hud or Hud()
         self._bg = glsl.program(ctx, "background")
         self._level_prog = glsl.program(ctx, "level")
         self._water_prog = glsl.program(ctx, "water")
+        self._shadow_prog = glsl.program(ctx, "shadow")
+        self._box_buf = ctx.buffer(_unit_box_triangles().tobytes())
+        self._drop_buf = ctx.buffer(reserve=MAX_DROPS * 16, dynamic=True)
+        self._shadow_vao = ctx.vertex_array(self._shadow_prog, [(self._box_buf, "3f", "in_corner"),
+                                                                (self._drop_buf, "4f/i", "in_drop")])
         self._bg_vao = ctx.vertex_array(self._bg, [])
         self._hud_painter = HudPainter(ctx, self.hud.font)
         self._scene: Scene | None = None
@@ -69,22 +82,21 @@ class Renderer:
         w, h = max(int(size[0]), 1), max(int(size[1]), 1)
         if (w, h) == self.size:
             return
-        for name in ("fbo", "_color", "_depth", "_scene_tex", "_ms_fbo", "_ms_color", "_ms_depth"):
+        for name in ("fbo", "_color_only", "_color", "_depth", "_scene_tex"):
             obj = getattr(self, name, None)
             if obj is not None:
                 obj.release()
             setattr(self, name, None)
         self.size = (w, h)
         self._color = self.ctx.texture((w, h), 4)
-        self._depth = self.ctx.depth_renderbuffer((w, h))
+        self._depth = self.ctx.depth_texture((w, h))
+        self._depth.compare_func = ""  # read raw depth in the shadow pass
+        self._depth.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.fbo = self.ctx.framebuffer([self._color], self._depth)
+        self._color_only = self.ctx.framebuffer([self._color])  # the shadow pass samples the depth
         self._scene_tex = self.ctx.texture((w, h), 4)
         self._scene_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self._scene_tex.repeat_x = self._scene_tex.repeat_y = False
-        if self.samples > 0:
-            self._ms_color = self.ctx.renderbuffer((w, h), 4, samples=self.samples)
-            self._ms_depth = self.ctx.depth_renderbuffer((w, h), samples=self.samples)
-            self._ms_fbo = self.ctx.framebuffer([self._ms_color], self._ms_depth)
 
     # ----------------------------------------------------------------- uploads
     def _set_scene(self, scene: Scene) -> None:
@@ -158,7 +170,7 @@ class Renderer:
         view_proj = proj @ view
         self._set_water(frame.meshes)
         self.last_triangles = frame.droplet_triangles()
-        target = self._ms_fbo if self.samples > 0 else self.fbo
+        target = self.fbo
         target.use()
         ctx.viewport = (0, 0, *self.size)
         ctx.depth_mask = True
@@ -178,16 +190,13 @@ class Renderer:
             p["u_eye"].value = tuple(eye)
             p["u_light_dir"].value = light
             p["u_grid"].value = float(2.0 * frame.scene.droplet_radius)
-            drops = self._drop_spheres(frame, model)
-            p["u_n_drops"].value = len(drops)
-            if len(drops):
-                padded = np.zeros((MAX_DROPS, 4), np.float32)
-                padded[: len(drops)] = drops
-                p["u_drops"].write(padded.tobytes())
             self._level_vao.render(moderngl.TRIANGLES, vertices=self._level_count)
+            self._draw_shadows(frame, model, view_proj)
+            target.use()
 
         if self._water_count:
-            # The refraction samples the opaque image: copy it (resolving MSAA) into a texture.
+            # The refraction samples the opaque image: copy it into a texture.
+            ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
             ctx.copy_framebuffer(self._scene_tex, target)
             target.use()
             wp = self._water_prog
@@ -204,23 +213,52 @@ class Renderer:
             self._water_vao.render(moderngl.TRIANGLES, vertices=self._water_count)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
 
-        if self.samples > 0:
-            ctx.copy_framebuffer(self.fbo, self._ms_fbo)
-            self.fbo.use()
         if draw_hud:
             hud = dict(frame.hud)
             self._hud_painter.draw(self.hud.layout(hud, frame.gravity_board, self.last_triangles, self.size), self.size)
         if previous is not None and not isinstance(previous.mglo, moderngl.InvalidObject):
             previous.use()  # the framebuffer bound before (a window's), unless already released
 
-    def _drop_spheres(self, frame: FrameState, model: np.ndarray) -> np.ndarray:
-        """(k, 4) display-world centres and radii of the water meshes, for the contact shadows."""
+    def _draw_shadows(self, frame: FrameState, model: np.ndarray, view_proj: np.ndarray) -> None:
+        """Multiply the contact shadows of the visible droplets into the opaque image."""
+        drops = self._drop_spheres(frame, model, view_proj)
+        if not len(drops):
+            return
+        ctx = self.ctx
+        self._drop_buf.write(drops.tobytes())
+        self._color_only.use()
+        ctx.disable(moderngl.DEPTH_TEST)
+        ctx.enable(moderngl.CULL_FACE | moderngl.BLEND)
+        ctx.front_face = "cw"  # draw the boxes' back faces: correct with the camera inside one
+        ctx.blend_func = moderngl.DST_COLOR, moderngl.SRC_COLOR  # dst * 2 src
+        sp = self._shadow_prog
+        sp["u_view_proj"].write(gl_matrix(view_proj))
+        sp["u_inv_view_proj"].write(gl_matrix(np.linalg.inv(view_proj)))
+        sp["u_viewport"].value = (float(self.size[0]), float(self.size[1]))
+        sp["u_depth"].value = 0
+        self._depth.use(0)
+        self._shadow_vao.render(moderngl.TRIANGLES, vertices=36, instances=len(drops))
+        ctx.front_face = "ccw"
+        ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+        ctx.disable(moderngl.BLEND)
+
+    def _drop_spheres(self, frame: FrameState, model: np.ndarray, view_proj: np.ndarray) -> np.ndarray:
+        """(k, 4) display-world centres and radii of the water meshes whose shadow can be on screen
+        (the shadow's reach of 4.1 r around the centre against the left/right/bottom/top/near planes)."""
+        m = view_proj
+        planes = np.array([m[3] + m[0], m[3] - m[0], m[3] + m[1], m[3] - m[1], m[3] + m[2]])
+        planes /= np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
         rows = []
-        for _name, mesh in frame.meshes[:MAX_DROPS]:
+        for _name, mesh in frame.meshes:
             if len(mesh.vertices) == 0:
                 continue
             c, r = bounding_sphere(mesh)
-            rows.append([*(model[:3, :3] @ c + model[:3, 3]), max(r, 1e-6)])
+            r = max(r, 1e-6)
+            world = model[:3, :3] @ c + model[:3, 3]
+            if np.all(planes[:, :3] @ world + planes[:, 3] >= -4.2 * r):
+                rows.append([*world, r])
+            if len(rows) == MAX_DROPS:
+                break
         return np.asarray(rows, np.float32).reshape(-1, 4)
 
     def read_rgb(self) -> np.ndarray:
@@ -232,11 +270,11 @@ class Renderer:
     def release(self) -> None:
         """Free every GL object the renderer made (binding the default framebuffer if ours was bound:
         moderngl rebinds the current framebuffer when it makes the next one, an error if deleted)."""
-        if self.ctx.fbo is self.fbo or self.ctx.fbo is self._ms_fbo:
+        if self.ctx.fbo is self.fbo or self.ctx.fbo is self._color_only:
             (self.ctx.screen or self.ctx.detect_framebuffer(0)).use()
         objs = [self._level_vao, self._level_buf, self._water_vao, self._water_vbo, self._water_ibo, self._bg_vao,
-                self.fbo, self._color, self._depth, self._scene_tex, self._ms_fbo, self._ms_color, self._ms_depth,
-                self._bg, self._level_prog, self._water_prog]
+                self._shadow_vao, self._box_buf, self._drop_buf, self.fbo, self._color_only, self._color, self._depth,
+                self._scene_tex, self._bg, self._level_prog, self._water_prog, self._shadow_prog]
         for obj in objs:
             if obj is not None:
                 obj.release()

@@ -86,3 +86,21 @@ def test_drag_lowers_the_side_the_mouse_moves_towards(azimuth_deg):
     tilt.level()
     tilt.drag(0, -40)  # upwards on screen: away from the viewer
     assert np.dot(tilt.gravity()[:2], away[:2]) > 0.1
+
+
+def test_hud_lines_show_link_surface_and_tilt():
+    from viewer.hud import Hud
+
+    hud = Hud()
+    lines = hud.lines({"fps": 59.94, "frame_ms": 16.68, "sim_ms": 4.2,
+                       "link": {"frames_per_s": 199.6, "dropped": 3, "crc_errors": 1, "latency_ms": 2.25},
+                       "surface": {"method": "marching", "cube_size": 0.075}, "source": "board /dev/ttyUSB0"},
+                      np.array([0.0, 0.0, -1.0]), triangles=1566)
+    text = "\n".join(lines)
+    for part in ("fps 59.9", "frame 16.7 ms", "smooth <= 18", "sim + surface 4.2 ms", "link 200 f/s", "lost 3",
+                 "crc 1", "2.2 ms", "marching  cube 0.075  1,566 triangles", "tilt from board /dev/ttyUSB0"):
+        assert part in text, part
+    assert "link: no board" in "\n".join(hud.lines({}, np.array([0.0, 0.0, -1.0]), 0))
+    hud.record_frame(12.0)
+    hud.record_frame(float("nan"))
+    assert list(hud.frame_ms) == [12.0]

@@ -111,7 +111,7 @@ def test_contact_shadow_darkens_the_floor_around_a_droplet(renderer):
     frame = sample_frame(scene)
     mesh = frame.meshes[0][1]
     r = scene.droplet_radius
-    lifted = type(mesh)(mesh.vertices + np.float32([0, 0, 1.2 * r]), mesh.normals, mesh.triangles)
+    lifted = type(mesh)(mesh.vertices + np.float32([0, 0, 0.2 * r]), mesh.normals, mesh.triangles)
     frame = FrameState(scene, [("moving", lifted)], frame.focus, frame.gravity_board, {})
     floor_z = scene.solid("floor_upper").center[2] + scene.solid("floor_upper").half_extents[2]
     right, _ = renderer.camera.screen_axes()

@@ -1,6 +1,6 @@
 #version 330
-// The level's solids: hemisphere + key light, a grid on the top faces, soft contact shadows
-// of the droplets (a blob under each droplet, fading with its height above the surface).
+// The level's solids: hemisphere + key light, a grid on the top faces (contact shadows are
+// multiplied in afterwards by shadow.glsl).
 #if defined VERTEX_SHADER
 uniform mat4 u_model;
 uniform mat4 u_view_proj;
@@ -23,37 +23,15 @@ void main() {
     gl_Position = u_view_proj * w;
 }
 #elif defined FRAGMENT_SHADER
-const int MAX_DROPS = 32;
 uniform vec3 u_eye;
 uniform vec3 u_light_dir;      // unit, towards the light, display world
 uniform float u_grid;          // grid spacing on the top faces, m
-uniform int u_n_drops;
-uniform vec4 u_drops[MAX_DROPS];  // droplet centre (display world) and radius, m
 in vec3 v_world;
 in vec3 v_normal;
 in vec3 v_color;
 in vec3 v_local;
 in float v_top;
 out vec4 f_color;
-
-// x: occlusion of the droplets' contact shadows, y: the caustic the droplet focuses at its centre.
-vec2 contact_shadow(vec3 p) {
-    float occ = 0.0;
-    float caustic = 0.0;
-    for (int i = 0; i < u_n_drops; ++i) {
-        vec3 d = u_drops[i].xyz - p;
-        float r = u_drops[i].w;
-        float along = d.z;                 // height of the droplet centre above this point
-        if (along < -0.5 * r) continue;    // droplet below the surface point
-        float lateral = length(d.xy);
-        float spread = r * (0.9 + 0.6 * max(along, 0.0) / r);
-        float blob = exp(-1.6 * lateral * lateral / (spread * spread));
-        float fade = clamp(1.0 - (along - r) / (3.0 * r), 0.0, 1.0);
-        occ = max(occ, blob * fade);
-        caustic = max(caustic, exp(-lateral * lateral / (0.16 * r * r)) * fade);
-    }
-    return vec2(occ, caustic);
-}
 
 void main() {
     vec3 n = normalize(v_normal);
@@ -70,8 +48,6 @@ void main() {
     vec3 v = normalize(u_eye - v_world);
     vec3 h = normalize(v + u_light_dir);
     col += vec3(0.06) * pow(max(dot(n, h), 0.0), 32.0);
-    vec2 shadow = contact_shadow(v_world);
-    col *= (1.0 - 0.65 * shadow.x) * (1.0 + 0.9 * shadow.y);
     f_color = vec4(pow(max(col, vec3(0.0)), vec3(1.0 / 2.2)), 1.0);
 }
 #endif
