@@ -8,7 +8,7 @@ from pathlib import Path
 from rig.errors import BadInput
 from rig.script import load_script
 from rig.synth import synthesize
-from rig.trace import Recovery, TraceData, format_summary, read_trace, summarize, write_csv
+from rig.trace import Recovery, TraceData, TraceWriter, format_summary, read_trace, summarize, write_csv
 
 HELP = "summarize a trace (.mcap, or a .yaml script synthesized): frames, rates, tilt, recovery; CSV export"
 
@@ -17,6 +17,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("trace", type=Path, help="trace (.mcap) or tilt script (.yaml)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.add_argument("--csv", type=Path, metavar="OUT", help="write the samples as CSV (units in column names)")
+    parser.add_argument("--repair", type=Path, metavar="OUT",
+                        help="write what was recovered as a complete trace OUT.mcap (for a file cut short)")
 
 
 def load(path: Path) -> TraceData:
@@ -29,18 +31,37 @@ def load(path: Path) -> TraceData:
     return read_trace(path)
 
 
+def repair(trace: TraceData, out: Path) -> Path:
+    """Write the recovered raw chunks (and so their decoded frames) as a complete trace."""
+    if out.resolve() == trace.path.resolve():
+        raise BadInput(f"{out}: --repair must write a new file, not the trace itself")
+    meta = dict(trace.metadata.get("rig", {}))
+    extra = {k: v for k, v in meta.items() if k not in ("port", "baud", "source")}
+    extra.update({"repaired_from": str(trace.path), "repair": trace.recovery.describe()})
+    baud = int(meta["baud"]) if meta.get("baud", "").isdigit() else 0
+    with TraceWriter(out, port=meta.get("port", ""), baud=baud, source=meta.get("source", "repair"),
+                     extra=extra) as writer:
+        for recv_ns, data in trace.raw:
+            writer.write_chunk(data, recv_ns)
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     trace = load(args.trace)
     summary = summarize(trace)
     if args.csv:
         summary["csv_rows"] = write_csv(trace, args.csv)
         summary["csv"] = str(args.csv)
+    if args.repair:
+        summary["repaired"] = str(repair(trace, args.repair))
     if args.json:
         print(json.dumps(summary, indent=1))
     else:
         print(format_summary(summary))
         if args.csv:
             print(f"csv        {summary['csv_rows']} rows to {args.csv}")
+        if args.repair:
+            print(f"repaired   {len(trace.raw)} raw chunks written to {args.repair} (complete trace)")
     if not trace.recovery.complete:
         raise BadInput(f"{args.trace}: {trace.recovery.describe()}")
     return 0

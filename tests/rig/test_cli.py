@@ -236,3 +236,16 @@ def test_record_killed_with_sigkill_then_inspect_reports_the_recovery(script_pat
     proc = cli("inspect", out)
     one_line_error(proc, 2, "recovered the first")
     assert "SAMPLE" in proc.stdout
+
+
+def test_inspect_repair_writes_a_complete_trace_of_what_was_recovered(cli, trace_path, tmp_path):
+    cut = tmp_path / "cut.mcap"
+    data = trace_path.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    fixed = tmp_path / "fixed.mcap"
+    proc = cli("inspect", cut, "--repair", fixed)
+    assert proc.returncode == 2 and "repaired" in proc.stdout
+    recovered, repaired = read_trace(cut), read_trace(fixed)
+    assert repaired.recovery.complete and repaired.raw == recovered.raw and repaired.raw
+    assert repaired.metadata["rig"]["repaired_from"] == str(cut)
+    assert cli("inspect", fixed).returncode == 0
