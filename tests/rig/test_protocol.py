@@ -20,6 +20,7 @@ frames = st.one_of(
 )
 
 
+@settings(deadline=None)  # a loaded 2-core machine: no per-example time limit
 @given(frames)
 def test_round_trip_any_frame(frame):
     wire = P.encode(frame)
@@ -31,6 +32,7 @@ def test_round_trip_any_frame(frame):
                                    "version_mismatch": 0, "dropped": 0}
 
 
+@settings(deadline=None)
 @given(st.lists(frames, max_size=20), st.lists(st.integers(1, 80), max_size=30))
 def test_chunking_does_not_change_the_result(frame_list, cuts):
     for f in frame_list:  # keep device time monotonic so unwrapping leaves t_us alone
@@ -45,7 +47,7 @@ def test_chunking_does_not_change_the_result(frame_list, cuts):
     assert out == frame_list
 
 
-@settings(max_examples=300)
+@settings(max_examples=300, deadline=None)
 @given(st.binary(max_size=600), st.lists(st.integers(1, 64), max_size=20))
 def test_any_bytes_never_raise_and_never_invent_frames(data, cuts):
     dec, out, pos = P.Decoder(), [], 0
