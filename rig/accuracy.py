@@ -17,7 +17,7 @@ import numpy as np
 from rig import filterlib
 from rig.imu_model import ACCEL_COUNTS_PER_G, GYRO_COUNTS_PER_DPS, SensorErrors, raw_counts
 from rig.script import TiltScript, load_script
-from rig.trajectory import gravity_from_euler, rotation_matrices
+from rig.trajectory import gravity_from_euler
 
 TRAJECTORY = Path(__file__).resolve().parent / "data" / "accuracy.yaml"
 
@@ -243,10 +243,59 @@ def evaluate(script: TiltScript, calibration: str = "six", filters=FILTERS) -> R
     return result
 
 
+@dataclass
+class BoardRun:
+    """What the emulated board sent for a whole script: SAMPLE fields as arrays, and the ACKs."""
+
+    t: np.ndarray            # (n,) s, device time of each sample
+    gravity_q14: np.ndarray  # (n,3) int16, the firmware's own filter output
+    accel: np.ndarray        # (n,3) int16 raw counts (before the board's calibration)
+    gyro: np.ndarray         # (n,3) int16 raw counts
+    flags: np.ndarray        # (n,) uint8 SAMPLE flags
+    acks: list
+    decoder_stats: dict
+
+
+def run_on_emulated_board(script: TiltScript, commands=(), timeout_s: float = 120.0) -> BoardRun:
+    """Run `script` to its end on the emulated board (the firmware .elf in simavr, as fast as it
+    goes). `commands` (rig.protocol.Command) are sent with the start byte, so they reach the board
+    in its first milliseconds of emulated time."""
+    import time
+
+    import serial
+
+    from rig import protocol
+    from rig.board import START_BYTE, BoardOptions, EmulatedBoard
+    from rig.errors import Failure
+
+    end_us = int(script.duration * 1e6)
+    samples, acks = [], []
+    with EmulatedBoard(script, BoardOptions(speed=0.0)) as board:
+        with serial.Serial(board.port, 115200, timeout=0.2) as ser:
+            ser.write(START_BYTE + b"".join(protocol.encode(c) for c in commands))
+            dec = protocol.Decoder()
+            deadline = time.monotonic() + timeout_s
+            while not samples or samples[-1].t_us < end_us:
+                if time.monotonic() > deadline:
+                    raise Failure(f"emulated board: {len(samples)} samples after {timeout_s} s")
+                for frame in dec.feed(ser.read(max(1, ser.in_waiting))):
+                    if isinstance(frame, protocol.Sample):
+                        samples.append(frame)
+                    elif isinstance(frame, protocol.Ack):
+                        acks.append(frame)
+    return BoardRun(
+        t=np.array([x.t_us for x in samples], dtype=np.int64) / 1e6,
+        gravity_q14=np.array([x.gravity_q14 for x in samples], dtype=np.int16),
+        accel=np.array([x.accel for x in samples], dtype=np.int16),
+        gyro=np.array([x.gyro for x in samples], dtype=np.int16),
+        flags=np.array([x.flags for x in samples], dtype=np.uint8),
+        acks=acks, decoder_stats=dec.stats.as_dict())
+
+
 def load_default() -> TiltScript:
     """The fixed accuracy trajectory."""
     return load_script(TRAJECTORY)
 
 
-__all__ = ["SEGMENTS", "FILTERS", "TRAJECTORY", "Result", "RawRun", "evaluate", "load_default",
-           "tilt_error_deg", "raw_run", "calibrate", "rotation_matrices"]
+__all__ = ["SEGMENTS", "FILTERS", "TRAJECTORY", "Result", "RawRun", "BoardRun", "evaluate", "load_default",
+           "tilt_error_deg", "raw_run", "calibrate", "run_on_emulated_board"]

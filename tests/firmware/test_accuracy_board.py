@@ -4,60 +4,30 @@ own SAMPLE gravity compared with the truth at each sample's t_us. The host libra
 SAMPLE's raw counts bit for bit, and Fusion runs on the same raw counts."""
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
-import serial
 
 from rig import accuracy, filterlib, protocol
 from rig.accuracy import RawRun
-from rig.board import START_BYTE, BoardOptions, EmulatedBoard
 
 pytestmark = pytest.mark.emulator_only
 SHAKING = (31.0, 41.0)
 
 
-def board_run(commands: list[protocol.Command]) -> tuple[list[protocol.Sample], list[protocol.Ack]]:
-    """Run the whole accuracy script on the emulated board (as fast as it goes); the commands are
-    sent with the start byte, so the board gets them within its first milliseconds."""
-    script = accuracy.load_default()
-    end_us = int(script.duration * 1e6)
-    samples, acks = [], []
-    with EmulatedBoard(script, BoardOptions(speed=0.0)) as board:
-        with serial.Serial(board.port, 115200, timeout=0.2) as ser:
-            ser.write(START_BYTE + b"".join(protocol.encode(c) for c in commands))
-            dec = protocol.Decoder()
-            deadline = time.monotonic() + 120.0
-            while not samples or samples[-1].t_us < end_us:
-                assert time.monotonic() < deadline, f"emulated board too slow: {len(samples)} samples"
-                for frame in dec.feed(ser.read(max(1, ser.in_waiting))):
-                    if isinstance(frame, protocol.Sample):
-                        samples.append(frame)
-                    elif isinstance(frame, protocol.Ack):
-                        acks.append(frame)
-        assert dec.stats.crc_errors == 0 and dec.stats.dropped == 0
-    return samples, acks
-
-
-def arrays(samples):
-    t = np.array([s.t_us for s in samples], dtype=np.int64) / 1e6
-    g = np.array([s.gravity_q14 for s in samples], dtype=np.int16)
-    accel = np.array([s.accel for s in samples], dtype=np.int16)
-    gyro = np.array([s.gyro for s in samples], dtype=np.int16)
-    flags = np.array([s.flags for s in samples], dtype=np.uint8)
-    return t, g, accel, gyro, flags
+def arrays(run: accuracy.BoardRun):
+    assert run.decoder_stats["crc_errors"] == 0 and run.decoder_stats["dropped"] == 0
+    return run.t, run.gravity_q14, run.accel, run.gyro, run.flags
 
 
 @pytest.fixture(scope="module")
 def uncalibrated_board():
-    return arrays(board_run([])[0])
+    return arrays(accuracy.run_on_emulated_board(accuracy.load_default()))
 
 
 @pytest.fixture(scope="module")
 def levelled_board():
-    samples, acks = board_run([protocol.Command(protocol.CommandId.LEVEL, 9, 0)])
-    return arrays(samples), acks
+    run = accuracy.run_on_emulated_board(accuracy.load_default(), [protocol.Command(protocol.CommandId.LEVEL, 9, 0)])
+    return arrays(run), run.acks
 
 
 def truth_gravity(t):
@@ -66,7 +36,7 @@ def truth_gravity(t):
 
 def test_host_library_reproduces_the_firmware_bit_for_bit(uncalibrated_board):
     t, g, accel, gyro, flags = uncalibrated_board
-    assert len(t) >= 56 * 200
+    assert t[0] < 0.2 and t[-1] >= 56.0 and len(t) == round((t[-1] - t[0]) * 200) + 1  # every sample
     _q30, q14, host_flags = filterlib.TiltFilter(200).run(accel, gyro)
     assert np.array_equal(q14, g)
     filter_bits = filterlib.FLAG_ACCEL_REJECTED | filterlib.FLAG_GYRO_BIAS_LEARNING | filterlib.FLAG_STILL | filterlib.FLAG_RECOVERING
