@@ -8,10 +8,13 @@ __all__ = ["CELLS_PER_RADIUS", "MovingDroplet", "StaticDroplet", "make_static_dr
 
 
 def warm() -> None:
-    """Compile the droplet kernels (numba cache) with one frame of each method."""
+    """Compile the droplet kernels (numba cache): a frame of each method and sink-in, a mesh."""
     import numpy as np
 
     for method in ("following", "interpolation"):
-        d = MovingDroplet(np.zeros(3), 0.5, method=method)
-        d.advance(0.01, np.zeros(3), np.array([0.1, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), 1.5, False,
-                  gravity=np.array([0.5, 0.0, -9.8]))
+        for sink in ("closed", "thesis"):
+            d = MovingDroplet(np.zeros(3), 0.5, method=method, sink_method=sink)
+            d.advance(0.01, np.zeros(3), np.array([0.1, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), 1.5, False,
+                      gravity=np.array([0.5, 0.0, -9.8]))
+    d.mesh()
+    StaticDroplet("warm", np.zeros(3), 0.3, np.array([0.0, 0.0, 1.0]), 1.5, sink_method="thesis").mesh()

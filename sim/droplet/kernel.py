@@ -145,12 +145,19 @@ def layout(state, cfg, yu_table, yu_step: float, sep_table, sep_step: float) -> 
 @njit(cache=True)
 def advance_kernel(state, cfg, yu_table, yu_step: float, sep_table, sep_step: float, dt: float,
                    center, velocity, normal, gravity, contact_angle: float, airborne: bool,
-                   unit_vertices, unit_normals) -> None:
+                   unit_vertices, unit_normals) -> int:
     """One frame of the moving droplet (see the module docstring); dt in s.
 
     unit_vertices/unit_normals: the resting droplet's mesh at radius 1 m for the thesis's sink-in
-    (cfg C_SINK = 1); unused (may be empty) for the closed form.
+    (cfg C_SINK = 1); unused (may be empty) for the closed form. Returns 0, or 1 (state left
+    alone) when an input is not finite or dt is negative.
     """
+    ok = math.isfinite(dt) and dt >= 0.0 and math.isfinite(contact_angle)
+    for i in range(3):
+        ok = ok and math.isfinite(center[i]) and math.isfinite(velocity[i]) and math.isfinite(normal[i]) \
+            and math.isfinite(gravity[i])
+    if not ok:
+        return 1
     r0 = state[S_R0]
     up = state[S_NORMAL:S_NORMAL + 3]
     nn = math.sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2])
@@ -213,6 +220,7 @@ def advance_kernel(state, cfg, yu_table, yu_step: float, sep_table, sep_step: fl
         for i in range(3):
             state[S_LEAD + i] = center[i]
     layout(state, cfg, yu_table, yu_step, sep_table, sep_step)
+    return 0
 
 
 @njit(cache=True)

@@ -140,14 +140,19 @@ class MovingDroplet:
     def advance(self, dt, center, velocity, surface_normal, contact_angle, airborne, gravity=None) -> None:
         """One frame: dt (s) since the last, the physics sphere's centre (3,) m and velocity (3,)
         m/s, the supporting surface's normal (3,) and contact angle (rad), airborne (bool), the
-        effective gravity (3,) m/s^2 (None: straight down, 9.80665)."""
+        effective gravity (3,) m/s^2 (None: straight down, 9.80665). A non-finite input raises
+        ValueError and leaves the state as it was."""
         if self._merge is not None:
             return
         g = np.array([0.0, 0.0, -9.80665]) if gravity is None else np.asarray(gravity, dtype=np.float64)
         n = np.zeros(3) if surface_normal is None else np.asarray(surface_normal, dtype=np.float64)
-        K.advance_kernel(self._s, self._cfg, self._yu_table, TABLE_STEP, self._sep_table, FOLLOW_U_STEP, float(dt),
-                         np.asarray(center, dtype=np.float64), np.asarray(velocity, dtype=np.float64), n, g,
-                         float(contact_angle), bool(airborne), self._unit_v, self._unit_n)
+        status = K.advance_kernel(self._s, self._cfg, self._yu_table, TABLE_STEP, self._sep_table, FOLLOW_U_STEP,
+                                  float(dt), np.asarray(center, dtype=np.float64).reshape(3),
+                                  np.asarray(velocity, dtype=np.float64).reshape(3), n.reshape(3), g.reshape(3),
+                                  float(contact_angle), bool(airborne), self._unit_v, self._unit_n)
+        if status:
+            raise ValueError(f"MovingDroplet.advance: non-finite input or negative dt (dt={dt!r}, center={center!r}, "
+                             f"velocity={velocity!r}, normal={surface_normal!r}, angle={contact_angle!r})")
 
     # --- geometry ---------------------------------------------------------------------------------
     def _own_balls(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

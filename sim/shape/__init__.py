@@ -14,9 +14,13 @@ __all__ = [
 
 
 def warm() -> None:
-    """Compile the shape kernels (numba cache) and build the volume table."""
+    """Compile the shape kernels (numba cache), build the volume table, and warm the droplet's
+    kernels built on them (rig.warm lists sim.shape, not sim.droplet)."""
     import numpy as np
 
     volume_table()
     p = yu_params(np.zeros(3), np.eye(3), 1.0, 0.3)
     map_points(p, np.zeros((2, 3)))
+    from sim.droplet import warm as warm_droplet
+
+    warm_droplet()

@@ -231,3 +231,27 @@ def test_tilted_static_droplet_rests_on_its_plane():
     heights = (m.vertices.astype(np.float64) - [1.0, 1.0, 1.0]) @ n
     assert heights.min() == pytest.approx(0.0, abs=1e-5)
     assert m.volume() == pytest.approx(s.volume, rel=0.012)
+
+
+def test_bad_input_leaves_the_state_alone():
+    d = MovingDroplet(np.array([0.0, 0.0, 0.5]), 0.5)
+    d.advance(0.01, np.array([0.0, 0.0, 0.5]), np.zeros(3), UP, 1.5, False, gravity=G)
+    before = d.state_array()
+    with pytest.raises(ValueError, match="non-finite"):
+        d.advance(0.01, np.array([np.nan, 0.0, 0.5]), np.zeros(3), UP, 1.5, False, gravity=G)
+    with pytest.raises(ValueError):
+        d.advance(-0.01, np.array([0.0, 0.0, 0.5]), np.zeros(3), UP, 1.5, False, gravity=G)
+    np.testing.assert_array_equal(d.state_array(), before)
+
+
+def test_following_table_at_slope_zero_matches_slice_integration():
+    from sim.droplet.tables import BALL_Q, FOLLOW_U_STEP, following_table, two_ball_volume
+    from sim.fields.density import WYVILL
+
+    table = following_table("wyvill", 0.5)
+    v0 = two_ball_volume(WYVILL, BALL_Q, 0.5, 0.0, 2000)
+    assert v0 == pytest.approx(4 / 3 * math.pi * 0.125, rel=1e-4)
+    for j in (2, 6, 10):
+        s = table[0, j]
+        delta = j * FOLLOW_U_STEP / s
+        assert two_ball_volume(WYVILL, BALL_Q, 0.5, delta, 2000) * s ** 3 == pytest.approx(v0, rel=0.005)

@@ -135,3 +135,25 @@ def test_volume_table():
     assert deformed_volume(0.0, RAY_COUNT) == pytest.approx(4 * math.pi / 3, rel=1e-9)
     t = volume_table()
     assert t[0] == 1.0 and np.all(t > 0.5) and np.all(t <= 1.0)
+
+
+def test_yu_is_registered_in_the_surface_hook():
+    from sim.fields import Balls
+    from sim.surface import KIND_YU, PointTransform, extract
+
+    params = yu_params(np.array([0.2, 0.0, 0.1]), surface_frame([0, 0, 1], [1, 1, 0]), R, math.radians(30))
+    t = PointTransform(KIND_YU, params)
+    pts = np.random.default_rng(3).normal(size=(50, 3)) * 0.4
+    q, jac = t.apply(pts)
+    q2, jac2 = map_points(params, pts)
+    np.testing.assert_allclose(q, q2, rtol=1e-14)
+    np.testing.assert_allclose(jac, jac2, rtol=1e-14)
+    balls = Balls(np.array([[0.2, 0.0, 0.1]]), np.array([1.0]), np.array([1.0]), density="wyvill", threshold=0.5)
+    rest = PointTransform(KIND_YU, yu_params(np.array([0.2, 0.0, 0.1]), np.eye(3), R, 0.0))
+    a, b = extract(balls, 0.05), extract(balls, 0.05, transform=rest)
+    assert b.volume() == pytest.approx(a.volume(), rel=1e-6)
+    for deg in (10, 45, 90):
+        p = yu_params(np.array([0.2, 0.0, 0.1]), surface_frame([0, 0, 1], [1, 0, 0]), R, math.radians(deg))
+        m = extract(balls, 0.04, transform=PointTransform(KIND_YU, p))
+        assert m.volume() == pytest.approx(a.volume(), rel=0.01)  # the volume scale keeps it
+        assert 0.2 - m.vertices[:, 0].min() > 1.15 * (m.vertices[:, 0].max() - 0.2)  # a tail behind
