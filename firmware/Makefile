@@ -3,9 +3,11 @@
 #   make all                      tilt.elf, tilt.hex (with flash/RAM use), tilt-emu, libtiltcore.so
 #   make flash PORT=/dev/ttyUSB0  [BAUD=57600 for the old Nano bootloader]
 #   make UART_BAUD=250000 all     another UART speed (115200 default; 250000, 500000, 1000000)
+#   make BOARD_NAME=nano all      the name in HELLO (default uno; at most 24 ASCII characters)
 MCU        ?= atmega328p
 F_CPU      ?= 16000000UL
 UART_BAUD  ?= 115200
+BOARD_NAME ?= uno
 PORT       ?= /dev/ttyUSB0
 BAUD       ?= 115200
 FLASH_MAX  := 30720
@@ -18,7 +20,8 @@ EMU_SRC  := $(sort $(wildcard emu/*.c))
 CORE_HDR := $(wildcard core/*.h)
 
 AVR_CC     := avr-gcc
-AVR_CFLAGS := -std=gnu99 -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DTILT_UART_BAUD=$(UART_BAUD)UL -Os \
+AVR_CFLAGS := -std=gnu99 -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DTILT_UART_BAUD=$(UART_BAUD)UL \
+              -DTILT_BOARD_NAME='"$(BOARD_NAME)"' -Os \
               -Wall -Wextra -Werror -ffunction-sections -fdata-sections -Icore -MMD -MP
 AVR_LDFLAGS := -mmcu=$(MCU) -Wl,--gc-sections
 
@@ -30,8 +33,8 @@ EMU_LIBS    := -lsimavr -lutil -lm
 AVR_OBJ  := $(patsubst %.c,$(BUILD)/avr-obj/%.o,$(CORE_SRC) $(AVR_SRC))
 HOST_OBJ := $(patsubst %.c,$(BUILD)/host-obj/%.o,$(CORE_SRC))
 EMU_OBJ  := $(patsubst %.c,$(BUILD)/emu-obj/%.o,$(EMU_SRC))
-# The UART speed is baked into the firmware: rebuild when it changes.
-BAUD_STAMP := $(BUILD)/uart-baud-$(UART_BAUD)
+# The UART speed and the board name are baked into the firmware: rebuild when they change.
+BAUD_STAMP := $(BUILD)/config-$(UART_BAUD)-$(BOARD_NAME)
 
 .PHONY: all firmware emu host flash size clean
 all: firmware emu host
@@ -41,7 +44,7 @@ host: $(BUILD)/host/libtiltcore.so
 
 $(BAUD_STAMP):
 	@mkdir -p $(BUILD)
-	@rm -f $(BUILD)/uart-baud-*
+	@rm -f $(BUILD)/config-* $(BUILD)/uart-baud-*
 	@touch $@
 
 $(BUILD)/avr-obj/%.o: %.c $(BAUD_STAMP)

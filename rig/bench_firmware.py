@@ -64,12 +64,14 @@ def run(args: argparse.Namespace) -> int:
              ("speed 0, 200 Hz, Python reads raw bytes", span, 0.0, 200, False),
              ("speed 0, 1000 Hz (SET_RATE; line-limited), reads + decodes", span, 0.0, 1000, True),
              ("speed 1 (real-time pacing), 200 Hz, reads + decodes", 5.0, 1.0, 200, True)]
-    rows = []
+    rows, awake_200 = [], None
     for name, emulated_s, speed, rate, decode in peers:
         runs = [run_once(emulated_s, speed, rate, decode) for _ in range(repeats)]
         med = statistics.median(w for w, _ in runs)
         awake = statistics.median(a for _, a in runs)
         rows.append(f"| {name} | {emulated_s:g} | {med:.2f} | {emulated_s / med:.1f}x | {awake:.0f} % |")
+        if rate == 200 and speed == 0 and awake_200 is None:
+            awake_200 = awake
         print(rows[-1], flush=True)
     if flash > FLASH_MAX or ram > RAM_MAX:
         raise Failure(f"firmware too big: flash {flash} B (max {FLASH_MAX}), RAM {ram} B (max {RAM_MAX})")
@@ -93,6 +95,10 @@ def run(args: argparse.Namespace) -> int:
         "The emulator's speed follows the AVR's load: sleeping cycles are skipped, awake ones cost about "
         "30 ns each. \"AVR CPU awake\" is the share of emulated cycles not asleep (the whole run, start-up "
         "included); at 1000 Hz the CPU cannot serve every tick and the board skips samples (sequence gaps).",
+        "",
+        f"At 200 Hz one tick keeps the 16 MHz AVR awake for about {awake_200 / 100 * 16e6 / 200:,.0f} cycles "
+        f"({awake_200 / 100 / 200 * 1e3:.2f} ms: sensor read, filter, frame, UART interrupts), so the highest "
+        f"rate it can serve is about {100 / awake_200 * 200:,.0f} Hz.",
     ])
     print(md)
     if not args.no_write:

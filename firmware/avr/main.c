@@ -25,6 +25,7 @@
 
 #define LOST_AFTER_FAILS 3u        /* consecutive failed reads: at 100 Hz, 20 ms after the first */
 #define RETRY_US 100000UL          /* while lost, look for the sensor every 100 ms */
+#define SETTLE_US 50000UL          /* after set-up, let the gyro start (30 ms typical) before use */
 #define STATUS_PERIOD_US 1000000UL
 /* Still during a calibration window: spread (max - min) of each axis below these counts. */
 #define STILL_ACCEL_SPREAD 820     /* 0.1 g */
@@ -49,7 +50,7 @@ static uint16_t pose_n[6];
 static uint16_t rate_hz = DEFAULT_RATE_HZ;
 static uint8_t who_am_i, sensor_ok, read_fails, streaming = 1, tx_overflow, watchdog_reset;
 static uint16_t seq, i2c_errors, sensor_resets, tx_dropped, rx_bad;
-static uint32_t last_status_us, last_retry_us;
+static uint32_t last_status_us, last_retry_us, settle_from_us;
 
 uint8_t saved_mcusr __attribute__((section(".noinit")));
 
@@ -329,6 +330,7 @@ static void look_for_sensor(uint32_t now_us)
     }
     sensor_ok = 1;
     read_fails = 0;
+    settle_from_us = now_us;
     count(&sensor_resets);
     tf_reset(&filter);
     send_status(now_us);
@@ -340,6 +342,8 @@ static void tick(void)
     uint32_t now = clock_us();
     if (!sensor_ok) {
         look_for_sensor(now);
+    } else if (now - settle_from_us < SETTLE_US) {
+        /* the sensor was just set up: its first gyro readings are not yet valid */
     } else if (mpu_read(raw_accel, gyro) != 0) {
         count(&i2c_errors);
         if (++read_fails >= LOST_AFTER_FAILS)
@@ -371,6 +375,7 @@ int main(void)
 
     who_am_i = mpu_init();
     sensor_ok = who_am_i != 0;
+    settle_from_us = clock_us();
     send_hello();
     send_status(clock_us());
     if (!sensor_ok)
