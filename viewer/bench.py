@@ -92,6 +92,18 @@ def _icosphere_meshes(scene) -> list[tuple[str, Mesh, float | None]]:
     return [(f"icosphere {k}", icosphere(k, r, center), None) for k in range(2, 7)]
 
 
+def _thesis_frame() -> FrameState | None:
+    """The thesis level at the start of a route (sim.world.World: moving + static droplets), or None."""
+    try:
+        from sim.world import World
+    except ImportError:
+        return None
+    world = World.from_scene("thesis")
+    meshes = world.meshes()
+    hud = {"surface": {"method": "marching", "triangles": sum(len(m.triangles) for _, m in meshes)}}
+    return FrameState(world.scene, meshes, world.droplet_position.copy(), world.gravity_board.copy(), hud)
+
+
 def _fresh(mesh: Mesh) -> Mesh:
     """A new Mesh object with copied arrays, so the renderer uploads it like a new sim frame."""
     return Mesh(mesh.vertices.copy(), mesh.normals.copy(), mesh.triangles.copy())
@@ -121,6 +133,7 @@ def time_frames(renderer: Renderer, frame: FrameState, frames: int, draw_hud: bo
 def run(args: argparse.Namespace) -> int:
     """Measure and write the "render" section of docs/benchmarks.md (unless --no-write)."""
     frames = 8 if getattr(args, "quick", False) else 40
+    load_before = os.getloadavg()[0]
     scene = sample_level()
     ctx = create_headless()
     meshes = _metaball_meshes(scene) or _icosphere_meshes(scene)
@@ -139,6 +152,9 @@ def run(args: argparse.Namespace) -> int:
             frame = FrameState(scene, [("moving", mesh)], base.focus, base.gravity_board, hud)
             results[(size, label, "hud")] = time_frames(renderer, frame, frames, draw_hud=True)
             results[(size, label, "nohud")] = time_frames(renderer, frame, frames, draw_hud=False)
+        thesis = _thesis_frame()
+        if thesis is not None:
+            results[(size, "thesis")] = time_frames(renderer, thesis, frames, draw_hud=True)
         renderer.release()
     ctx.release()
 
@@ -146,7 +162,8 @@ def run(args: argparse.Namespace) -> int:
         "## render: viewer frame time against droplet triangles",
         "",
         f"`droplet-rig bench render{' --quick' if frames == 8 else ''}` — {benchdoc.machine_line()}; "
-        f"OpenGL renderer: {renderer_name}; LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')}. "
+        f"OpenGL renderer: {renderer_name}; LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')}; "
+        f"load average before / after: {load_before:.1f} / {os.getloadavg()[0]:.1f}. "
         f"Median of {frames} frames; each frame uploads a new droplet mesh, draws the sample level "
         "(5 boxes, contact shadows), the water (refraction copy, Fresnel, highlights) and the HUD, then "
         "waits for the GPU (`ctx.finish`). Read-back (for video) is the extra ms of `read_rgb()`. "
@@ -168,6 +185,10 @@ def run(args: argparse.Namespace) -> int:
                      f"| {b[0]:.1f} | {1e3 / b[0]:.0f} | {bn[0]:.1f} | {b[1]:.1f} |")
         if cs == GOAL_CUBE:
             goal_row = (label, len(mesh.triangles), 1e3 / a[0], 1e3 / b[0])
+    if (lo, "thesis") in results:
+        a, b = results[(lo, "thesis")], results[(hi, "thesis")]
+        lines.append(f"| thesis level at the start (World: {len(thesis.meshes)} droplets) | {thesis.droplet_triangles():,} "
+                     f"| {a[0]:.1f} | {1e3 / a[0]:.0f} | - | {a[1]:.1f} | {b[0]:.1f} | {1e3 / b[0]:.0f} | - | {b[1]:.1f} |")
     lines.append("")
     if goal_row:
         label, tris, fps_lo, fps_hi = goal_row

@@ -118,8 +118,11 @@ class Renderer:
         self._scene = scene
 
     def _set_water(self, meshes) -> None:
-        key = tuple(id(m) for _, m in meshes)
-        if key == self._water_key:
+        # Same Mesh objects as last frame: nothing to upload. The key holds the meshes themselves,
+        # so their ids cannot be reused by new meshes while it is kept.
+        key = tuple(m for _, m in meshes)
+        if self._water_key is not None and len(key) == len(self._water_key) and all(
+                a is b for a, b in zip(key, self._water_key)):
             return
         verts, tris = water_vertices(meshes)
         self._water_count = tris.size

@@ -168,3 +168,20 @@ def test_thesis_scene_renders_with_its_static_droplets(renderer):
     image = _render(renderer, frame)
     lo = _render(renderer, _without_water(frame))
     assert (np.abs(image.astype(int) - lo.astype(int)).max(axis=2) > 20).sum() > 200
+
+
+def test_new_meshes_are_uploaded_and_unchanged_ones_reused(renderer):
+    """Each frame's meshes are drawn, also when a new Mesh replaces one (never a stale upload)."""
+    scene = sample_level()
+    a = sample_frame(scene)
+    right, _ = renderer.camera.screen_axes()
+    mesh = a.meshes[0][1]
+    shifted = type(mesh)(mesh.vertices + np.float32(2.5 * scene.droplet_radius * right), mesh.normals, mesh.triangles)
+    b = FrameState(scene, [("moving", shifted)], a.focus, a.gravity_board, {})
+    a = FrameState(scene, a.meshes[:1], a.focus, a.gravity_board, {})
+    img_a = _render(renderer, a)
+    assert np.array_equal(_render(renderer, a), img_a)  # same objects again: same picture
+    img_b = _render(renderer, b)
+    x, y = renderer.project(b, np.asarray(a.focus) + 2.5 * scene.droplet_radius * right)
+    assert np.abs(img_b.astype(int) - img_a.astype(int)).max() > 50
+    assert np.abs(_patch(img_b, x, y) - _patch(img_a, x, y)).max() > 10  # the droplet moved there
