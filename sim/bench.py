@@ -186,9 +186,9 @@ def bench_sinkin(quick: bool) -> str:
     lines = ["## Sink-in by contact angle", "",
              f"Command: `droplet-rig bench sinkin{' --quick' if quick else ''}`. Machine: {machine_line()}; "
              f"droplet radius {r0} m, contact angle 80 deg; medians of {reps} runs; the machine was shared with other work.", "",
-             "| what | time per sink-in (ms) |", "|---|---:|"]
-    lines += [f"| {name} | {_fmt_ms(t)} |" for name, t in rows]
-    lines += ["| thesis, static droplet, on 2011 phones | 13-21 |", ""]
+             "| what | time per sink-in (us) |", "|---|---:|"]
+    lines += [f"| {name} | {_fmt_us(t)} |" for name, t in rows]
+    lines += ["| thesis, static droplet, on 2011 phones | 13,000-21,000 |", ""]
     moving = max(t for name, t in rows if name.startswith("moving droplet"))
     worst = max(t for name, t in rows[:2])
     ok = max(moving, worst) <= 0.2e-3
