@@ -152,6 +152,7 @@ static void init_from_accel(tf_filter *f, const int16_t a[3], uint32_t mag_sq)
         f->g_q30[i] = q * 32768L + (r * 32768L) / norm;
     }
     f->initialised = 1;
+    f->avg_n = 1;
     f->fast_n = (uint16_t)(f->rate_hz / TF_FAST_TIME_DIV);
     f->reject_n = 0;
 }
@@ -204,6 +205,7 @@ void tf_init(tf_filter *f, uint16_t rate_hz)
     f->still_n = 0;
     f->reject_n = 0;
     f->fast_n = 0;
+    f->avg_n = 0;
     f->initialised = 0;
     f->learning = 1;
     f->recovering = 1;
@@ -324,12 +326,22 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
         dot = mul_ss(m[0], g14[0]) + mul_ss(m[1], g14[1]) + mul_ss(m[2], g14[2]); /* Q29 */
         if (dot >= TF_COS_GATE_Q29 || gate_open) {
             int16_t k = (f->learning || f->fast_n > 0 || gate_open) ? f->kp_fast13 : f->kp13;
-            int16_t e[3];
+            int16_t e[3], avg_k = 0;
             e[0] = round16(mul_ss(m[1], g14[2]) - mul_ss(m[2], g14[1])); /* m x g, Q29 -> Q13 */
             e[1] = round16(mul_ss(m[2], g14[0]) - mul_ss(m[0], g14[2]));
             e[2] = round16(mul_ss(m[0], g14[1]) - mul_ss(m[1], g14[0]));
+            /* right after a start the estimate is the mean of the directions so far (weight 1/n)
+             * until 1/n falls to the fast gain's share */
+            if (f->avg_n > 0) {
+                f->avg_n++;
+                avg_k = (int16_t)(32768u / f->avg_n);
+                if (mul_ss(avg_k, 16) <= k) {
+                    avg_k = 0;
+                    f->avg_n = 0;
+                }
+            }
             for (i = 0; i < 3; i++) {
-                theta[i] += mul_ss(e[i], k);
+                theta[i] += avg_k ? clamp32(mul_ss(e[i], avg_k), -134217727L, 134217727L) << 4 : mul_ss(e[i], k);
                 if (!f->learning)
                     f->bias_step[i] = clamp32(f->bias_step[i] - round16(mul_ss(e[i], f->ki13)), -f->bias_max,
                                               f->bias_max);

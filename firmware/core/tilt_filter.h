@@ -49,6 +49,7 @@ typedef struct tf_filter {
     uint16_t still_n;        /* consecutive still samples */
     uint16_t reject_n;       /* consecutive samples with the accelerometer rejected */
     uint16_t fast_n;         /* samples left with the fast gain after an (re)initialisation */
+    uint16_t avg_n;          /* accelerometer samples averaged since the start, 0 once done */
     uint8_t initialised;     /* g_q30 holds an estimate */
     uint8_t have_prev;       /* half_prev is valid */
     uint8_t learning;        /* start-up gyro-bias averaging in progress */

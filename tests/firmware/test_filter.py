@@ -31,7 +31,7 @@ def reference_filter(accel: np.ndarray, gyro: np.ndarray, rate_hz: int) -> np.nd
     g = np.array([0.0, 0.0, -1.0])
     bias = np.zeros(3)
     learn_sum, learn_n, learning = np.zeros(3), 0, True
-    initialised, recovering, reject_n, fast_n, still_n = False, True, 0, 0, 0
+    initialised, recovering, reject_n, fast_n, still_n, avg_n = False, True, 0, 0, 0, 0
     prev = None
     out = np.empty((len(accel), 3))
     for i in range(len(accel)):
@@ -41,7 +41,7 @@ def reference_filter(accel: np.ndarray, gyro: np.ndarray, rate_hz: int) -> np.nd
         if not initialised:
             if mag_sq != 0 and (mag_ok or reject_n >= rate_hz // 2):
                 g = -a / math.sqrt(mag_sq)
-                initialised, fast_n, reject_n = True, rate_hz // 2, 0
+                initialised, fast_n, reject_n, avg_n = True, rate_hz // 2, 0, 1
             else:
                 reject_n += 1
                 out[i] = g
@@ -68,7 +68,14 @@ def reference_filter(accel: np.ndarray, gyro: np.ndarray, rate_hz: int) -> np.nd
             if dot >= cos_gate or gate_open:
                 k = kp_fast if (learning or fast_n > 0 or gate_open) else kp
                 e = np.cross(m, g)
-                theta = theta + k * dt * e
+                share = k * dt
+                if avg_n > 0:  # the mean of the directions so far, weight 1/n
+                    avg_n += 1
+                    if 1.0 / avg_n > share:
+                        share = 1.0 / avg_n
+                    else:
+                        avg_n = 0
+                theta = theta + share * e
                 if not learning:
                     bias = bias - ki * dt * e / rad_per_count
                 recovering = gate_open and (dot < 0 or float(e @ e) > math.sin(math.radians(0.5)) ** 2)
