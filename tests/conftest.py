@@ -14,7 +14,7 @@ def pytest_addoption(parser):
 # --- hardware tests: the real board with --port, else the emulated board ----------------------
 # A test taking the `emulated_board` fixture gets an open pyserial port of a board that has just
 # started (its HELLO is the first frame to come). `@pytest.mark.board(script=..., speed=...,
-# unplug=[(a, b)], who_am_i=...)` configures the emulated board; tests marked `emulator_only`
+# unplug=[(a, b)], who_am_i=..., eeprom=...)` configures the emulated board; tests marked `emulator_only`
 # need the emulator's powers (unplugging the sensor, a clone's WHO_AM_I, scripted motion, byte
 # comparisons) and are skipped on real hardware.
 import pytest  # noqa: E402
@@ -46,8 +46,9 @@ def emulated_board(request):
 
     port = request.config.getoption("--port")
     if port:
-        ser = serial.Serial(port, 115200, timeout=0.2)  # opening resets an Uno/Nano (DTR)
-        ser.write(START_BYTE)
+        # Opening resets an Uno/Nano (DTR): its HELLO comes after the bootloader, in 1-2 s. No start
+        # byte here: a real board runs by itself, and a byte could confuse an old bootloader.
+        ser = serial.Serial(port, 115200, timeout=0.2)
         yield ser
         ser.close()
         return

@@ -226,6 +226,19 @@ def test_sensor_unplugged_and_replugged(emulated_board):
 
 
 @pytest.mark.emulator_only
+def test_unplug_fault_of_the_script():
+    from rig.script import Fault, load_script
+
+    script = load_script(DATA / "still_biased.yaml")
+    script.faults = [Fault(at=2.0, kind="unplug", duration=0.5)]
+    with board_link(script) as link:
+        frames = link.samples_until(3.0)
+    lost = [s for s in of(frames, Status) if s.sensor_lost]
+    assert lost and 2.0e6 <= lost[0].t_us <= 2.05e6
+    assert not [s for s in of(frames, Sample) if 2.0 < s.t < 2.5] and of(frames, Sample)[-1].t >= 3.0
+
+
+@pytest.mark.emulator_only
 @pytest.mark.board(who_am_i=0x70)
 def test_clone_who_am_i_in_hello(emulated_board):
     link = Link(emulated_board)

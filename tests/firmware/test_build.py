@@ -41,3 +41,30 @@ def test_board_command_bad_input_is_one_line(tmp_path):
                               capture_output=True, text=True, timeout=30)
         assert proc.returncode == 2, proc.stderr
         assert needle in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_board_command_runs_until_the_host_closes():
+    import serial
+
+    from rig.protocol import Decoder, Hello, Sample
+
+    script = ELF.parent.parent.parent / "tests" / "firmware" / "data" / "still_biased.yaml"
+    proc = subprocess.Popen([sys.executable, "-m", "rig.cli", "board", "--trajectory", str(script),
+                             "--speed", "0", "--who-am-i", "0x98"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        port = proc.stdout.readline().strip()
+        assert port.startswith("/dev/")
+        with serial.Serial(port, 115200, timeout=0.2) as ser:
+            ser.write(b"\x00")
+            dec, frames = Decoder(), []
+            while sum(isinstance(f, Sample) for f in frames) < 20:
+                frames += dec.feed(ser.read(4096))
+        assert isinstance(frames[0], Hello) and frames[0].who_am_i == 0x98
+        assert proc.wait(15) == 0, "the board stops when the host closes the port"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        proc.stdout.close()
+        proc.stderr.close()
