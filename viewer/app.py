@@ -189,12 +189,13 @@ def _key_names(keys) -> dict:
 def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: str = "Droplet Rig",
                tilt: ManualTilt | None = None, backend: str | None = None, max_frames: int | None = None,
                snapshot_dir: str | Path = ".", vsync: bool = False, camera: Camera | None = None,
-               on_frame: Callable | None = None) -> int:
+               on_frame: Callable | None = None, max_fps: float | None = 120.0) -> int:
     """Show the frames of `source` in a resizable window until it ends, Esc, or max_frames.
 
     tilt: the ManualTilt the arrow keys / WASD / left-drag drive (None: no manual tilt).
     P writes a PNG snapshot into snapshot_dir; H shows the key bindings. on_frame(window,
-    renderer, controls) is called once each frame is in the window's back buffer, before the swap. Returns the number of frames shown;
+    renderer, controls) is called once each frame is in the window's back buffer, before the swap.
+    max_fps caps the loop (sleeping the rest of the frame) so it leaves the CPU to the sim; None: no cap. Returns the number of frames shown;
     Failure if no window can be opened (use render_headless then).
     """
     if not display_available():
@@ -225,6 +226,7 @@ def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: 
     snapshots = 0
     try:
         while not window.is_closing and not controls.quit and (max_frames is None or shown < max_frames):
+            frame_start = time.perf_counter()
             frame = pull()
             if frame is None:
                 break
@@ -239,6 +241,10 @@ def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: 
             if on_frame is not None:
                 on_frame(window, renderer, controls)
             window.swap_buffers()
+            if max_fps:
+                spare = 1.0 / max_fps - (time.perf_counter() - frame_start)
+                if spare > 0:
+                    time.sleep(spare)
             renderer.hud.record_frame(clock.tick())
             shown += 1
     finally:
