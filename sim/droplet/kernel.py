@@ -29,18 +29,18 @@ S_VOLUME, S_R0 = 0, 1
 S_CENTER = 2  # (3) rest-sphere centre last passed in
 S_OFFSET = 5  # (3) following: trail ball minus lead ball
 S_TRAIL_VEL = 8  # (3) following: trail ball velocity
-S_INTERP = 11  # (N_STATE = 6) interpolation: heading (3), form, held, clock; the heading is shared
+S_SLOPE = 11  # smoothed slope degree (rad)
+S_CAP_R, S_CAP_ZC = 12, 13  # cap sphere radius, its centre height over the contact plane (m)
+S_LEAD, S_TRAIL = 14, 17  # (3) each: ball centres (m)
+S_BALL_R, S_BALL_Q = 20, 21  # influence radius R (m) and q of each ball
+S_NORMAL = 22  # (3) up axis of the frame (last surface normal)
+S_ON_SURFACE = 25
+S_YU = 26  # (16) YU transform parameters
+S_MERGE_U = 42  # merge progress 0..1 (-1 when not merging)
+S_EFF_SLOPE = 43
+S_INTERP = 44  # (N_STATE) interpolation: heading (3), form, held, clock, target (3); heading shared
 S_HEADING = S_INTERP
-S_SLOPE = 17  # smoothed slope degree (rad)
-S_CAP_R, S_CAP_ZC = 18, 19  # cap sphere radius, its centre height over the contact plane (m)
-S_LEAD, S_TRAIL = 20, 23  # (3) each: ball centres (m)
-S_BALL_R, S_BALL_Q = 26, 27  # influence radius R (m) and q of each ball
-S_NORMAL = 28  # (3) up axis of the frame (last surface normal)
-S_ON_SURFACE = 31
-S_YU = 32  # (16) YU transform parameters
-S_MERGE_U = 48  # merge progress 0..1 (-1 when not merging)
-S_EFF_SLOPE = 49
-N_STATE_DROPLET = 50
+N_STATE_DROPLET = S_INTERP + N_STATE
 
 # config layout
 C_METHOD, C_OMEGA, C_MAX_DIST, C_ALPHA, C_STEP, C_OPPOSITE, C_REFORM, C_SHAPE_TAU = range(8)
@@ -177,9 +177,12 @@ def advance_kernel(state, cfg, yu_table, yu_step: float, sep_table, sep_step: fl
     ease = 1.0 - math.exp(-dt / cfg[C_SHAPE_TAU]) if cfg[C_SHAPE_TAU] > 0.0 else 1.0
     state[S_SLOPE] += (target - state[S_SLOPE]) * ease
     # movement
-    wanted = np.empty(3)
+    wanted = state[S_HEADING:S_HEADING + 3].copy()  # kept when there is no speed
     if on_surface:
         speed = _tangent_unit(velocity, up, wanted)
+        if speed == 0.0:
+            for i in range(3):
+                wanted[i] = state[S_HEADING + i]
     else:
         speed = math.sqrt(velocity[0] ** 2 + velocity[1] ** 2 + velocity[2] ** 2)
         if speed > 0.0:

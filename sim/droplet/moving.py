@@ -123,6 +123,11 @@ class MovingDroplet:
         return K.held(self._s) or self._merge is not None
 
     @property
+    def heading(self) -> np.ndarray:
+        """Unit facing direction (3,) on the surface."""
+        return self._s[K.S_HEADING:K.S_HEADING + 3].copy()
+
+    @property
     def slope(self) -> float:
         """Slope degree (rad) the shape uses now (eased; times the form for interpolation)."""
         return float(self._s[K.S_EFF_SLOPE])

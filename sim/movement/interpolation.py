@@ -7,7 +7,9 @@ the droplet holds still, its form relaxes to the sphere, and once round it faces
 direction at once and goes, its form growing back.
 
 State vector (float64, N_STATE): heading (3, unit, in the surface's plane), form (0 sphere .. 1
-full Yu shape), held (1.0 while stopped for the opposite rule), clock (s since the last turn step).
+full Yu shape), held (1.0 while stopped for the opposite rule), clock (s since the last turn step),
+target (3: the wanted direction that caused the stop; the droplet faces it when it goes, also
+when the world has stopped it meanwhile and it has no speed of its own).
 """
 from __future__ import annotations
 
@@ -16,8 +18,8 @@ import math
 import numpy as np
 from numba import njit
 
-I_HEADING, I_FORM, I_HELD, I_CLOCK = 0, 3, 4, 5
-N_STATE = 6
+I_HEADING, I_FORM, I_HELD, I_CLOCK, I_TARGET = 0, 3, 4, 5, 6
+N_STATE = 9
 SPHERE_FORM = 1e-3  # form below which the droplet counts as round again
 
 
@@ -68,14 +70,15 @@ def interpolation_step(state, wanted, moving: bool, dt: float, alpha: float, ste
             state[I_FORM] = 0.0
             state[I_HELD] = 0.0
             state[I_CLOCK] = 0.0
-            if moving:
-                for i in range(3):
-                    heading[i] = wanted[i]
+            for i in range(3):
+                heading[i] = wanted[i] if moving else state[I_TARGET + i]
         return
     if moving:
         if angle_between(heading, wanted) > math.pi - opposite_half_angle:
             state[I_HELD] = 1.0
             state[I_FORM] = max(0.0, state[I_FORM] - rate)
+            for i in range(3):
+                state[I_TARGET + i] = wanted[i]
             return
         state[I_CLOCK] += dt
         while state[I_CLOCK] >= step_interval:
@@ -98,14 +101,14 @@ def interpolation_step_ref(state, wanted, moving, dt, alpha, step_interval, oppo
         s[I_FORM] = max(0.0, s[I_FORM] - rate)
         if s[I_FORM] <= SPHERE_FORM:
             s[I_FORM], s[I_HELD], s[I_CLOCK] = 0.0, 0.0, 0.0
-            if moving:
-                h = w.copy()
+            h = w.copy() if moving else s[I_TARGET:I_TARGET + 3].copy()
         s[0:3] = h
         return s
     if moving:
         if angle(h, w) > math.pi - opposite_half_angle:
             s[I_HELD] = 1.0
             s[I_FORM] = max(0.0, s[I_FORM] - rate)
+            s[I_TARGET:I_TARGET + 3] = w
             return s
         s[I_CLOCK] += dt
         while s[I_CLOCK] >= step_interval:

@@ -147,8 +147,27 @@ def test_interpolation_holds_for_the_opposite_direction():
         d.advance(0.005, c, np.array([-0.8, 0, 0]), UP, math.pi / 2, False, gravity=tilt(-15))
         slopes.append(d.slope)
     assert slopes[-1] == 0.0  # round again before it goes
-    heading = d.state_array()[11:14]
-    np.testing.assert_allclose(heading, [-1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(d.heading, [-1, 0, 0], atol=1e-12)
+
+
+def test_interpolation_goes_the_new_way_when_the_world_held_it_still():
+    """The world stops the droplet while it is held: it must still face the new direction after,
+    so that setting off that way does not stop it again."""
+    d = MovingDroplet(np.array([0.0, 0.0, 0.5]), 0.5, method="interpolation")
+    c = np.array([0.0, 0.0, 0.5])
+    for _ in range(50):
+        d.advance(0.005, c, np.array([0.8, 0, 0]), UP, math.pi / 2, False, gravity=tilt(15))
+    d.advance(0.005, c, np.array([-0.8, 0, 0]), UP, math.pi / 2, False, gravity=tilt(-15))
+    assert d.held
+    frames = 0
+    while d.held:
+        d.advance(0.005, c, np.zeros(3), UP, math.pi / 2, False, gravity=tilt(-15))  # stopped by the world
+        frames += 1
+    assert frames < 100
+    np.testing.assert_allclose(d.heading, [-1, 0, 0], atol=1e-12)
+    for k in range(40):  # sets off the new way from rest: no second stop
+        d.advance(0.005, c, np.array([-0.02 * k, 0, 0]), UP, math.pi / 2, False, gravity=tilt(-15))
+        assert not d.held
 
 
 def test_same_inputs_same_state():

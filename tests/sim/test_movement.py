@@ -136,6 +136,16 @@ def test_opposite_direction_stops_reforms_then_goes(deg):
     assert s[I_FORM] == pytest.approx(0.2) and s[I_HELD] == 0.0  # and the shape grows back
 
 
+def test_after_a_stop_without_speed_it_faces_the_direction_that_stopped_it():
+    s = interp_state()
+    want = direction(175)
+    interpolation_step(s, want, True, 0.01, ALPHA, STEP, OPP, REFORM)
+    assert s[I_HELD] == 1.0
+    while s[I_HELD] == 1.0:
+        interpolation_step(s, np.array([1.0, 0.0, 0.0]), False, 0.01, ALPHA, STEP, OPP, REFORM)  # held still
+    np.testing.assert_allclose(s[0:3], want, atol=1e-12)
+
+
 def test_interpolation_kernel_matches_reference():
     rng = np.random.default_rng(9)
     s1 = interp_state()
