@@ -1,5 +1,10 @@
-"""Shared pytest options: `--port` runs the hardware tests against a real board."""
+"""Shared pytest options: `--port` runs the hardware tests against a real board; the
+`emulated_board` fixture (a real board with --port, else the emulated one)."""
 from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
 
 
 def pytest_addoption(parser):
@@ -17,9 +22,6 @@ def pytest_addoption(parser):
 # unplug=[(a, b)], who_am_i=..., eeprom=...)` configures the emulated board; tests marked `emulator_only`
 # need the emulator's powers (unplugging the sensor, a clone's WHO_AM_I, scripted motion, byte
 # comparisons) and are skipped on real hardware.
-import pytest  # noqa: E402
-from pathlib import Path  # noqa: E402
-
 DEFAULT_BOARD_SCRIPT = Path(__file__).resolve().parent / "firmware" / "data" / "still_biased.yaml"
 
 

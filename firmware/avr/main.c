@@ -323,6 +323,7 @@ static void look_for_sensor(uint32_t now_us)
     if (now_us - last_retry_us < RETRY_US)
         return;
     last_retry_us = now_us;
+    twi_bus_clear();
     who_am_i = mpu_init();
     if (!who_am_i) {
         count(&i2c_errors);

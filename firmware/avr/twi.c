@@ -1,22 +1,36 @@
 #include "twi.h"
 
 #include <avr/io.h>
+#include <util/delay.h>
 #include <util/twi.h>
 
-/* About 2 ms at 16 MHz (a 400 kHz byte takes 23 us); far shorter than the watchdog period. */
+/* About 3 ms at 16 MHz (a 400 kHz byte takes 23 us); far shorter than the watchdog period. */
 #define TWI_SPIN_LIMIT 6000u
+#define SDA_BIT PC4
+#define SCL_BIT PC5
 
 void twi_init(void)
 {
-    PORTC |= _BV(PC4) | _BV(PC5); /* weak internal pull-ups; the GY-521 carries its own */
+    PORTC |= _BV(SDA_BIT) | _BV(SCL_BIT); /* weak internal pull-ups; the GY-521 carries its own */
     TWSR = 0;                      /* prescaler 1 */
     TWBR = (uint8_t)((F_CPU / 400000UL - 16u) / 2u);
     TWCR = _BV(TWEN);
 }
 
-static void twi_recover(void)
+void twi_bus_clear(void)
 {
-    TWCR = 0; /* disable and re-enable the unit: releases SDA/SCL after a timeout */
+    uint8_t i;
+    TWCR = 0; /* the TWI unit lets go of the pins */
+    /* A slave reset in the middle of a read may hold SDA low; up to nine clocks (open drain:
+     * driven low, or released to the pull-up) let it finish its byte and release the bus. */
+    for (i = 0; i < 9 && !(PINC & _BV(SDA_BIT)); i++) {
+        DDRC |= _BV(SCL_BIT);
+        PORTC &= (uint8_t)~_BV(SCL_BIT);
+        _delay_us(5);
+        DDRC &= (uint8_t)~_BV(SCL_BIT);
+        PORTC |= _BV(SCL_BIT);
+        _delay_us(5);
+    }
     TWCR = _BV(TWEN);
 }
 
@@ -42,7 +56,7 @@ static void twi_stop(void)
 static uint8_t fail(uint8_t status)
 {
     if (status == 0xFF) {
-        twi_recover();
+        twi_bus_clear();
         return TWI_TIMEOUT;
     }
     twi_stop();

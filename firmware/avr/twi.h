@@ -10,6 +10,9 @@
 
 /* 400 kHz at 16 MHz. */
 void twi_init(void);
+/* Free a bus that a slave holds (SDA low) by clocking SCL by hand, then re-enable the TWI unit.
+ * Done after a timeout and before each attempt to find a lost sensor. */
+void twi_bus_clear(void);
 /* Write one register of a 7-bit address device. */
 uint8_t twi_write_reg(uint8_t addr7, uint8_t reg, uint8_t value);
 /* Burst read n bytes from reg upwards (register pointer write, repeated start, read). */

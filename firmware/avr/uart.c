@@ -4,7 +4,7 @@
 #include <avr/io.h>
 
 #define TX_SIZE 256u /* power of two: indices are uint8_t and wrap by themselves */
-#define RX_SIZE 32u
+#define RX_SIZE 64u /* a tick (about 1.3 ms) of bytes at 500000 baud, with room */
 
 static uint8_t tx_buf[TX_SIZE];
 static volatile uint8_t tx_head, tx_tail;
