@@ -280,7 +280,7 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
     uint32_t mag_sq = (uint32_t)mul_ss(accel[0], accel[0]) + (uint32_t)mul_ss(accel[1], accel[1]) +
                       (uint32_t)mul_ss(accel[2], accel[2]);
     uint8_t mag_ok = mag_sq >= TF_MAG_SQ_LO && mag_sq <= TF_MAG_SQ_HI;
-    uint8_t flags = 0, still = mag_ok, i;
+    uint8_t flags = 0, still = mag_ok, saturated = 0, i;
 
     if (!f->initialised) {
         if (mag_sq != 0 && (mag_ok || f->reject_n >= f->rate_hz / 2u)) {
@@ -306,10 +306,12 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
         if (2 * half[i] - f->bias_step[i] > f->still_max || 2 * half[i] - f->bias_step[i] < -f->still_max)
             still = 0;
         if (gyro[i] == 32767 || gyro[i] == -32768)
-            f->reject_n = 0xFFFFu; /* rotation lost at the range end: reopen the gate */
+            saturated = 1;
         g14[i] = round16(f->g_q30[i]);
     }
     f->have_prev = 1;
+    if (saturated)
+        f->recovering = 1; /* rotation lost at the range end: reopen the gate until it agrees */
 
     /* Accelerometer: pull toward m = -a/|a| unless |a| is off 1 g or m disagrees (gated). */
     if (mag_ok) {
@@ -327,6 +329,7 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
         if (dot >= TF_COS_GATE_Q29 || gate_open) {
             int16_t k = (f->learning || f->fast_n > 0 || gate_open) ? f->kp_fast13 : f->kp13;
             int16_t e[3], avg_k = 0;
+            uint32_t e2;
             e[0] = round16(mul_ss(m[1], g14[2]) - mul_ss(m[2], g14[1])); /* m x g, Q29 -> Q13 */
             e[1] = round16(mul_ss(m[2], g14[0]) - mul_ss(m[0], g14[2]));
             e[2] = round16(mul_ss(m[0], g14[1]) - mul_ss(m[1], g14[0]));
@@ -346,9 +349,9 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
                     f->bias_step[i] = clamp32(f->bias_step[i] - round16(mul_ss(e[i], f->ki13)), -f->bias_max,
                                               f->bias_max);
             }
-            /* the gate stays open until the estimate agrees */
-            f->recovering = gate_open && (dot < 0 || (uint32_t)mul_ss(e[0], e[0]) + (uint32_t)mul_ss(e[1], e[1]) +
-                                                             (uint32_t)mul_ss(e[2], e[2]) > TF_SIN2_RECOVERED_Q26);
+            /* the gate stays open until the estimate agrees (sin^2 of the angle, from m x g) */
+            e2 = (uint32_t)mul_ss(e[0], e[0]) + (uint32_t)mul_ss(e[1], e[1]) + (uint32_t)mul_ss(e[2], e[2]);
+            f->recovering = saturated || (gate_open && (dot < 0 || e2 > TF_SIN2_RECOVERED_Q26));
             f->reject_n = 0;
         } else {
             flags |= TF_FLAG_ACCEL_REJECTED;

@@ -57,6 +57,8 @@ def reference_filter(accel: np.ndarray, gyro: np.ndarray, rate_hz: int) -> np.nd
         if prev is None:
             prev = w
         theta = ((w + prev) / 2 - bias) * rad_per_count * dt
+        saturated = bool(np.any((w == 32767) | (w == -32768)))
+        recovering = recovering or saturated
         d = w - bias
         still = mag_ok and bool(np.all(np.abs(d) <= 127))
         prev = w
@@ -78,7 +80,7 @@ def reference_filter(accel: np.ndarray, gyro: np.ndarray, rate_hz: int) -> np.nd
                 theta = theta + share * e
                 if not learning:
                     bias = bias - ki * dt * e / rad_per_count
-                recovering = gate_open and (dot < 0 or float(e @ e) > math.sin(math.radians(0.5)) ** 2)
+                recovering = saturated or (gate_open and (dot < 0 or float(e @ e) > math.sin(math.radians(0.5)) ** 2))
                 reject_n, rejected = 0, False
         if rejected:
             reject_n += 1
@@ -268,3 +270,44 @@ def test_pure_gyro_integration_is_a_rotation(rates_dps, start):
     # third-order Rodrigues steps: what is left is the Q14 rounding of g in the products
     assert accuracy.tilt_error_deg(f.gravity[None], expected[None])[0] < 0.01
     assert abs(np.linalg.norm(f.gravity) - 1.0) < 1e-4
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([100, 200, 1000]))
+def test_any_counts_keep_a_unit_estimate(seed, rate_hz):
+    """Full-range, saturated and garbage counts: no fixed-point overflow ever bends |g| off 1."""
+    rng = np.random.default_rng(seed)
+    n = 300
+    accel = rng.integers(-32768, 32768, size=(n, 3))
+    gyro = rng.integers(-32768, 32768, size=(n, 3))
+    plausible = rng.random(n) < 0.5  # half the samples near 1 g, so the corrections run too
+    accel[plausible] = (rng.standard_normal((plausible.sum(), 3)) * 0.02 + [0, 0, 1]) * 8192
+    gyro[rng.random(n) < 0.3] = rng.integers(-400, 400, size=3)
+    q30, q14, _flags = TiltFilter(rate_hz).run(accel.astype(np.int16), gyro.astype(np.int16))
+    norm = np.linalg.norm(q30.astype(float) / 2**30, axis=1)
+    assert np.all(np.abs(norm - 1.0) < 1e-3)
+    assert np.all(np.abs(q14.astype(int)) <= 16384)
+
+
+def test_saturated_gyro_reopens_the_gate_at_once():
+    accel, gyro = still_samples(600)
+    f = TiltFilter(200)
+    f.run(accel, gyro)
+    # a spin past the gyro's range: the estimate cannot follow, the accelerometer says 90 deg
+    f.update([0, 0, 8192], [32767, 0, 0])
+    side = np.array([0.0, -1.0, 0.0])
+    a2, g2 = still_samples(200, up=(0.0, 1.0, 0.0), seed=4)
+    q30, _q14, flags = f.run(a2, g2)
+    assert flags[0] & FLAG_RECOVERING  # no 2 s wait after a saturated sample
+    err = accuracy.tilt_error_deg(q30.astype(float) / 2**30, np.tile(side, (len(q30), 1)))
+    assert err[-1] < 1.0
+
+
+def test_no_estimate_without_a_plausible_accelerometer():
+    f = TiltFilter(200)
+    for _ in range(300):
+        f.update([0, 0, 0], [0, 0, 0])
+    assert f.flags & FLAG_ACCEL_REJECTED and f.flags & FLAG_RECOVERING
+    assert f.gravity_q14 == (0, 0, -16384)  # the documented default until a sample arrives
+    f.update([0, 0, 3 * 8192], [0, 0, 0])   # 3 g, but after 0.5 s of waiting: taken as a start
+    assert accuracy.tilt_error_deg(f.gravity[None], np.array([[0.0, 0.0, -1.0]]))[0] < 0.01
