@@ -1,8 +1,8 @@
 """ctypes binding of the firmware's tilt filter and accelerometer calibration (firmware/core).
 
 The functions run from the host build of the C core, `firmware/build/host/libtiltcore.so`
-(`make -C firmware host`; built on first use when missing), so the host computes exactly what
-the ATmega328P computes. Counts: accel 8192 per g, gyro 65.5 per deg/s, board frame.
+(`make -C firmware host`; rebuilt on first use when missing or stale), so the host computes
+exactly what the ATmega328P computes. Counts: accel 8192 per g, gyro 65.5 per deg/s, board frame.
 """
 from __future__ import annotations
 
@@ -52,13 +52,22 @@ def build_library() -> Path:
     return LIBRARY
 
 
+def library_is_stale() -> bool:
+    """True when the host library is missing or older than a firmware/core source."""
+    if not LIBRARY.exists():
+        return True
+    built = LIBRARY.stat().st_mtime
+    return any(p.stat().st_mtime > built for p in (FIRMWARE / "core").glob("*.[ch]"))
+
+
 def load(path: Path | None = None) -> ctypes.CDLL:
-    """The host core library with the filter prototypes declared (built first if missing)."""
+    """The host core library with the filter prototypes declared (rebuilt first if missing or
+    older than its sources)."""
     global _lib
     if path is None and _lib is not None:
         return _lib
     lib_path = Path(path) if path is not None else LIBRARY
-    if path is None and not lib_path.exists():
+    if path is None and library_is_stale():
         build_library()
     try:
         lib = ctypes.CDLL(str(lib_path))

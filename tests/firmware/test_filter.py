@@ -311,3 +311,8 @@ def test_no_estimate_without_a_plausible_accelerometer():
     assert f.gravity_q14 == (0, 0, -16384)  # the documented default until a sample arrives
     f.update([0, 0, 3 * 8192], [0, 0, 0])   # 3 g, but after 0.5 s of waiting: taken as a start
     assert accuracy.tilt_error_deg(f.gravity[None], np.array([[0.0, 0.0, -1.0]]))[0] < 0.01
+
+
+def test_run_rejects_mismatched_arrays():
+    with pytest.raises(ValueError, match=r"\(n, 3\)"):
+        TiltFilter(200).run(np.zeros((5, 3)), np.zeros((4, 3)))
