@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rig import accuracy, filterlib
+from rig import accuracy
 from rig.filterlib import (FLAG_ACCEL_REJECTED, FLAG_GYRO_BIAS_LEARNING, FLAG_RECOVERING, FLAG_STILL,
                            TiltFilter)
 from rig.imu_model import SensorErrors, raw_counts

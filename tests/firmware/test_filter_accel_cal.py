@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rig import accuracy, filterlib
+from rig import accuracy
 from rig.filterlib import CAL_BAD_COUNT, CAL_BAD_RANGE, CAL_NOT_LEVEL, CAL_OK, AccelCal
 from rig.imu_model import SensorErrors
 
