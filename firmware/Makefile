@@ -4,6 +4,7 @@
 #   make flash PORT=/dev/ttyUSB0  [BAUD=57600 for the old Nano bootloader]
 #   make UART_BAUD=250000 all     another UART speed (115200 default; 250000, 500000, 1000000)
 #   make BOARD_NAME=nano all      the name in HELLO (default uno; at most 24 ASCII characters)
+#   make BUILD=/some/dir ...      build elsewhere (e.g. a second UART speed beside the default)
 MCU        ?= atmega328p
 F_CPU      ?= 16000000UL
 UART_BAUD  ?= 115200
@@ -13,7 +14,7 @@ BAUD       ?= 115200
 FLASH_MAX  := 30720
 RAM_MAX    := 1536
 
-BUILD := build
+BUILD ?= build
 CORE_SRC := $(sort $(wildcard core/*.c))
 AVR_SRC  := $(sort $(wildcard avr/*.c))
 EMU_SRC  := $(sort $(wildcard emu/*.c))

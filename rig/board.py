@@ -91,13 +91,14 @@ class BoardOptions:
     stop_after_s: float | None = None
     verbose: bool = False  # tilt-emu prints emulated/wall time and CPU load at exit (to stderr)
     eeprom: str | os.PathLike | None = None  # file keeping the board's EEPROM between runs
+    firmware: str | os.PathLike | None = None  # another build's tilt.elf (default: ELF)
 
 
 def emulator_command(script: TiltScript, table: Path, options: BoardOptions) -> list[str]:
     """The tilt-emu command line for a script, its table and the options."""
     s = script.sensor
     deg = 180.0 / math.pi
-    cmd = [str(EMULATOR), "--firmware", str(ELF), "--table", str(table),
+    cmd = [str(EMULATOR), "--firmware", str(options.firmware or ELF), "--table", str(table),
            "--speed", repr(float(options.speed)), "--seed", str(int(script.seed)),
            "--who-am-i", hex(options.who_am_i if options.who_am_i is not None else s.who_am_i),
            "--accel-noise-mg", repr(s.accel_noise_g * 1e3),

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import subprocess
 import time
 
 import pytest
@@ -339,3 +340,22 @@ def test_six_position_calibration_removes_bias_and_scale_error():
     assert all(s.flags & SampleFlag.ACCEL_CALIBRATED for s in after)
     assert error(before) > 1.0, "uncalibrated: bias and scale error tilt gravity"
     assert error(after) < 0.2
+
+
+@pytest.mark.emulator_only
+def test_250000_baud_build_carries_500_hz(tmp_path):
+    """UART_BAUD=250000 (U2X, UBRR 7): 500 samples/s (15.5 KB/s) fit, which 115200 baud could not
+    carry; the emulated UART runs at the rate the firmware programmed."""
+    build = tmp_path / "build-250000"
+    proc = subprocess.run(["make", "-s", "-C", str(DATA.parent.parent.parent / "firmware"), f"BUILD={build}",
+                           "UART_BAUD=250000", "firmware"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    with board_link(DATA / "still_biased.yaml", firmware=build / "tilt.elf") as link:
+        hello = link.read_until(lambda fs: len(fs) >= 1, 10)[0]
+        assert hello.baud == 250000
+        link.samples_until(0.5)
+        assert link.command(CommandId.SET_RATE, 500)[0].result == AckResult.OK
+        t0 = link.samples_until(0)[-1].t
+        samples = of(link.samples_until(t0 + 3.0), Sample)
+    assert len(samples) >= 1490 and link.decoder.stats.dropped == 0
+    assert not any(s.flags & SampleFlag.TX_OVERFLOW for s in samples)
