@@ -72,3 +72,17 @@ def test_levelled_firmware_meets_the_calibrated_goals(levelled_board):
     fusion_est = accuracy.run_fusion(RawRun(t, truth, cal.apply(accel), gyro, 200, "level"))
     fusion = accuracy.tilt_error_deg(fusion_est, truth)
     assert accuracy.rms(err[after]) <= 1.3 * accuracy.rms(fusion[after])
+
+
+def test_levelled_run_reproduced_bit_for_bit(levelled_board):
+    """The board's LEVEL averages the raw accelerometer of the 200 samples (1 s) that end with the
+    last uncalibrated SAMPLE and applies the offsets from the next one: the host library, given
+    the same samples, solves the same calibration and reproduces every gravity output."""
+    (t, g, accel, gyro, flags), _acks = levelled_board
+    first = int(np.argmax((flags & protocol.SampleFlag.ACCEL_CALIBRATED) != 0))
+    cal = filterlib.AccelCal()
+    assert cal.level(accel[first - 200:first]) == filterlib.CAL_OK
+    used = accel.copy()
+    used[first:] = cal.apply(accel[first:])
+    _q30, q14, _flags = filterlib.TiltFilter(200).run(used, gyro)
+    assert np.array_equal(q14, g)
