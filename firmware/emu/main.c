@@ -180,8 +180,10 @@ int main(int argc, char **argv)
         case 'A': case 'G': case 'x': case 'y': {
             double *dst = c == 'A' ? mpu.err.accel_bias_g : c == 'G' ? mpu.err.gyro_bias_dps
                         : c == 'x' ? mpu.err.accel_scale : mpu.err.gyro_scale;
+            const char *name = c == 'A' ? "--accel-bias-mg" : c == 'G' ? "--gyro-bias-dps"
+                             : c == 'x' ? "--accel-scale-error" : "--gyro-scale-error";
             if (parse_triple(optarg, dst, c == 'A' ? 1e-3 : 1.0) != 0) {
-                fprintf(stderr, "tilt-emu: %s wants X,Y,Z: %s\n", argv[optind - 2], optarg);
+                fprintf(stderr, "tilt-emu: %s wants X,Y,Z: %s\n", name, optarg);
                 return 2;
             }
             break;
