@@ -274,3 +274,25 @@ def test_following_table_at_slope_zero_matches_slice_integration():
         s = table[0, j]
         delta = j * FOLLOW_U_STEP / s
         assert two_ball_volume(WYVILL, BALL_Q, 0.5, delta, 2000) * s ** 3 == pytest.approx(v0, rel=0.005)
+
+
+def test_on_a_ramp_the_droplet_lies_on_the_ramp_and_faces_its_way():
+    ramp = math.radians(20)
+    n = np.array([0.0, -math.sin(ramp), math.cos(ramp)])  # rising toward +y
+    down = np.array([0.0, -math.cos(ramp), -math.sin(ramp)])  # down the ramp
+    d = MovingDroplet(np.array([0.0, 0.0, 0.4]), 0.4, method="interpolation")
+    plane_point = np.array([0.0, 3.0, 1.0])
+    c = plane_point + 0.4 * n
+    for _ in range(100):
+        v = 0.8 * down
+        c = c + v * 0.005
+        d.advance(0.005, c, v, n, math.radians(90), False, gravity=G)
+    assert d.slope == pytest.approx(ramp, abs=1e-3)  # eased in over 0.5 s
+    np.testing.assert_allclose(d.heading, down, atol=1e-9)
+    m = d.mesh()
+    base = c - 0.4 * n
+    heights = (m.vertices.astype(np.float64) - base) @ n
+    assert heights.min() == pytest.approx(0.0, abs=1e-5)  # flat on the ramp, not on the level floor
+    along = (m.vertices.astype(np.float64) - base) @ down
+    assert -along.min() > 1.2 * along.max()  # the tail trails up the ramp
+    assert m.volume() == pytest.approx(d.volume, rel=0.012)
