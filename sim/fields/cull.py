@@ -45,7 +45,7 @@ def _visit_cells(packed, origin, cell, dims, margin, counts, items, fill, write)
                             counts[c] += 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _box_dist2(v, x0, width):
     """Squared distance from coordinate v to the interval [x0, x0 + width]."""
     if v < x0:
@@ -105,7 +105,7 @@ class BallIndex:
         return BallIndex(meta, dims, starts, items)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cell_of(meta, dims, x, y, z):
     """Index of the culling cell holding (x, y, z), or -1 outside the grid."""
     fx = (x - meta[0]) * meta[3]
@@ -119,7 +119,7 @@ def cell_of(meta, dims, x, y, z):
     return (ix * dims[1] + iy) * dims[2] + iz
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def field_at(kind, packed, meta, dims, starts, items, x, y, z):
     """Field sum_i q_i f_i at (x, y, z) over the culled candidates (dimensionless)."""
     c = cell_of(meta, dims, x, y, z)
@@ -137,7 +137,7 @@ def field_at(kind, packed, meta, dims, starts, items, x, y, z):
     return f
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def field_grad_at(kind, packed, meta, dims, starts, items, x, y, z):
     """Field and its gradient (1/m) at (x, y, z): returns (f, gx, gy, gz)."""
     c = cell_of(meta, dims, x, y, z)

@@ -34,7 +34,7 @@ def support_factor(kind: int) -> float:
     return math.sqrt(S_MAX[kind])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def density(kind, s):
     """Density f(s) of one ball at s = (r/R)^2 (0 outside the support)."""
     if kind == WYVILL:
@@ -56,7 +56,7 @@ def density(kind, s):
     return math.exp(-BLINN_A * s)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def density_ds(kind, s):
     """Density f(s) and its derivative df/ds at s = (r/R)^2 (both 0 outside the support)."""
     if kind == WYVILL:

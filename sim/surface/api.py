@@ -19,8 +19,8 @@ SAG_TOLERANCE = 0.03
 
 @dataclass(frozen=True)
 class ExtractStats:
-    """What one extraction used: field evaluations, corners in the hash table, and the bytes of
-    its working buffers (hash table, queue, unused mesh-buffer capacity, ball index)."""
+    """What one extraction used: field evaluations, corner slots in its pages, and the bytes of
+    its working buffers (block table, pages, queue, unused mesh-buffer capacity, ball index)."""
 
     field_evals: int
     corners: int
@@ -62,9 +62,9 @@ def new_workspace_for(balls: Balls, h: float, reach: np.ndarray):
 
 
 def _mesh(ws) -> Mesh:
-    cnt = ws[8]
+    cnt = ws[9]
     nv, nt = int(cnt[cells.N_VERTS]), int(cnt[cells.N_TRIS])
-    return Mesh(ws[4][:nv].copy(), ws[5][:nv].copy(), ws[6][:nt].copy())
+    return Mesh(ws[5][:nv].copy(), ws[6][:nv].copy(), ws[7][:nt].copy())
 
 
 def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
@@ -82,7 +82,6 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
         return Mesh.empty(), ExtractStats(0, 0, 0)
     centers, reach = world_reach(balls, transform)
     lo, hi = (centers - reach[:, None]).min(axis=0), (centers + reach[:, None]).max(axis=0)
-    max_tris = tables.MAX_TRIS_PER_CELL
     if method == "marching":
         from sim.surface.marching import check_range, seed_and_flood
 
@@ -92,7 +91,7 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
         fa = field_args(balls, transform, origin, h)
         ws = new_workspace_for(balls, h, reach)
         ws = seed_and_flood(ws, fa, tables.LOOP_TABLE, tables.EDGE_TABLE,
-                            tables.FACE_MASKS, reach, max_tris)
+                            tables.FACE_MASKS, reach)
     else:
         from sim.surface.octree import octree_extract, root_cube
 
@@ -101,9 +100,9 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
         fa = field_args(balls, transform, origin, h)
         ws = new_workspace_for(balls, h, reach)
         ws = octree_extract(ws, fa, tables.LOOP_TABLE, tables.EDGE_TABLE,
-                            tables.FACE_MASKS, depth, max_tris)
+                            tables.FACE_MASKS, depth)
     idx = balls.index()
-    stats = ExtractStats(int(ws[8][cells.EVALS]), int(ws[8][cells.N_KEYS]),
+    stats = ExtractStats(int(ws[9][cells.EVALS]), int(ws[9][cells.N_PAGES]) * cells.PAGE,
                          cells.workspace_bytes(ws) + idx.starts.nbytes + idx.items.nbytes)
     return _mesh(ws), stats
 

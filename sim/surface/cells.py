@@ -1,22 +1,26 @@
-"""The shared cell machinery of both extractors: a hash table keyed by grid corner, the
+"""The shared cell machinery of both extractors: a sparse store of grid corners, the
 marching-cubes step of one cell, and the surface-following flood.
 
 Grid: corner (i, j, k) sits at origin + h * (i, j, k); cell (i, j, k) is the cube whose lowest
 corner is corner (i, j, k). Indices are unbounded in practice (|i| < 2^20, about 10^6 cells per
-axis); nothing is allocated per grid, only per corner that the surface touches.
+axis); nothing is allocated per grid, only per 4x4x4 block of corners that the surface touches.
 
-One hash table entry per corner holds its field value (float32), flags (bit 0: value computed,
-bit 1: the cell with this lowest corner has been visited, i.e. the thesis's timestamp) and the
-vertex index of the crossing on each of the three edges leaving the corner along +x, +y, +z
-(-1 when none yet). So each edge crossing is computed once and shared by the (up to four)
-cells around the edge. Slots are chosen by hashing 4x4x4 blocks of corners and placing the 64
-corners of a block in 64 consecutive slots, so that neighbouring corners share cache lines.
-Linear probing; the table doubles (rehash) before it is 60% full.
+Corner store: a hash table maps a block (i >> 2, j >> 2, k >> 2) to a page of 64 corners; per
+corner the page holds its field value (float32), flags (bit 0: value computed, bit 1: the cell
+with this lowest corner was visited, i.e. the thesis's timestamp) and the vertex index of the
+crossing on each of the three edges leaving the corner along +x, +y, +z (-1: none yet). So each
+edge crossing is computed once and shared by the (up to four) cells around the edge, and the
+corners of a cell lie in at most 8 pages, which an 8-entry cache (one per block parity) keeps at
+hand. (Hashing single corners made every cell touch 14 random cache lines: 1.5 us per cell.)
 
-Workspace tuple `ws`: keys, vals, flags, edges, verts, norms, tris, stack, counters, scratch_slots,
-scratch_vals, scratch_loop; counters = [n_keys, n_verts, n_tris, stack_top, mask, field_evals].
+Workspace tuple `ws`: block_keys, block_pages, vals, flags, edges, verts, norms, tris, stack,
+counters = [n_pages, n_verts, n_tris, stack_top, block_mask, field_evals, n_blocks].
 Field arguments `fa`: (density kind, packed balls, index meta, dims, starts, items, T0,
-transform kind, transform params, origin x, y, z, h).
+transform kind, transform params, origin x, y, z, h, sag tolerance).
+
+Performance note: numba increments and decrements reference counts (atomic calls) for every array
+handed to a helper function, even an inlined one, which cost about 50 ns per call here. So the
+per-cell path (`flood`) is one function working on local arrays; its helpers take scalars only.
 """
 from __future__ import annotations
 
@@ -25,404 +29,479 @@ import math
 import numpy as np
 from numba import njit
 
-from sim.fields.cull import field_at, field_grad_at
+from sim.fields.cull import field_at
+from sim.fields.density import density, density_ds
 from sim.surface.transform import KIND_IDENTITY, apply
 
 EMPTY = -1
 OFFSET = 1 << 20
 COORD_LIMIT = OFFSET - 2
-N_KEYS, N_VERTS, N_TRIS, TOP, MASK, EVALS = range(6)
+N_PAGES, N_VERTS, N_TRIS, TOP, MASK, EVALS, N_BLOCKS = range(7)
+PAGE = 64
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pack(i, j, k):
     """Corner/cell (i, j, k) -> one int64 key (each index offset by 2^20 into 21 bits)."""
     return ((i + OFFSET) << 42) | ((j + OFFSET) << 21) | (k + OFFSET)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def unpack(key):
     """Inverse of pack."""
     return (key >> 42) - OFFSET, ((key >> 21) & 0x1FFFFF) - OFFSET, (key & 0x1FFFFF) - OFFSET
 
 
-@njit(cache=True)
-def home_slot(i, j, k, mask):
-    """First slot probed for corner (i, j, k): hashed 4x4x4 block, then the corner's place in it."""
-    b = ((i >> 2) * 0x9E3779B1) ^ ((j >> 2) * 0x85EBCA77) ^ ((k >> 2) * 0xC2B2AE3D)
-    b ^= b >> 17
-    return ((b << 6) | ((i & 3) | ((j & 3) << 2) | ((k & 3) << 4))) & mask
+@njit(cache=True, inline="always")
+def home_slot(key, mask):
+    """First slot probed for a key: the murmur3 64-bit finaliser, masked. Unsigned arithmetic:
+    signed overflow is undefined for LLVM (it folded the signed version into a constant)."""
+    x = np.uint64(key)
+    x ^= x >> np.uint64(33)
+    x *= np.uint64(0xFF51AFD7ED558CCD)
+    x ^= x >> np.uint64(33)
+    x *= np.uint64(0xC4CEB9FE1A85EC53)
+    x ^= x >> np.uint64(33)
+    return np.int64(x & np.uint64(mask))
 
 
 def new_workspace(n_corners: int, n_verts: int, n_tris: int):
     """Allocate a workspace for about this many corners, vertices and triangles."""
-    cap = 64
-    while cap * 0.6 < n_corners + 64:
+    pages = max(8, n_corners // 16)
+    cap = 16
+    while cap < 2 * pages:
         cap *= 2
-    counters = np.zeros(6, np.int64)
+    counters = np.zeros(7, np.int64)
     counters[MASK] = cap - 1
-    return (np.full(cap, EMPTY, np.int64), np.empty(cap, np.float32), np.zeros(cap, np.uint8),
-            np.empty(cap * 3, np.int32), np.empty((max(n_verts, 64), 3), np.float32),
-            np.empty((max(n_verts, 64), 3), np.float32), np.empty((max(n_tris, 64), 3), np.uint32),
-            np.empty(max(256, n_corners // 8), np.int64), counters, np.empty(8, np.int64), np.empty(8, np.float64),
-            np.empty(12, np.int64))
+    return (np.full(cap, EMPTY, np.int64), np.empty(cap, np.int32), np.empty(pages * PAGE, np.float32),
+            np.empty(pages * PAGE, np.uint8), np.empty(pages * PAGE * 3, np.int32),
+            np.empty((max(n_verts, 64), 3), np.float32), np.empty((max(n_verts, 64), 3), np.float32),
+            np.empty((max(n_tris, 64), 3), np.uint32), np.empty(max(256, n_corners // 8), np.int64), counters)
 
 
 @njit(cache=True)
-def _insert_raw(keys, mask, key, i, j, k):
-    s = home_slot(i, j, k, mask)
-    while keys[s] != EMPTY and keys[s] != key:
-        s = (s + 1) & mask
-    return s
-
-
-@njit(cache=True)
-def _rehash(ws):
-    keys, vals, flags, edges, verts, norms, tris, stack, cnt, sl, sv, lv = ws
-    cap = 2 * keys.shape[0]
+def _rehash_blocks(bkeys, bpages):
+    """The block table at twice the capacity (all entries reinserted; pages keep their place)."""
+    cap = 2 * bkeys.shape[0]
     mask = cap - 1
     nk = np.full(cap, EMPTY, np.int64)
-    nv = np.empty(cap, np.float32)
-    nf = np.zeros(cap, np.uint8)
-    ne = np.empty(cap * 3, np.int32)
-    for s in range(keys.shape[0]):
-        key = keys[s]
+    npg = np.empty(cap, np.int32)
+    for s in range(bkeys.shape[0]):
+        key = bkeys[s]
         if key != EMPTY:
-            i, j, k = unpack(key)
-            t = _insert_raw(nk, mask, key, i, j, k)
+            t = home_slot(key, mask)
+            while nk[t] != EMPTY:
+                t = (t + 1) & mask
             nk[t] = key
-            nv[t] = vals[s]
-            nf[t] = flags[s]
-            ne[3 * t] = edges[3 * s]
-            ne[3 * t + 1] = edges[3 * s + 1]
-            ne[3 * t + 2] = edges[3 * s + 2]
-    cnt[MASK] = mask
-    return (nk, nv, nf, ne, verts, norms, tris, stack, cnt, sl, sv, lv)
+            npg[t] = bpages[s]
+    return nk, npg
 
 
 @njit(cache=True)
-def ensure(ws, keys_needed, verts_needed, tris_needed, stack_needed):
-    """Grow the workspace (doubling) so that the next step has room; returns the workspace."""
-    cnt = ws[8]
-    if (cnt[N_KEYS] + keys_needed) * 5 > ws[0].shape[0] * 3:
-        ws = _rehash(ws)
-    keys, vals, flags, edges, verts, norms, tris, stack, cnt, sl, sv, lv = ws
-    grown = False
-    if cnt[N_VERTS] + verts_needed > verts.shape[0]:
-        n = max(2 * verts.shape[0], cnt[N_VERTS] + verts_needed)
-        v2 = np.empty((n, 3), np.float32)
-        n2 = np.empty((n, 3), np.float32)
-        v2[:cnt[N_VERTS]] = verts[:cnt[N_VERTS]]
-        n2[:cnt[N_VERTS]] = norms[:cnt[N_VERTS]]
-        verts, norms, grown = v2, n2, True
-    if cnt[N_TRIS] + tris_needed > tris.shape[0]:
-        n = max(2 * tris.shape[0], cnt[N_TRIS] + tris_needed)
-        t2 = np.empty((n, 3), np.uint32)
-        t2[:cnt[N_TRIS]] = tris[:cnt[N_TRIS]]
-        tris, grown = t2, True
-    if cnt[TOP] + stack_needed > stack.shape[0]:
-        n = max(2 * stack.shape[0], cnt[TOP] + stack_needed)
-        s2 = np.empty(n, np.int64)
-        s2[:cnt[TOP]] = stack[:cnt[TOP]]
-        stack, grown = s2, True
-    if grown:
-        return (keys, vals, flags, edges, verts, norms, tris, stack, cnt, sl, sv, lv)
+def _grow_pages(vals, flags, edges, used):
+    """Page arrays with twice the pages, the first `used` pages copied."""
+    n = vals.shape[0] // PAGE * 2
+    v = np.empty(n * PAGE, np.float32)
+    f = np.empty(n * PAGE, np.uint8)
+    e = np.empty(n * PAGE * 3, np.int32)
+    v[:used * PAGE] = vals[:used * PAGE]
+    f[:used * PAGE] = flags[:used * PAGE]
+    e[:used * PAGE * 3] = edges[:used * PAGE * 3]
+    return v, f, e
+
+
+@njit(cache=True)
+def _grow_rows(a, used, need):
+    """a (n, 3) copied into a larger array (at least doubled) keeping its first `used` rows."""
+    b = np.empty((max(2 * a.shape[0], used + need), 3), a.dtype)
+    b[:used] = a[:used]
+    return b
+
+
+@njit(cache=True)
+def _grow_stack(a, used, need):
+    b = np.empty(max(2 * a.shape[0], used + need), a.dtype)
+    b[:used] = a[:used]
+    return b
+
+
+@njit(cache=True)
+def corner_index(ws, i, j, k):
+    """Flat index of corner (i, j, k) in the page arrays, its page created when absent; returns
+    (ws, index). Not for the hot path (flood has this inline)."""
+    bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt = ws
+    if (cnt[N_BLOCKS] + 1) * 2 > bkeys.shape[0]:
+        bkeys, bpages = _rehash_blocks(bkeys, bpages)
+        cnt[MASK] = bkeys.shape[0] - 1
+    if (cnt[N_PAGES] + 1) * PAGE > vals.shape[0]:
+        vals, flags, edges = _grow_pages(vals, flags, edges, cnt[N_PAGES])
+    mask = cnt[MASK]
+    bkey = pack(i >> 2, j >> 2, k >> 2)
+    s = home_slot(bkey, mask)
+    while bkeys[s] != EMPTY and bkeys[s] != bkey:
+        s = (s + 1) & mask
+    if bkeys[s] == EMPTY:
+        p = cnt[N_PAGES]
+        bkeys[s] = bkey
+        bpages[s] = p
+        cnt[N_PAGES] = p + 1
+        cnt[N_BLOCKS] += 1
+        flags[p * PAGE:(p + 1) * PAGE] = 0
+        edges[p * PAGE * 3:(p + 1) * PAGE * 3] = -1
+    p = bpages[s]
+    idx = p * PAGE + ((i & 3) | ((j & 3) << 2) | ((k & 3) << 4))
+    return (bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt), idx
+
+
+@njit(cache=True)
+def push(ws, i, j, k):
+    """Queue cell (i, j, k) unless visited; returns ws (not for the hot path)."""
+    ws, idx = corner_index(ws, i, j, k)
+    flags = ws[3]
+    stack = ws[8]
+    cnt = ws[9]
+    if (flags[idx] & 2) == 0:
+        flags[idx] |= 2
+        if cnt[TOP] + 1 > stack.shape[0]:
+            stack = _grow_stack(stack, cnt[TOP], 1)
+            ws = (ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6], ws[7], stack, cnt)
+        stack[cnt[TOP]] = pack(i, j, k)
+        cnt[TOP] += 1
     return ws
 
 
 @njit(cache=True)
-def slot(ws, i, j, k):
-    """Slot of corner (i, j, k), inserted (value not yet computed) when absent."""
-    keys = ws[0]
-    cnt = ws[8]
-    mask = cnt[MASK]
-    key = pack(i, j, k)
-    s = home_slot(i, j, k, mask)
-    while True:
-        kk = keys[s]
-        if kk == key:
-            return s
-        if kk == EMPTY:
-            keys[s] = key
-            ws[2][s] = 0
-            e = ws[3]
-            e[3 * s] = -1
-            e[3 * s + 1] = -1
-            e[3 * s + 2] = -1
-            cnt[N_KEYS] += 1
-            return s
-        s = (s + 1) & mask
-
-
-@njit(cache=True)
 def value_at(fa, x, y, z):
-    """Field at world point (x, y, z) (through the transform)."""
+    """Field at world point (x, y, z) (through the transform); not for the hot path."""
     if fa[7] != KIND_IDENTITY:
         r = apply(fa[7], fa[8], x, y, z)
         x, y, z = r[0], r[1], r[2]
     return field_at(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], x, y, z)
 
 
-@njit(cache=True)
-def value_grad_at(fa, x, y, z):
-    """Field and its world-space gradient J^T grad f at world point (x, y, z)."""
-    if fa[7] == KIND_IDENTITY:
-        return field_grad_at(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], x, y, z)
-    r = apply(fa[7], fa[8], x, y, z)
-    f, gx, gy, gz = field_grad_at(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], r[0], r[1], r[2])
-    return (f, r[3] * gx + r[6] * gy + r[9] * gz, r[4] * gx + r[7] * gy + r[10] * gz,
-            r[5] * gx + r[8] * gy + r[11] * gz)
+# Corner offsets of the 8 cell corners, then the lowest corners of the -x, -y, -z neighbours.
+_DI = np.array([0, 1, 0, 1, 0, 1, 0, 1, -1, 0, 0], np.int64)
+_DJ = np.array([0, 0, 1, 1, 0, 0, 1, 1, 0, -1, 0], np.int64)
+_DK = np.array([0, 0, 0, 0, 1, 1, 1, 1, 0, 0, -1], np.int64)
+# Face f = 2 * axis + side -> which of those 11 entries is the neighbour's lowest corner.
+_NEIGHBOUR_CORNER = np.array([8, 1, 9, 2, 10, 4], np.int64)
 
 
-@njit(cache=True)
-def corner_value(ws, fa, i, j, k):
-    """Field value at corner (i, j, k), computed once and kept in the table."""
-    s = slot(ws, i, j, k)
-    flags = ws[2]
-    if (flags[s] & 1) == 0:
-        h = fa[12]
-        ws[1][s] = value_at(fa, fa[9] + i * h, fa[10] + j * h, fa[11] + k * h)
-        flags[s] |= 1
-        ws[8][EVALS] += 1
-    return s
+@njit(cache=True, error_model="numpy")
+def flood(ws, fa, loop_t, edge_t, face_m):
+    """Process queued cells until the queue is empty: triangulate each cell and queue the
+    neighbours across faces the surface crosses. Returns the (possibly grown) workspace.
 
-
-@njit(cache=True)
-def _new_vertex(ws, fa, i, j, k, axis, v0, v1):
-    """Vertex where the edge from corner (i, j, k) along `axis` crosses T0: linear interpolation,
-    then one Newton step on the analytic field kept inside the bracketing sub-interval (a secant
-    step when Newton leaves it). Normal: -grad f normalised (outward), at the interpolated point."""
-    T0 = fa[6]
-    h = fa[12]
-    t = (T0 - v0) / (v1 - v0)
-    t = min(1.0, max(0.0, t))
-    p = np.empty(3)
-    p[0] = fa[9] + i * h
-    p[1] = fa[10] + j * h
-    p[2] = fa[11] + k * h
-    base = p[axis]
-    p[axis] = base + t * h
-    f, gx, gy, gz = value_grad_at(fa, p[0], p[1], p[2])
-    ws[8][EVALS] += 1
-    g_axis = gx if axis == 0 else (gy if axis == 1 else gz)
-    r = f - T0
-    if (r > 0.0) == (v0 - T0 > 0.0):
-        lo, flo, hi, fhi = t, r, 1.0, v1 - T0
-    else:
-        lo, flo, hi, fhi = 0.0, v0 - T0, t, r
-    slope = g_axis * h
-    t2 = t - r / slope if slope != 0.0 else -1.0
-    if not (lo <= t2 <= hi):
-        t2 = lo + (hi - lo) * flo / (flo - fhi) if flo != fhi else t
-    p[axis] = base + t2 * h
-    n = ws[8][N_VERTS]
-    verts = ws[4]
-    norms = ws[5]
-    verts[n, 0] = p[0]
-    verts[n, 1] = p[1]
-    verts[n, 2] = p[2]
-    gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-    if gl > 0.0:
-        norms[n, 0] = -gx / gl
-        norms[n, 1] = -gy / gl
-        norms[n, 2] = -gz / gl
-    else:
-        # flat field: the edge direction from inside to outside
-        norms[n, 0] = 0.0
-        norms[n, 1] = 0.0
-        norms[n, 2] = 0.0
-        norms[n, axis] = 1.0 if v0 > v1 else -1.0
-    ws[8][N_VERTS] = n + 1
-    return n
-
-
-@njit(cache=True)
-def _needs_centre(ws, fa, lv, n):
-    """Whether a loop bends enough to deserve a centre vertex: its estimated sag (the widest
-    vertex pair's distance times the angle between their normals, over 8, as for a circular
-    arc) exceeds fa[13] * h."""
-    verts = ws[4]
-    norms = ws[5]
-    worst = 0.0
-    for a in range(n):
-        for b in range(a + 1, n):
-            va = lv[a]
-            vb = lv[b]
-            dx = verts[va, 0] - verts[vb, 0]
-            dy = verts[va, 1] - verts[vb, 1]
-            dz = verts[va, 2] - verts[vb, 2]
-            ex = norms[va, 0] - norms[vb, 0]
-            ey = norms[va, 1] - norms[vb, 1]
-            ez = norms[va, 2] - norms[vb, 2]
-            est = (dx * dx + dy * dy + dz * dz) * (ex * ex + ey * ey + ez * ez)
-            if est > worst:
-                worst = est
-    tol = 8.0 * fa[13] * fa[12]
-    return worst > tol * tol
-
-
-@njit(cache=True)
-def _centre_vertex(ws, fa, lv, n):
-    """A vertex on the surface near the loop's centroid: one Newton step along the mean normal."""
-    verts = ws[4]
-    norms = ws[5]
-    cx = cy = cz = 0.0
-    nx = ny = nz = 0.0
-    for m in range(n):
-        v = lv[m]
-        cx += verts[v, 0]
-        cy += verts[v, 1]
-        cz += verts[v, 2]
-        nx += norms[v, 0]
-        ny += norms[v, 1]
-        nz += norms[v, 2]
-    cx /= n
-    cy /= n
-    cz /= n
-    f, gx, gy, gz = value_grad_at(fa, cx, cy, cz)
-    ws[8][EVALS] += 1
-    nl = math.sqrt(nx * nx + ny * ny + nz * nz)
-    if nl > 0.0:
-        nx /= nl
-        ny /= nl
-        nz /= nl
-        slope = gx * nx + gy * ny + gz * nz
-        if slope != 0.0:
-            step = -(f - fa[6]) / slope
-            h = fa[12]
-            step = min(h, max(-h, step))
-            cx += step * nx
-            cy += step * ny
-            cz += step * nz
-    k = ws[8][N_VERTS]
-    verts[k, 0] = cx
-    verts[k, 1] = cy
-    verts[k, 2] = cz
-    gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-    if gl > 0.0:
-        norms[k, 0] = -gx / gl
-        norms[k, 1] = -gy / gl
-        norms[k, 2] = -gz / gl
-    else:
-        norms[k, 0] = nx
-        norms[k, 1] = ny
-        norms[k, 2] = nz
-    ws[8][N_VERTS] = k + 1
-    return k
-
-
-@njit(cache=True)
-def push(ws, i, j, k):
-    """Queue cell (i, j, k) unless it was visited (the caller reserved room with ensure)."""
-    s = slot(ws, i, j, k)
-    flags = ws[2]
-    if (flags[s] & 2) == 0:
-        flags[s] |= 2
-        cnt = ws[8]
-        ws[7][cnt[TOP]] = pack(i, j, k)
-        cnt[TOP] += 1
-
-
-@njit(cache=True)
-def process_cell(ws, fa, loop_t, edge_t, face_m, i, j, k):
-    """Triangulate cell (i, j, k) and queue the neighbours across faces the surface crosses."""
-    sl = ws[9]
-    sv = ws[10]
-    vals = ws[1]
-    T0 = fa[6]
-    cube = 0
-    for c in range(8):
-        s = corner_value(ws, fa, i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2))
-        sl[c] = s
-        v = vals[s]
-        sv[c] = v
-        if v > T0:
-            cube |= 1 << c
-    if cube == 0 or cube == 255:
-        return
-    edges = ws[3]
-    tris = ws[6]
-    verts = ws[4]
-    lv = ws[11]
-    cnt = ws[8]
+    Vertices: linear interpolation on the edge, then one Newton step on the analytic field,
+    kept when it stays on the edge; normal = -grad f / |grad f| (outward). A loop of 4 or more
+    crossings whose estimated sag exceeds sag_tol * h gets a centre vertex (one Newton step
+    along the mean normal); otherwise it is fanned from the vertex with the shortest diagonals."""
+    bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt = ws
+    kind, packed, meta, dims, starts, items, T0, tkind, tparams, ox, oy, oz, h, sag_tol = fa
+    mask = cnt[MASK]
+    npages = cnt[N_PAGES]
+    nblocks = cnt[N_BLOCKS]
+    nv = cnt[N_VERTS]
     nt = cnt[N_TRIS]
-    pos = 1
-    for _ in range(loop_t[cube, 0]):
-        n = loop_t[cube, pos]
-        for m in range(n):
-            e = loop_t[cube, pos + 1 + m]
-            lc = edge_t[e, 0]
-            ax = edge_t[e, 1]
-            s = sl[lc]
-            vid = edges[3 * s + ax]
-            if vid < 0:
-                vid = _new_vertex(ws, fa, i + (lc & 1), j + ((lc >> 1) & 1), k + (lc >> 2), ax,
-                                  sv[lc], sv[lc | (1 << ax)])
-                edges[3 * s + ax] = vid
-            lv[m] = vid
-        pos += n + 1
-        if n > 3 and _needs_centre(ws, fa, lv, n):
-            c = _centre_vertex(ws, fa, lv, n)
-            for m in range(n):
-                tris[nt, 0] = c
-                tris[nt, 1] = lv[m]
-                tris[nt, 2] = lv[(m + 1) % n]
-                nt += 1
-            continue
-        # Fan from the loop vertex whose diagonals are shortest (for a quad: the shorter
-        # diagonal), which keeps the triangles closest to the curved surface.
-        best = 0
-        if n > 3:
-            best_len = np.inf
-            for o in range(n):
-                total = 0.0
-                for m in range(2, n - 1):
-                    a = lv[o]
-                    b = lv[(o + m) % n]
-                    dx = verts[a, 0] - verts[b, 0]
-                    dy = verts[a, 1] - verts[b, 1]
-                    dz = verts[a, 2] - verts[b, 2]
-                    total += dx * dx + dy * dy + dz * dz
-                if total < best_len:
-                    best_len = total
-                    best = o
-        for m in range(1, n - 1):
-            tris[nt, 0] = lv[best]
-            tris[nt, 1] = lv[(best + m) % n]
-            tris[nt, 2] = lv[(best + m + 1) % n]
-            nt += 1
-    cnt[N_TRIS] = nt
-    for f in range(6):
-        fm = face_m[f]
-        b = cube & fm
-        if b != 0 and b != fm:
-            d = 1 if (f & 1) else -1
-            ax = f >> 1
-            if ax == 0:
-                push(ws, i + d, j, k)
-            elif ax == 1:
-                push(ws, i, j + d, k)
+    top = cnt[TOP]
+    evals = cnt[EVALS]
+    g0, g1, g2, ginv = meta[0], meta[1], meta[2], meta[3]
+    d0, d1, d2 = dims[0], dims[1], dims[2]
+    idx = np.empty(11, np.int64)
+    sv = np.empty(8)
+    cache_key = np.full(8, EMPTY, np.int64)
+    cache_page = np.zeros(8, np.int64)
+    loop_len = np.empty(4, np.int64)
+    loop_v = np.empty((4, 12), np.int64)
+    loop_c = np.empty(4, np.int64)
+    pend = np.empty(16, np.int64)        # vertex ids waiting for their Newton step
+    pdir = np.empty((16, 3))             # step direction (unit)
+    plim = np.empty((16, 2))             # allowed step range along it (m)
+    sag_limit = (8.0 * sag_tol * h) ** 2
+    while top > 0:
+        if (nblocks + 11) * 2 > bkeys.shape[0]:
+            bkeys, bpages = _rehash_blocks(bkeys, bpages)
+            mask = bkeys.shape[0] - 1
+        if (npages + 11) * PAGE > vals.shape[0]:
+            vals, flags, edges = _grow_pages(vals, flags, edges, npages)
+        if nv + 16 > verts.shape[0]:
+            verts = _grow_rows(verts, nv, 16)
+            norms = _grow_rows(norms, nv, 16)
+        if nt + 12 > tris.shape[0]:
+            tris = _grow_rows(tris, nt, 12)
+        if top + 6 > stack.shape[0]:
+            stack = _grow_stack(stack, top, 6)
+        top -= 1
+        i, j, k = unpack(stack[top])
+        # corners (values computed once) and the -x, -y, -z neighbours' lowest corners
+        cube = 0
+        for c in range(11):
+            ci = i + _DI[c]
+            cj = j + _DJ[c]
+            ck = k + _DK[c]
+            bi, bj, bk = ci >> 2, cj >> 2, ck >> 2
+            slot8 = (bi & 1) | ((bj & 1) << 1) | ((bk & 1) << 2)
+            bkey = pack(bi, bj, bk)
+            if cache_key[slot8] == bkey:
+                p = cache_page[slot8]
             else:
-                push(ws, i, j, k + d)
+                s = home_slot(bkey, mask)
+                while bkeys[s] != EMPTY and bkeys[s] != bkey:
+                    s = (s + 1) & mask
+                if bkeys[s] == EMPTY:
+                    bkeys[s] = bkey
+                    bpages[s] = npages
+                    flags[npages * PAGE:(npages + 1) * PAGE] = 0
+                    edges[npages * PAGE * 3:(npages + 1) * PAGE * 3] = -1
+                    npages += 1
+                    nblocks += 1
+                p = bpages[s]
+                cache_key[slot8] = bkey
+                cache_page[slot8] = p
+            q = p * PAGE + ((ci & 3) | ((cj & 3) << 2) | ((ck & 3) << 4))
+            idx[c] = q
+            if c >= 8:
+                continue
+            if (flags[q] & 1) == 0:
+                x = ox + ci * h
+                y = oy + cj * h
+                z = oz + ck * h
+                if tkind != KIND_IDENTITY:
+                    r = apply(tkind, tparams, x, y, z)
+                    x, y, z = r[0], r[1], r[2]
+                f = 0.0
+                cell = culling_cell(g0, g1, g2, ginv, d0, d1, d2, x, y, z)
+                if cell >= 0:
+                    for t in range(starts[cell], starts[cell + 1]):
+                        b = items[t]
+                        dx = x - packed[b, 0]
+                        dy = y - packed[b, 1]
+                        dz = z - packed[b, 2]
+                        dd = dx * dx + dy * dy + dz * dz
+                        if dd < packed[b, 5]:
+                            f += packed[b, 4] * density(kind, dd * packed[b, 3])
+                vals[q] = f
+                flags[q] |= 1
+                evals += 1
+            v = np.float64(vals[q])
+            sv[c] = v
+            if v > T0:
+                cube |= 1 << c
+        if cube == 0 or cube == 255:
+            continue
+        # loops: look up or start each crossing's vertex (linear interpolation first)
+        npend = 0
+        nloops = loop_t[cube, 0]
+        pos = 1
+        for lp in range(nloops):
+            n = loop_t[cube, pos]
+            loop_len[lp] = n
+            loop_c[lp] = -1
+            for m in range(n):
+                e = loop_t[cube, pos + 1 + m]
+                lc = edge_t[e, 0]
+                ax = edge_t[e, 1]
+                q = idx[lc]
+                vid = edges[3 * q + ax]
+                if vid < 0:
+                    v0 = sv[lc]
+                    v1 = sv[lc | (1 << ax)]
+                    tt = min(1.0, max(0.0, (T0 - v0) / (v1 - v0)))
+                    verts[nv, 0] = ox + (i + (lc & 1)) * h
+                    verts[nv, 1] = oy + (j + ((lc >> 1) & 1)) * h
+                    verts[nv, 2] = oz + (k + (lc >> 2)) * h
+                    verts[nv, ax] += tt * h
+                    pend[npend] = nv
+                    pdir[npend, 0] = 0.0
+                    pdir[npend, 1] = 0.0
+                    pdir[npend, 2] = 0.0
+                    pdir[npend, ax] = 1.0
+                    plim[npend, 0] = -tt * h
+                    plim[npend, 1] = (1.0 - tt) * h
+                    npend += 1
+                    vid = nv
+                    nv += 1
+                    edges[3 * q + ax] = vid
+                loop_v[lp, m] = vid
+            pos += n + 1
+        for phase in range(2):
+            if phase == 1:
+                # loops that bend too much get a centre vertex (needs the final edge vertices)
+                npend = 0
+                for lp in range(nloops):
+                    n = loop_len[lp]
+                    if n <= 3 or sag_tol >= 1e30:
+                        continue
+                    worst = 0.0
+                    for a in range(n):
+                        va = loop_v[lp, a]
+                        for bb in range(a + 1, n):
+                            vb = loop_v[lp, bb]
+                            ex = verts[va, 0] - verts[vb, 0]
+                            ey = verts[va, 1] - verts[vb, 1]
+                            ez = verts[va, 2] - verts[vb, 2]
+                            nx = norms[va, 0] - norms[vb, 0]
+                            ny = norms[va, 1] - norms[vb, 1]
+                            nz = norms[va, 2] - norms[vb, 2]
+                            worst = max(worst, (ex * ex + ey * ey + ez * ez) * (nx * nx + ny * ny + nz * nz))
+                    if worst <= sag_limit:
+                        continue
+                    cx = cy = cz = nx = ny = nz = 0.0
+                    for m in range(n):
+                        va = loop_v[lp, m]
+                        cx += verts[va, 0]
+                        cy += verts[va, 1]
+                        cz += verts[va, 2]
+                        nx += norms[va, 0]
+                        ny += norms[va, 1]
+                        nz += norms[va, 2]
+                    nl = math.sqrt(nx * nx + ny * ny + nz * nz)
+                    if nl == 0.0:
+                        continue
+                    verts[nv, 0] = cx / n
+                    verts[nv, 1] = cy / n
+                    verts[nv, 2] = cz / n
+                    pend[npend] = nv
+                    pdir[npend, 0] = nx / nl
+                    pdir[npend, 1] = ny / nl
+                    pdir[npend, 2] = nz / nl
+                    plim[npend, 0] = -h
+                    plim[npend, 1] = h
+                    npend += 1
+                    loop_c[lp] = nv
+                    nv += 1
+            # one Newton step along each pending vertex's direction, normal from the gradient
+            for w in range(npend):
+                vid = pend[w]
+                px = np.float64(verts[vid, 0])
+                py = np.float64(verts[vid, 1])
+                pz = np.float64(verts[vid, 2])
+                X, Y, Z = px, py, pz
+                j00 = j11 = j22 = 1.0
+                j01 = j02 = j10 = j12 = j20 = j21 = 0.0
+                if tkind != KIND_IDENTITY:
+                    X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22 = apply(tkind, tparams, px, py, pz)
+                f = 0.0
+                gx = gy = gz = 0.0
+                cell = culling_cell(g0, g1, g2, ginv, d0, d1, d2, X, Y, Z)
+                if cell >= 0:
+                    for t in range(starts[cell], starts[cell + 1]):
+                        b = items[t]
+                        dx = X - packed[b, 0]
+                        dy = Y - packed[b, 1]
+                        dz = Z - packed[b, 2]
+                        dd = dx * dx + dy * dy + dz * dz
+                        if dd < packed[b, 5]:
+                            inv = packed[b, 3]
+                            dv0, dv1 = density_ds(kind, dd * inv)
+                            qb = packed[b, 4]
+                            f += qb * dv0
+                            kk = 2.0 * qb * dv1 * inv
+                            gx += kk * dx
+                            gy += kk * dy
+                            gz += kk * dz
+                if tkind != KIND_IDENTITY:
+                    gx, gy, gz = (j00 * gx + j10 * gy + j20 * gz, j01 * gx + j11 * gy + j21 * gz,
+                                  j02 * gx + j12 * gy + j22 * gz)
+                evals += 1
+                slope = gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]
+                if slope != 0.0:
+                    step = -(f - T0) / slope
+                    if phase == 1:
+                        step = min(plim[w, 1], max(plim[w, 0], step))
+                    if plim[w, 0] <= step <= plim[w, 1]:
+                        verts[vid, 0] = px + step * pdir[w, 0]
+                        verts[vid, 1] = py + step * pdir[w, 1]
+                        verts[vid, 2] = pz + step * pdir[w, 2]
+                gl = math.sqrt(gx * gx + gy * gy + gz * gz)
+                if gl > 0.0:
+                    norms[vid, 0] = -gx / gl
+                    norms[vid, 1] = -gy / gl
+                    norms[vid, 2] = -gz / gl
+                else:
+                    # flat field: the step direction, pointing from inside to outside
+                    sgn = 1.0 if (f > T0) == (slope >= 0.0) else -1.0
+                    norms[vid, 0] = sgn * pdir[w, 0]
+                    norms[vid, 1] = sgn * pdir[w, 1]
+                    norms[vid, 2] = sgn * pdir[w, 2]
+        # triangles: a fan around the centre vertex, or from the vertex with shortest diagonals
+        for lp in range(nloops):
+            n = loop_len[lp]
+            c = loop_c[lp]
+            if c >= 0:
+                for m in range(n):
+                    tris[nt, 0] = c
+                    tris[nt, 1] = loop_v[lp, m]
+                    tris[nt, 2] = loop_v[lp, m + 1 if m + 1 < n else 0]
+                    nt += 1
+                continue
+            best = 0
+            if n > 3:
+                best_len = np.inf
+                for o in range(n):
+                    total = 0.0
+                    va = loop_v[lp, o]
+                    for m in range(2, n - 1):
+                        w = o + m
+                        vb = loop_v[lp, w - n if w >= n else w]
+                        ex = verts[va, 0] - verts[vb, 0]
+                        ey = verts[va, 1] - verts[vb, 1]
+                        ez = verts[va, 2] - verts[vb, 2]
+                        total += ex * ex + ey * ey + ez * ez
+                    if total < best_len:
+                        best_len = total
+                        best = o
+            for m in range(1, n - 1):
+                w = best + m
+                tris[nt, 0] = loop_v[lp, best]
+                tris[nt, 1] = loop_v[lp, w - n if w >= n else w]
+                w += 1
+                tris[nt, 2] = loop_v[lp, w - n if w >= n else w]
+                nt += 1
+        # neighbours across faces with both signs
+        for fc in range(6):
+            fm = face_m[fc]
+            bits = cube & fm
+            if bits == 0 or bits == fm:
+                continue
+            q = idx[_NEIGHBOUR_CORNER[fc]]
+            if (flags[q] & 2) != 0:
+                continue
+            d = 1 if (fc & 1) else -1
+            ax = fc >> 1
+            ni = i + d if ax == 0 else i
+            nj = j + d if ax == 1 else j
+            nk = k + d if ax == 2 else k
+            if abs(ni) <= COORD_LIMIT and abs(nj) <= COORD_LIMIT and abs(nk) <= COORD_LIMIT:
+                flags[q] |= 2
+                stack[top] = pack(ni, nj, nk)
+                top += 1
+    cnt[MASK] = mask
+    cnt[N_PAGES] = npages
+    cnt[N_BLOCKS] = nblocks
+    cnt[N_VERTS] = nv
+    cnt[N_TRIS] = nt
+    cnt[TOP] = top
+    cnt[EVALS] = evals
+    return (bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt)
 
 
 @njit(cache=True)
-def flood(ws, fa, loop_t, edge_t, face_m, max_tris):
-    """Process queued cells until the queue is empty; returns the (possibly grown) workspace."""
-    while ws[8][TOP] > 0:
-        ws = ensure(ws, 14, 16, max_tris, 6)
-        cnt = ws[8]
-        top = cnt[TOP] - 1
-        cnt[TOP] = top
-        i, j, k = unpack(ws[7][top])
-        if abs(i) > COORD_LIMIT or abs(j) > COORD_LIMIT or abs(k) > COORD_LIMIT:
-            continue
-        process_cell(ws, fa, loop_t, edge_t, face_m, i, j, k)
-    return ws
+def culling_cell(g0, g1, g2, ginv, d0, d1, d2, x, y, z):
+    """Index of the ball-culling cell holding (x, y, z), or -1 outside (scalars only)."""
+    fx = (x - g0) * ginv
+    fy = (y - g1) * ginv
+    fz = (z - g2) * ginv
+    if fx < 0.0 or fy < 0.0 or fz < 0.0:
+        return -1
+    ix, iy, iz = int(fx), int(fy), int(fz)
+    if ix >= d0 or iy >= d1 or iz >= d2:
+        return -1
+    return (ix * d1 + iy) * d2 + iz
 
 
 def workspace_bytes(ws) -> int:
     """Bytes of the workspace's arrays except the used parts of the mesh buffers."""
     total = sum(a.nbytes for a in ws)
-    cnt = ws[8]
+    cnt = ws[9]
     return total - int(cnt[N_VERTS]) * 24 - int(cnt[N_TRIS]) * 12

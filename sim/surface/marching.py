@@ -13,12 +13,12 @@ import math
 import numpy as np
 from numba import njit
 
-from sim.surface.cells import COORD_LIMIT, ensure, flood, push, value_at
+from sim.surface.cells import COORD_LIMIT, EVALS, flood, push, value_at
 from sim.surface.transform import inverse_point
 
 
 @njit(cache=True)
-def seed_and_flood(ws, fa, loop_t, edge_t, face_m, reach, max_tris):
+def seed_and_flood(ws, fa, loop_t, edge_t, face_m, reach):
     """Seed from every ball (axis scans through its centre) and flood; returns the workspace."""
     packed = fa[1]
     T0 = fa[6]
@@ -41,11 +41,10 @@ def seed_and_flood(ws, fa, loop_t, edge_t, face_m, reach, max_tris):
                 k += dk
                 cur = value_at(fa, fa[9] + i * h, fa[10] + j * h, fa[11] + k * h) > T0
                 if cur != prev:
-                    ws = ensure(ws, 2, 0, 0, 1)
-                    push(ws, i - di, j - dj, k - dk)
+                    ws = push(ws, i - di, j - dj, k - dk)
                 prev = cur
-            ws[8][5] += 2 * n + 1
-        ws = flood(ws, fa, loop_t, edge_t, face_m, max_tris)
+            ws[9][EVALS] += 2 * n + 1
+        ws = flood(ws, fa, loop_t, edge_t, face_m)
     return ws
 
 

@@ -43,7 +43,7 @@ _yu_apply = _yu_unavailable
 YU_AVAILABLE = False
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def apply(kind, params, x, y, z):
     """T(p) and its Jacobian: returns (X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22)."""
     if kind == KIND_AFFINE:
