@@ -9,7 +9,7 @@ import moderngl
 import numpy as np
 
 from viewer import glsl
-from viewer.font import FLOATS_PER_VERTEX, BitmapFont, default_font
+from viewer.font import FLOATS_PER_VERTEX, BitmapFont, QuadBatch, default_font
 from viewer.transforms import pitch_roll
 
 SMOOTH_MS = 18.0  # thesis ch. 8: the droplet moved smoothly at <= 18 ms per frame
@@ -81,74 +81,69 @@ class Hud:
         w, h = size
         scale = 2.0 if h >= 1000 else 1.0
         f = self.font
+        b = QuadBatch(f)
         lh = f.cell_h * scale + 2
-        parts = []
         lines = self.lines(hud, gravity_board, triangles)
         graph_w, graph_h = 180 * scale, 28 * scale
         panel_w = max(max(f.text_width(s, scale) for s in lines), graph_w) + 12
         panel_h = len(lines) * lh + graph_h + 16
-        parts.append(f.rect(4, 4, panel_w, panel_h, PANEL))
+        b.rect(4, 4, panel_w, panel_h, PANEL)
         y = 9.0
-        for s in lines[:1]:
-            parts.append(f.text(s, 10, y, scale, WHITE))
-            y += lh
-        parts.append(self._graph(10, y, graph_w, graph_h))
+        b.text(lines[0], 10, y, scale, WHITE)
+        y += lh
+        self._graph(b, 10, y, graph_w, graph_h)
         y += graph_h + 4
         for s in lines[1:]:
-            parts.append(f.text(s, 10, y, scale, DIM))
+            b.text(s, 10, y, scale, DIM)
             y += lh
         pitch, roll = hud.get("pitch"), hud.get("roll")
         if pitch is None or roll is None:
             pitch, roll = pitch_roll(np.asarray(gravity_board, float))
-        parts.append(self._gauge(w - 92 * scale - 6, 4, 92 * scale, pitch, roll, scale))
+        self._gauge(b, w - 92 * scale - 6, 4, 92 * scale, pitch, roll, scale)
         hint = "H: key bindings"
-        parts.append(f.rect(4, h - lh - 8, f.text_width(hint, scale) + 10, lh + 4, PANEL))
-        parts.append(f.text(hint, 9, h - lh - 5, scale, DIM))
+        b.rect(4, h - lh - 8, f.text_width(hint, scale) + 10, lh + 4, PANEL)
+        b.text(hint, 9, h - lh - 5, scale, DIM)
         if self.show_help:
-            parts.append(self._help(w, h, scale))
-        return np.concatenate(parts).astype(np.float32, copy=False)
+            self._help(b, w, h, scale)
+        return b.vertices()
 
-    def _graph(self, x: float, y: float, w: float, h: float) -> np.ndarray:
-        f = self.font
-        parts = [f.rect(x, y, w, h, (0.0, 0.0, 0.0, 0.45))]
+    def _graph(self, b: QuadBatch, x: float, y: float, w: float, h: float) -> None:
+        b.rect(x, y, w, h, (0.0, 0.0, 0.0, 0.45))
         n = self.frame_ms.maxlen or 1
         bar_w = w / n
-        for i, ms in enumerate(self.frame_ms):
-            bh = min(ms, GRAPH_MAX_MS) / GRAPH_MAX_MS * h
-            parts.append(f.rect(x + i * bar_w, y + h - bh, max(bar_w - 0.5, 0.5), bh, GOOD if ms <= SMOOTH_MS else BAD))
-        line_y = y + h - SMOOTH_MS / GRAPH_MAX_MS * h
-        parts.append(f.rect(x, line_y, w, 1.0, LINE))
-        return np.concatenate(parts)
+        ms = np.fromiter(self.frame_ms, float, len(self.frame_ms))
+        bh = np.minimum(ms, GRAPH_MAX_MS) / GRAPH_MAX_MS * h
+        colors = np.where((ms <= SMOOTH_MS)[:, None], np.array(GOOD), np.array(BAD))
+        b.rects(x + np.arange(len(ms)) * bar_w, y + h - bh, np.full(len(ms), max(bar_w - 0.5, 0.5)), bh, colors)
+        b.rect(x, y + h - SMOOTH_MS / GRAPH_MAX_MS * h, w, 1.0, LINE)
 
-    def _gauge(self, x: float, y: float, size: float, pitch: float, roll: float, scale: float) -> np.ndarray:
-        """Square gauge: the dot is where the board's low side points (right = pitch +, down = roll +)."""
-        f = self.font
-        lh = f.cell_h * scale + 2
-        parts = [f.rect(x, y, size, size + 2 * lh + 6, PANEL)]
+    def _gauge(self, b: QuadBatch, x: float, y: float, size: float, pitch: float, roll: float, scale: float) -> None:
+        """Square gauge: pitch to the right, roll downwards, the rim at +-45 degrees."""
+        lh = self.font.cell_h * scale + 2
+        b.rect(x, y, size, size + 2 * lh + 6, PANEL)
         cx, cy, r = x + size / 2, y + size / 2, size / 2 - 6
-        parts.append(f.rect(cx - r, cy, 2 * r, 1, DIM))
-        parts.append(f.rect(cx, cy - r, 1, 2 * r, DIM))
-        for k in range(48):  # rim at +-45 degrees
-            a = 2 * math.pi * k / 48
-            parts.append(f.rect(cx + r * math.cos(a) - 1, cy + r * math.sin(a) - 1, 2, 2, DIM))
+        b.rect(cx - r, cy, 2 * r, 1, DIM)
+        b.rect(cx, cy - r, 1, 2 * r, DIM)
+        a = np.linspace(0.0, 2 * math.pi, 48, endpoint=False)
+        b.rects(cx + r * np.cos(a) - 1, cy + r * np.sin(a) - 1, np.full(48, 2.0), np.full(48, 2.0),
+                np.broadcast_to(np.array(DIM), (48, 4)))
         px = cx + max(-1.0, min(1.0, pitch / GAUGE_RANGE)) * r
         py = cy + max(-1.0, min(1.0, roll / GAUGE_RANGE)) * r
-        parts.append(f.rect(px - 4 * scale, py - 4 * scale, 8 * scale, 8 * scale, LINE))
-        parts.append(f.text(f"pitch {math.degrees(pitch):+6.1f}", x + 6, y + size + 2, scale, WHITE))
-        parts.append(f.text(f"roll  {math.degrees(roll):+6.1f}", x + 6, y + size + 2 + lh, scale, WHITE))
-        return np.concatenate(parts)
+        b.rect(px - 4 * scale, py - 4 * scale, 8 * scale, 8 * scale, LINE)
+        b.text(f"pitch {math.degrees(pitch):+6.1f}", x + 6, y + size + 2, scale, WHITE)
+        b.text(f"roll  {math.degrees(roll):+6.1f}", x + 6, y + size + 2 + lh, scale, WHITE)
 
-    def _help(self, w: int, h: int, scale: float) -> np.ndarray:
+    def _help(self, b: QuadBatch, w: int, h: int, scale: float) -> None:
         f = self.font
         lh = f.cell_h * scale + 3
         rows = [f"{k:<14} {v}" for k, v in KEY_BINDINGS]
         pw = max(f.text_width(s, scale) for s in rows) + 20
         ph = (len(rows) + 1) * lh + 16
         x, y = (w - pw) / 2, (h - ph) / 2
-        parts = [f.rect(x, y, pw, ph, (0.03, 0.04, 0.06, 0.85)), f.text("Key bindings", x + 10, y + 8, scale, LINE)]
+        b.rect(x, y, pw, ph, (0.03, 0.04, 0.06, 0.85))
+        b.text("Key bindings", x + 10, y + 8, scale, LINE)
         for i, s in enumerate(rows):
-            parts.append(f.text(s, x + 10, y + 8 + (i + 1) * lh, scale, WHITE))
-        return np.concatenate(parts)
+            b.text(s, x + 10, y + 8 + (i + 1) * lh, scale, WHITE)
 
 
 def _num(value, digits: int) -> str:

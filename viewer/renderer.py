@@ -66,6 +66,7 @@ class Renderer:
         self._pivot = np.zeros(3)
         self._extent = 1.0
         self._water_key: tuple | None = None
+        self._water_spheres = np.zeros((0, 4))  # scene-frame bounding spheres of the water meshes
         self._water_vbo = None
         self._water_ibo = None
         self._water_vao = None
@@ -127,6 +128,8 @@ class Renderer:
         verts, tris = water_vertices(meshes)
         self._water_count = tris.size
         self._water_key = key
+        self._water_spheres = np.array([[*c, max(r, 1e-6)] for c, r in (bounding_sphere(m) for m in key if len(m.vertices))],
+                                       dtype=np.float64).reshape(-1, 4)
         if not self._water_count:
             return
         need = (verts.nbytes, tris.nbytes)
@@ -248,21 +251,17 @@ class Renderer:
     def _drop_spheres(self, frame: FrameState, model: np.ndarray, view_proj: np.ndarray) -> np.ndarray:
         """(k, 4) display-world centres and radii of the water meshes whose shadow can be on screen
         (the shadow's reach of 4.1 r around the centre against the left/right/bottom/top/near planes)."""
+        spheres = self._water_spheres
+        if not len(spheres):
+            return np.zeros((0, 4), np.float32)
         m = view_proj
         planes = np.array([m[3] + m[0], m[3] - m[0], m[3] + m[1], m[3] - m[1], m[3] + m[2]])
         planes /= np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
-        rows = []
-        for _name, mesh in frame.meshes:
-            if len(mesh.vertices) == 0:
-                continue
-            c, r = bounding_sphere(mesh)
-            r = max(r, 1e-6)
-            world = model[:3, :3] @ c + model[:3, 3]
-            if np.all(planes[:, :3] @ world + planes[:, 3] >= -4.2 * r):
-                rows.append([*world, r])
-            if len(rows) == MAX_DROPS:
-                break
-        return np.asarray(rows, np.float32).reshape(-1, 4)
+        centers = spheres[:, :3] @ model[:3, :3].T + model[:3, 3]
+        reach = 4.2 * spheres[:, 3]
+        visible = np.all(centers @ planes[:, :3].T + planes[:, 3] >= -reach[:, None], axis=1)
+        out = np.hstack([centers, spheres[:, 3:]])[visible][:MAX_DROPS]
+        return out.astype(np.float32)
 
     def read_rgb(self) -> np.ndarray:
         """The last rendered frame as (h, w, 3) uint8, row 0 at the top."""
