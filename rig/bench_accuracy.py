@@ -5,6 +5,8 @@ the ATmega328P (cycles counted in simavr). Writes the `accuracy` section of docs
 """
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 import re
 import shutil
@@ -16,6 +18,7 @@ import numpy as np
 
 from rig import accuracy, benchdoc, filterlib, protocol
 from rig.accuracy import SEGMENTS, RawRun
+from rig.script import TiltScript
 
 ROOT = Path(__file__).resolve().parent.parent
 CYCLES_SRC = ROOT / "tests" / "firmware" / "filter_cycles"
@@ -59,6 +62,35 @@ def goals(cal: accuracy.Result, uncal: accuracy.Result) -> list[tuple[str, str, 
         ("uncalibrated: RMS within 1.1x Fusion's", f"{u_ours / u_fusion:.2f}x ({u_ours:.2f} vs {u_fusion:.2f} deg)",
          u_ours <= 1.1 * u_fusion),
     ]
+
+
+def variants() -> list[tuple[str, TiltScript]]:
+    """The fixed trajectory with other sensors and rates, to show how the comparison holds up."""
+    base = accuracy.load_default()
+    out = []
+    for label, sensor_kw, rate in (
+        ("gyro scale error +1.5, -1, +2 %", {"gyro_scale_error": (0.015, -0.01, 0.02)}, None),
+        ("noise doubled (6 mg, 0.1 deg/s)", {"accel_noise_g": 0.006, "gyro_noise_rad_s": math.radians(0.1)}, None),
+        ("100 Hz", {}, 100),
+        ("1000 Hz", {}, 1000),
+    ):
+        script = copy.copy(base)
+        script.sensor = dataclasses.replace(base.sensor, **sensor_kw)
+        if rate:
+            script.rate_hz = rate
+        out.append((label, script))
+    return out
+
+
+def variant_table() -> str:
+    """Overall RMS and shaking max, ours against Fusion, calibrated, per variant."""
+    lines = ["| variant (calibrated) | our C filter: RMS / max shaken | Fusion 1.3: RMS / max shaken |",
+             "|---|---:|---:|"]
+    for label, script in variants():
+        r = accuracy.evaluate(script, "six", filters=("ours", "fusion"))
+        lines.append(f"| {label} | {r.overall_rms('ours'):.3f} / {r.segment_max('ours', SHAKING):.2f} | "
+                     f"{r.overall_rms('fusion'):.3f} / {r.segment_max('fusion', SHAKING):.2f} |")
+    return "\n".join(lines)
 
 
 def emulated_board_rows() -> list[str]:
@@ -163,6 +195,10 @@ def run(args) -> int:
         "",
         f"Level calibration only (flat on the desk, scale errors left): our filter "
         f"{level.overall_rms('ours'):.3f} deg RMS, Fusion {level.overall_rms('fusion'):.3f} deg.",
+        "",
+        "### Other sensors and rates (same trajectory and seed)",
+        "",
+        variant_table(),
         "",
         "### Goals (issue 3, item 4)",
         "",

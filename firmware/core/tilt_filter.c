@@ -163,6 +163,16 @@ static int32_t bias_to_step(const tf_filter *f, int32_t bias_q16)
     return mulh32(bias_q16, 2 * f->half_c);
 }
 
+/* bias_step[i] += whole + fraction / 2^16 (|fraction| < 2^30). The fraction's remainder is
+ * carried to the next step, so updates far below one unit of bias_step add up instead of being
+ * rounded away (at 1000 Hz a step of the integral term is a few hundredths of a unit). */
+static void bias_add(tf_filter *f, uint8_t i, int32_t whole, int32_t fraction)
+{
+    int32_t acc = fraction + f->bias_frac[i];
+    f->bias_frac[i] = lo16(acc);
+    f->bias_step[i] = clamp32(f->bias_step[i] + whole + hi16(acc), -f->bias_max, f->bias_max);
+}
+
 void tf_set_rate(tf_filter *f, uint16_t rate_hz)
 {
     uint16_t old_rate = f->rate_hz;
@@ -178,7 +188,7 @@ void tf_set_rate(tf_filter *f, uint16_t rate_hz)
     /* theta_q32 += e13 * kp13 */
     f->kp13 = (int16_t)((TF_KP_X_2P19 + rate_hz / 2) / rate_hz);
     f->kp_fast13 = (int16_t)((TF_KP_FAST_X_2P19 + rate_hz / 2) / rate_hz);
-    /* bias_step -= (e13 * ki13) / 2^16 */
+    /* bias_step -= (e13 * ki13) / 2^16, the fraction carried (bias_add) */
     f->ki13 = (int16_t)((TF_KI_X_2P35 + (int64_t)rate_hz * rate_hz / 2) / ((int64_t)rate_hz * rate_hz));
     f->still_alpha16 = (int16_t)((65536L + (int32_t)(TF_STILL_TAU_S * rate_hz) / 2) /
                                  (int32_t)(TF_STILL_TAU_S * rate_hz));
@@ -196,6 +206,7 @@ void tf_init(tf_filter *f, uint16_t rate_hz)
     for (i = 0; i < 3; i++) {
         f->g_q30[i] = 0;
         f->bias_step[i] = 0;
+        f->bias_frac[i] = 0;
         f->half_prev[i] = 0;
         f->learn_sum[i] = 0;
     }
@@ -346,8 +357,7 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
             for (i = 0; i < 3; i++) {
                 theta[i] += avg_k ? clamp32(mul_ss(e[i], avg_k), -134217727L, 134217727L) << 4 : mul_ss(e[i], k);
                 if (!f->learning)
-                    f->bias_step[i] = clamp32(f->bias_step[i] - round16(mul_ss(e[i], f->ki13)), -f->bias_max,
-                                              f->bias_max);
+                    bias_add(f, i, 0, -mul_ss(e[i], f->ki13));
             }
             /* the gate stays open until the estimate agrees (sin^2 of the angle, from m x g) */
             e2 = (uint32_t)mul_ss(e[0], e[0]) + (uint32_t)mul_ss(e[1], e[1]) + (uint32_t)mul_ss(e[2], e[2]);
@@ -372,8 +382,10 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
             f->still_n++;
         if (f->still_n >= (uint16_t)(TF_STILL_TIME_S * f->rate_hz)) {
             flags |= TF_FLAG_STILL;
-            for (i = 0; i < 3; i++)
-                f->bias_step[i] += mul_l16(2 * half[i] - f->bias_step[i], f->still_alpha16);
+            for (i = 0; i < 3; i++) { /* (rate - bias) * alpha / 2^16, its two halves */
+                int32_t d = 2 * half[i] - f->bias_step[i];
+                bias_add(f, i, mul_ss(hi16(d), f->still_alpha16), mul_su(f->still_alpha16, lo16(d)));
+            }
         }
     } else {
         f->still_n = 0;

@@ -35,6 +35,7 @@ typedef struct tf_filter {
     int32_t g_q30[3];        /* gravity direction (down), board frame, Q30 unit vector */
     int32_t bias_step[3];    /* gyro bias as the angle it adds per step, rad Q32 */
     int32_t half_prev[3];    /* previous sample's half-step angle, rad Q32 (trapezoid) */
+    uint16_t bias_frac[3];   /* bias_step's fraction below one unit, in 2^-16 units */
     int32_t learn_sum[3];    /* start-up gyro sum, counts */
     int32_t half_c;          /* half-step angle per gyro count, rad Q32 * 2^16 (= dt/2 * scale) */
     int32_t bias_max;        /* bias clamp (4096 counts), rad Q32 per step */

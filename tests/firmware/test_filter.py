@@ -316,3 +316,15 @@ def test_no_estimate_without_a_plausible_accelerometer():
 def test_run_rejects_mismatched_arrays():
     with pytest.raises(ValueError, match=r"\(n, 3\)"):
         TiltFilter(200).run(np.zeros((5, 3)), np.zeros((4, 3)))
+
+
+@pytest.mark.parametrize("rate_hz", [100, 1000])
+def test_bias_estimate_holds_over_the_whole_trajectory(rate_hz):
+    """At the slowest and fastest rates the integral and still-tracking updates are far below one
+    unit of the bias per step; carried fractions keep them from drifting or stalling."""
+    script = accuracy.load_default()
+    script.rate_hz = rate_hz
+    run = accuracy.raw_run(script, "six")
+    f = TiltFilter(rate_hz)
+    f.run(run.accel, run.gyro)
+    assert np.abs(f.gyro_bias_counts / COUNTS_PER_DPS - [2.0, -3.0, 1.5]).max() < 0.02
