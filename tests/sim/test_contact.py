@@ -145,3 +145,17 @@ def test_clip_to_cap_gives_a_closed_cap_of_the_right_volume():
     n = np.array([0.3, -0.2, 1.0]) / np.linalg.norm([0.3, -0.2, 1.0])
     tilted = clip_to_cap(mesh, [0, 0, 0.1], n)
     assert tilted.volume() == pytest.approx(mesh.volume() / 2, rel=0.01)
+
+
+def test_step_by_step_lowering_matches_a_plain_loop():
+    def plain(volume, radius, ratio, steps):
+        r, h, n = radius, 2 * radius, 0
+        while h > r * (1 - ratio):
+            h = h * (1 - 1 / steps)
+            r = volume / (math.pi * h * h) + h / 3
+            n += 1
+        return r, h, h - r, n
+
+    for ratio in (0.7, 0.1, -0.6):
+        got = lower_step_by_step(sphere_volume(0.25), 0.25, ratio, 150)
+        assert got == pytest.approx(plain(sphere_volume(0.25), 0.25, ratio, 150), rel=1e-13)

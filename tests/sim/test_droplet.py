@@ -296,3 +296,37 @@ def test_on_a_ramp_the_droplet_lies_on_the_ramp_and_faces_its_way():
     along = (m.vertices.astype(np.float64) - base) @ down
     assert -along.min() > 1.2 * along.max()  # the tail trails up the ramp
     assert m.volume() == pytest.approx(d.volume, rel=0.012)
+
+
+@pytest.mark.parametrize("method", ["following", "interpolation"])
+def test_frame_kernel_matches_the_numpy_reference(method):
+    from sim.droplet import kernel as K
+    from sim.droplet.reference import advance_ref
+    from sim.droplet.tables import FOLLOW_U_STEP
+    from sim.shape.deform import TABLE_STEP
+
+    d = MovingDroplet(np.array([0.0, 0.0, 0.5]), 0.5, method=method)
+    ref = d.state_array()
+    rng = np.random.default_rng(11 if method == "following" else 12)
+    c = np.array([0.0, 0.0, 0.5])
+    normals = [UP, np.array([0.0, -math.sin(0.3), math.cos(0.3)]), np.array([0.2, 0.1, 1.0])]
+    held, stretched = 0, 0.0
+    for i in range(400):
+        dt = float(rng.uniform(0.001, 0.02))
+        ang = 0.02 * i + (math.pi if 150 <= i < 160 else 0.0)  # a reversal for the opposite rule
+        v = float(rng.uniform(0.0, 1.5)) * np.array([math.cos(ang), math.sin(ang), 0.0])
+        n = normals[(i // 60) % 3]
+        airborne = 200 <= i < 230
+        g = tilt(float(rng.uniform(-30, 30)))
+        angle = math.radians(float(rng.uniform(60, 150)))
+        c = c + v * dt
+        d.advance(dt, c, v, n, angle, airborne, gravity=g)
+        ref = advance_ref(ref, d._cfg, d._yu_table, TABLE_STEP, d._sep_table, FOLLOW_U_STEP, dt, c, v, n, g, angle,
+                          airborne)
+        np.testing.assert_allclose(d.state_array(), ref, rtol=1e-9, atol=1e-12)
+        held += d.held
+        stretched = max(stretched, float(np.linalg.norm(ref[K.S_OFFSET:K.S_OFFSET + 3])))
+    if method == "interpolation":
+        assert held > 0  # the opposite rule was exercised
+    else:
+        assert stretched > 0.1  # the spring and the volume table were exercised
