@@ -330,3 +330,32 @@ def test_frame_kernel_matches_the_numpy_reference(method):
         assert held > 0  # the opposite rule was exercised
     else:
         assert stretched > 0.1  # the spring and the volume table were exercised
+
+
+def test_following_volume_kernel_against_a_numpy_grid_count():
+    from sim.droplet.tables import BALL_Q, following_volume
+    from sim.shape.deform import volume_scale
+    from sim.shape.yu import deform_local_ref
+    from sim.shape.yu_kernel import extra_term
+
+    rho, delta, slope = 0.5, 0.3, math.radians(45)
+    e, c = extra_term(slope), volume_scale(slope)
+    mu, w = np.polynomial.legendre.leggauss(32)
+    got = following_volume(3, 0.5, delta, rho, slope, e, c, mu, w, 12)
+    h = 0.02
+    axis_side = np.arange(-1.2, 1.2, h) + h / 2
+    axis_up = np.arange(-0.6, 0.6, h) + h / 2
+    axis_fwd = np.arange(-3.2, 1.2, h) + h / 2
+    inside = 0
+    for x in axis_side:  # slices keep the memory small
+        yy, zz = np.meshgrid(axis_up, axis_fwd, indexing="ij")
+        pts = np.stack([np.full(yy.size, x), yy.ravel(), zz.ravel()], axis=1)
+        d = deform_local_ref(c * pts, rho, slope, e)
+        s1 = (d ** 2).sum(axis=1)
+        s2 = d[:, 0] ** 2 + d[:, 1] ** 2 + (d[:, 2] + delta) ** 2
+
+        def wyvill(s):
+            return np.where(s < 1.0, 1 + s * (-22 / 9 + s * (17 / 9 - s * 4 / 9)), 0.0)
+
+        inside += int((BALL_Q * wyvill(s1) + BALL_Q * wyvill(s2) >= 0.5).sum())
+    assert got == pytest.approx(inside * h ** 3, rel=0.015)
