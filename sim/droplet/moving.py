@@ -123,6 +123,12 @@ class MovingDroplet:
         return K.held(self._s) or self._merge is not None
 
     @property
+    def merging_with(self) -> str | None:
+        """Name of the static droplet being merged, or None. Its ball is part of this droplet's
+        balls() and mesh() meanwhile, so it should not be drawn on its own."""
+        return None if self._merge is None else self._merge["static"].name
+
+    @property
     def heading(self) -> np.ndarray:
         """Unit facing direction (3,) on the surface."""
         return self._s[K.S_HEADING:K.S_HEADING + 3].copy()

@@ -359,3 +359,16 @@ def test_following_volume_kernel_against_a_numpy_grid_count():
 
         inside += int((BALL_Q * wyvill(s1) + BALL_Q * wyvill(s2) >= 0.5).sum())
     assert got == pytest.approx(inside * h ** 3, rel=0.015)
+
+
+def test_merging_with_names_the_static_inside_the_droplet():
+    c = np.array([0.0, 0.0, 0.5])
+    d = MovingDroplet(c, 0.5)
+    d.advance(0.01, c, np.zeros(3), UP, math.radians(90), False, gravity=G)
+    s = StaticDroplet("s7", [0.7, 0.0, 0.0], 0.3, UP, math.radians(90))
+    assert d.merging_with is None and len(d.balls()) == 2
+    d.begin_merge(s)
+    assert d.merging_with == "s7" and len(d.balls()) == 3
+    while not d.merge_step(0.01):
+        pass
+    assert d.merging_with is None and len(d.balls()) == 2
