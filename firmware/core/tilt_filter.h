@@ -2,17 +2,23 @@
  * Tilt filter: gyroscope and accelerometer fused into the gravity direction in the board frame.
  *
  * The state is the gravity vector itself (unit, pointing down, board frame), never Euler angles,
- * so a yaw turn while tilted and any attitude are handled alike. Each update integrates the
- * bias-corrected gyroscope (trapezoidal, first-order rotation of the vector, renormalised) and
- * pulls the vector toward the measured accelerometer direction with a Mahony-style PI term; the
- * integral part and a still-board tracker refine the gyro bias after the 2 s start-up average.
- * The accelerometer is ignored while |a| departs from 1 g or its direction disagrees with the
- * estimate by more than TF_REJECT_ANGLE_DEG; after TF_RECOVERY_S of continuous rejection the
- * direction gate opens again (RECOVERING) so a wrong estimate re-converges.
+ * so a yaw turn while tilted and any attitude are handled alike. Each update
+ *  - integrates the bias-corrected gyroscope: trapezoid of this and the previous sample, the
+ *    vector rotated by Rodrigues' formula to third order in the step angle, renormalised;
+ *  - pulls the vector toward the measured accelerometer direction m with a Mahony-style PI term
+ *    on the error axis m x g (Kp 0.5 rad/s; 5 rad/s during the start-up and a recovery; right
+ *    after a start the estimate is the running mean of the directions);
+ *  - ignores the accelerometer while |a| is outside 0.9 .. 1.1 g or m is more than 10 deg off
+ *    the estimate (ACCEL_REJECTED); after 2 s of continuous rejection, or a gyro sample at the end
+ *    of its range, the direction gate opens (RECOVERING) until the estimate is within 0.5 deg;
+ *  - learns the gyro bias: the mean of the first 2 s (GYRO_BIAS_LEARNING; restarted when the
+ *    board moves by 3 deg/s), then the integral term (Ki 0.005 rad/s^2) and, once still for 1 s
+ *    (every rate within 1.94 deg/s of the bias: STILL), a low-pass toward the rate (8 s).
  *
  * Portable C99, <stdint.h> only, fixed point only (no float): the AVR build and the host build
  * give bit-identical results. Every product in the hot path has 16-bit operands (16x16->32, the
- * ATmega328P's hardware multiply); 64-bit arithmetic only in tf_init / tf_set_rate.
+ * ATmega328P's hardware multiply); 64-bit arithmetic only in tf_set_rate and tf_gyro_bias_q16.
+ * About 7,000 cycles (0.44 ms at 16 MHz) per update on the ATmega328P (`droplet-rig bench accuracy`).
  */
 #ifndef TILT_FILTER_H
 #define TILT_FILTER_H
