@@ -105,8 +105,13 @@ def accuracy_run():
     return accuracy.raw_run(accuracy.load_default(), "six")
 
 
-def test_c_filter_matches_float_reference_on_the_accuracy_trajectory(accuracy_run):
-    run = accuracy_run
+@pytest.mark.parametrize("calibration,rate_hz", [("six", 200), ("none", 200), ("six", 1000)])
+def test_c_filter_matches_float_reference_on_the_accuracy_trajectory(calibration, rate_hz):
+    script = accuracy.load_default()
+    script.rate_hz = rate_hz
+    if rate_hz != 200:
+        script.duration = 28.0  # holds, slow tilts and flicks: keeps the Python loop short
+    run = accuracy.raw_run(script, calibration)
     q30, _q14, _flags = TiltFilter(run.rate_hz).run(run.accel, run.gyro)
     ref = reference_filter(run.accel, run.gyro, run.rate_hz)
     diff = accuracy.tilt_error_deg(q30.astype(float) / 2**30, ref)
