@@ -23,8 +23,8 @@ CORE_HDR := $(wildcard core/*.h)
 AVR_CC     := avr-gcc
 AVR_CFLAGS := -std=gnu99 -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DTILT_UART_BAUD=$(UART_BAUD)UL \
               -DTILT_BOARD_NAME='"$(BOARD_NAME)"' -Os \
-              -Wall -Wextra -Werror -ffunction-sections -fdata-sections -Icore -MMD -MP
-AVR_LDFLAGS := -mmcu=$(MCU) -Wl,--gc-sections
+              -Wall -Wextra -Werror -ffunction-sections -fdata-sections -flto -Icore -MMD -MP
+AVR_LDFLAGS := -mmcu=$(MCU) -Os -flto -Wl,--gc-sections
 
 HOST_CC     := gcc
 HOST_CFLAGS := -std=c99 -O2 -fPIC -Wall -Wextra -Werror -MMD -MP
@@ -34,7 +34,8 @@ EMU_LIBS    := -lsimavr -lutil -lm
 AVR_OBJ  := $(patsubst %.c,$(BUILD)/avr-obj/%.o,$(CORE_SRC) $(AVR_SRC))
 HOST_OBJ := $(patsubst %.c,$(BUILD)/host-obj/%.o,$(CORE_SRC))
 EMU_OBJ  := $(patsubst %.c,$(BUILD)/emu-obj/%.o,$(EMU_SRC))
-# The UART speed and the board name are baked into the firmware: rebuild when they change.
+# The UART speed and the board name are baked into the firmware: rebuild when they (or this
+# Makefile) change.
 BAUD_STAMP := $(BUILD)/config-$(UART_BAUD)-$(BOARD_NAME)
 
 .PHONY: all firmware emu host flash size clean
@@ -43,7 +44,7 @@ firmware: $(BUILD)/tilt.hex size
 emu: $(BUILD)/tilt-emu
 host: $(BUILD)/host/libtiltcore.so
 
-$(BAUD_STAMP):
+$(BAUD_STAMP): Makefile
 	@mkdir -p $(BUILD)
 	@rm -f $(BUILD)/config-* $(BUILD)/uart-baud-*
 	@touch $@
@@ -66,7 +67,7 @@ size: $(BUILD)/tilt.elf
 	test $$1 -le $(FLASH_MAX) || { echo "flash use over $(FLASH_MAX) B" >&2; exit 1; }; \
 	test $$2 -le $(RAM_MAX) || { echo "RAM use over $(RAM_MAX) B" >&2; exit 1; }
 
-$(BUILD)/host-obj/%.o: %.c
+$(BUILD)/host-obj/%.o: %.c Makefile
 	@mkdir -p $(dir $@)
 	$(HOST_CC) $(HOST_CFLAGS) -c $< -o $@
 
@@ -74,7 +75,7 @@ $(BUILD)/host/libtiltcore.so: $(HOST_OBJ)
 	@mkdir -p $(dir $@)
 	$(HOST_CC) -shared $^ -o $@
 
-$(BUILD)/emu-obj/%.o: %.c
+$(BUILD)/emu-obj/%.o: %.c Makefile
 	@mkdir -p $(dir $@)
 	$(HOST_CC) $(EMU_CFLAGS) -c $< -o $@
 

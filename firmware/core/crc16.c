@@ -2,7 +2,7 @@
  * ATmega328P a quarter of its RAM); identical to the bitwise MSB-first definition. */
 #include "crc16.h"
 
-uint16_t crc16_update(uint16_t crc, uint8_t byte)
+static inline uint16_t step(uint16_t crc, uint8_t byte)
 {
     crc = (uint16_t)((crc >> 8) | (crc << 8));
     crc ^= byte;
@@ -12,11 +12,16 @@ uint16_t crc16_update(uint16_t crc, uint8_t byte)
     return crc;
 }
 
+uint16_t crc16_update(uint16_t crc, uint8_t byte)
+{
+    return step(crc, byte);
+}
+
 uint16_t crc16_ccitt(const uint8_t *data, size_t len)
 {
     uint16_t crc = CRC16_INIT;
     size_t i;
     for (i = 0; i < len; i++)
-        crc = crc16_update(crc, data[i]);
+        crc = step(crc, data[i]);
     return crc;
 }
