@@ -81,6 +81,7 @@ def load(path: Path | None = None) -> ctypes.CDLL:
         "tf_init": ([vp, u16], None),
         "tf_set_rate": ([vp, u16], None),
         "tf_reset": ([vp], None),
+        "tf_reconverge": ([vp], None),
         "tf_update": ([vp, i16p, i16p], None),
         "tf_gravity_q14": ([vp, i16p], None),
         "tf_gravity_q30": ([vp, i32p], None),
@@ -122,6 +123,10 @@ class TiltFilter:
     def reset(self) -> None:
         """Re-initialise from the next accelerometer sample (after sensor loss)."""
         self._lib.tf_reset(self._buf)
+
+    def reconverge(self) -> None:
+        """The accelerometer calibration changed: fast gain for 1/2 s, estimate and bias kept."""
+        self._lib.tf_reconverge(self._buf)
 
     def set_gyro_bias(self, bias_counts) -> None:
         """Set the gyro bias (counts, 3) and end the start-up learning."""

@@ -238,6 +238,11 @@ void tf_reset(tf_filter *f)
     f->flags |= TF_FLAG_RECOVERING;
 }
 
+void tf_reconverge(tf_filter *f)
+{
+    f->fast_n = (uint16_t)(f->rate_hz / TF_FAST_TIME_DIV);
+}
+
 void tf_set_gyro_bias(tf_filter *f, const int16_t bias_counts[3])
 {
     uint8_t i;

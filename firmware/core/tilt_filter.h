@@ -78,6 +78,9 @@ void tf_gravity_q14(const tf_filter *f, int16_t out[3]);
 void tf_gravity_q30(const tf_filter *f, int32_t out[3]);
 /* TF_FLAG_* bits of the last update: ACCEL_REJECTED, GYRO_BIAS_LEARNING, STILL, RECOVERING. */
 uint8_t tf_flags(const tf_filter *f);
+/* The accelerometer calibration changed (LEVEL, six-position save or clear): pull toward the
+ * accelerometer with the fast gain for 1/2 s (RECOVERING), keeping the estimate and the bias. */
+void tf_reconverge(tf_filter *f);
 /* Set the gyro bias (counts) and end the start-up learning (e.g. after CALIBRATE_GYRO). */
 void tf_set_gyro_bias(tf_filter *f, const int16_t bias_counts[3]);
 /* Current gyro bias estimate, counts in Q16. */

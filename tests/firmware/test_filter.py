@@ -333,3 +333,24 @@ def test_bias_estimate_holds_over_the_whole_trajectory(rate_hz):
     f = TiltFilter(rate_hz)
     f.run(run.accel, run.gyro)
     assert np.abs(f.gyro_bias_counts / COUNTS_PER_DPS - [2.0, -3.0, 1.5]).max() < 0.02
+
+
+def test_reconverge_after_a_calibration_change_takes_half_a_second():
+    """A new accelerometer calibration moves the measured direction by ~2 deg at once: with
+    tf_reconverge the estimate follows within 0.5 s, without it the 2 s time constant shows."""
+    accel, gyro = still_samples(800)
+    shifted = accel.copy()
+    shifted[:, 0] += 290  # offsets removed by a LEVEL: 2 deg of apparent tilt
+    mean = shifted.astype(float).mean(axis=0)
+    truth = -mean / np.linalg.norm(mean)
+    errors = {}
+    for boost in (False, True):
+        f = TiltFilter(200)
+        f.run(accel, gyro)
+        if boost:
+            f.reconverge()
+            f.update(shifted[0], gyro[0])
+            assert f.flags & FLAG_RECOVERING
+        q30, _q14, _flags = f.run(shifted[1:101], gyro[1:101])  # 0.5 s
+        errors[boost] = accuracy.tilt_error_deg(q30[-1:].astype(float) / 2**30, truth[None])[0]
+    assert errors[True] < 0.2 < 1.0 < errors[False]
