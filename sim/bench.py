@@ -103,15 +103,16 @@ def bench_movement(quick: bool) -> str:
                  _median_time(lambda: interpolation_step_ref(s, w, True, 0.005, ALPHA, STEP, OPP, REFORM), reps, 200)))
     up = np.array([0.0, 0.0, 1.0])
     g = 9.80665 * np.array([math.sin(0.2), 0.0, -math.cos(0.2)])
+    inputs = [(np.array([0.005 * i, 0.0, 0.5]), np.array([math.cos(0.01 * i), math.sin(0.01 * i), 0.0]))
+              for i in range(4096)]
     for method in ("following", "interpolation"):
         d = MovingDroplet(np.array([0.0, 0.0, 0.5]), 0.5, method=method)
         state = {"i": 0}
 
         def frame(d=d, state=state):
-            i = state["i"] = state["i"] + 1
-            a = 0.01 * i
-            vel = np.array([math.cos(a), math.sin(a), 0.0])
-            d.advance(0.005, np.array([0.005 * i, 0.0, 0.5]), vel, up, 1.5, False, gravity=g)
+            i = state["i"] = (state["i"] + 1) & 4095
+            c, vel = inputs[i]
+            d.advance(0.005, c, vel, up, 1.5, False, gravity=g)
 
         rows.append((f"{method}: whole droplet frame (MovingDroplet.advance: movement, slope, frame, sink-in)",
                      _median_time(frame, reps, 2000)))
@@ -173,14 +174,16 @@ def bench_sinkin(quick: bool) -> str:
 
     rows.append(("thesis method including the droplet's mesh extraction (8 cells per radius)", _median_time(with_mesh, reps, 5)))
     g = np.array([0.0, 0.0, -9.80665])
+    inputs = [(np.array([0.001 * i, 0.0, r0]), angle + 0.001 * (i % 7)) for i in range(4096)]
+    vel = np.array([0.2, 0.0, 0.0])
     for sink in ("closed", "thesis"):
         d = MovingDroplet(np.array([0.0, 0.0, r0]), r0, sink_method=sink)
         state = {"i": 0}
 
         def frame(d=d, state=state):
-            i = state["i"] = state["i"] + 1
-            d.advance(0.005, np.array([0.001 * i, 0.0, r0]), np.array([0.2, 0.0, 0.0]), up, angle + 0.001 * (i % 7),
-                      False, gravity=g)
+            i = state["i"] = (state["i"] + 1) & 4095
+            c, a = inputs[i]
+            d.advance(0.005, c, vel, up, a, False, gravity=g)
 
         rows.append((f"moving droplet, whole frame with sink-in every frame ({sink})", _median_time(frame, reps, 1000)))
     lines = ["## Sink-in by contact angle", "",

@@ -32,6 +32,18 @@ from sim.mesh import Mesh
 from sim.shape.deform import TABLE_STEP, volume_table
 
 CELLS_PER_RADIUS = 8
+_F64 = np.dtype(np.float64)
+_DOWN = np.array([0.0, 0.0, -9.80665])
+_ZERO = np.zeros(3)
+
+
+def _vec3(x) -> np.ndarray:
+    """x as a float64 (3,) array, without a copy when it already is one (the world's case)."""
+    if type(x) is np.ndarray and x.dtype is _F64 and x.shape == (3,):
+        return x
+    return np.asarray(x, dtype=np.float64).reshape(3)
+
+
 DEFAULTS = dict(
     omega=12.0,  # rad/s: following spring (trail 2 v / omega behind at speed v)
     max_distance=1.2,  # following: maximum ball distance, in cap radii
@@ -155,12 +167,11 @@ class MovingDroplet:
         ValueError and leaves the state as it was."""
         if self._merge is not None:
             return
-        g = np.array([0.0, 0.0, -9.80665]) if gravity is None else np.asarray(gravity, dtype=np.float64)
-        n = np.zeros(3) if surface_normal is None else np.asarray(surface_normal, dtype=np.float64)
+        g = _DOWN if gravity is None else _vec3(gravity)
+        n = _ZERO if surface_normal is None else _vec3(surface_normal)
         status = K.advance_kernel(self._s, self._cfg, self._yu_table, TABLE_STEP, self._sep_table, FOLLOW_U_STEP,
-                                  float(dt), np.asarray(center, dtype=np.float64).reshape(3),
-                                  np.asarray(velocity, dtype=np.float64).reshape(3), n.reshape(3), g.reshape(3),
-                                  float(contact_angle), bool(airborne), self._unit_v, self._unit_n)
+                                  float(dt), _vec3(center), _vec3(velocity), n, g, float(contact_angle),
+                                  bool(airborne), self._unit_v, self._unit_n)
         if status:
             raise ValueError(f"MovingDroplet.advance: non-finite input or negative dt (dt={dt!r}, center={center!r}, "
                              f"velocity={velocity!r}, normal={surface_normal!r}, angle={contact_angle!r})")
