@@ -199,7 +199,8 @@ class MovingDroplet:
         return Balls(c, r, q, density=self.density, threshold=self.threshold)
 
     def transform(self):
-        """The YU point transform of the current shape, or None when the shape is a sphere."""
+        """The YU point transform of the current shape, or None when the shape is round (slope 0,
+        or while merging: the thesis merges round droplets)."""
         from sim.surface.transform import KIND_YU, PointTransform
 
         if self._merge is not None or self._s[K.S_EFF_SLOPE] < 1e-6:
