@@ -258,7 +258,7 @@ class BoardRun:
 
 def run_on_emulated_board(script: TiltScript, commands=(), timeout_s: float = 120.0) -> BoardRun:
     """Run `script` to its end on the emulated board (the firmware .elf in simavr, as fast as it
-    goes). `commands` (rig.protocol.Command) are sent with the start byte, so they reach the board
+    goes); the samples up to the script's duration. `commands` (rig.protocol.Command) are sent with the start byte, so they reach the board
     in its first milliseconds of emulated time."""
     import time
 
@@ -283,6 +283,7 @@ def run_on_emulated_board(script: TiltScript, commands=(), timeout_s: float = 12
                         samples.append(frame)
                     elif isinstance(frame, protocol.Ack):
                         acks.append(frame)
+    samples = [x for x in samples if x.t_us <= end_us]  # the script's span, the same every run
     return BoardRun(
         t=np.array([x.t_us for x in samples], dtype=np.int64) / 1e6,
         gravity_q14=np.array([x.gravity_q14 for x in samples], dtype=np.int16),

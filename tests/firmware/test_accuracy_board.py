@@ -36,7 +36,7 @@ def truth_gravity(t):
 
 def test_host_library_reproduces_the_firmware_bit_for_bit(uncalibrated_board):
     t, g, accel, gyro, flags = uncalibrated_board
-    assert t[0] < 0.2 and t[-1] >= 56.0 and len(t) == round((t[-1] - t[0]) * 200) + 1  # every sample
+    assert t[0] < 0.2 and t[-1] > 55.99 and len(t) == round((t[-1] - t[0]) * 200) + 1  # every sample
     _q30, q14, host_flags = filterlib.TiltFilter(200).run(accel, gyro)
     assert np.array_equal(q14, g)
     filter_bits = filterlib.FLAG_ACCEL_REJECTED | filterlib.FLAG_GYRO_BIAS_LEARNING | filterlib.FLAG_STILL | filterlib.FLAG_RECOVERING
