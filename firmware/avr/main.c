@@ -164,6 +164,7 @@ static uint8_t finish_window(void)
         c.valid = 1;
         accel_cal = c;
         settings_save_accel_cal(&accel_cal);
+        tf_reconverge(&filter);
         return ACK_OK;
     }
     for (i = 0; i < 3; i++)
@@ -206,6 +207,7 @@ static uint8_t save_six_pose(void)
     c.valid = 1;
     accel_cal = c;
     settings_save_accel_cal(&accel_cal);
+    tf_reconverge(&filter);
     return ACK_OK;
 }
 
@@ -238,6 +240,7 @@ static uint8_t dispatch(const cmd_command *c)
             return ACK_BUSY;
         tf_accel_cal_identity(&accel_cal);
         settings_clear_accel_cal();
+        tf_reconverge(&filter);
         return ACK_OK;
     default: /* LEVEL, CALIBRATE_GYRO, ACCEL_CAL_POSE: averaging windows */
         if (c->id == CMD_ACCEL_CAL_POSE && c->arg > 5)

@@ -182,10 +182,11 @@ def test_level_command_applied(emulated_board, request):
     assert ack.result == AckResult.OK
     assert len(of(frames, Sample)) >= 200 - 5, "acknowledged after averaging 1 s"
     t_ack = link.samples_until(0)[-1].t
-    after = of(link.samples_until(t_ack + 10.0), Sample)
+    after = of(link.samples_until(t_ack + 4.0), Sample)
     assert all(s.flags & SampleFlag.ACCEL_CALIBRATED for s in after)
-    # the filter trusts the gyro while still and glides to the corrected tilt within seconds
-    err_after = mean(tilt_error_deg(s) for s in after if s.t >= t_ack + 8.0)
+    # the board tells the filter (tf_reconverge): a fast pull toward the corrected accelerometer
+    assert after[0].flags & SampleFlag.RECOVERING
+    err_after = mean(tilt_error_deg(s) for s in after if s.t >= t_ack + 3.0)
     assert err_after < 0.1
     if on_emulator:  # the script's accelerometer bias (30, -20, 25) mg tilts gravity by 2 degrees
         assert mean(tilt_error_deg(s) for s in before) > 1.5
