@@ -38,6 +38,7 @@ OFFSET = 1 << 20
 COORD_LIMIT = OFFSET - 2
 N_PAGES, N_VERTS, N_TRIS, TOP, MASK, EVALS, N_BLOCKS = range(7)
 PAGE = 64
+NEWTON_TOL = 0.02  # stop refining a vertex once a Newton step is below this fraction of h
 
 
 @njit(cache=True, inline="always")
@@ -192,10 +193,11 @@ def flood(ws, fa, loop_t, edge_t, face_m):
     """Process queued cells until the queue is empty: triangulate each cell and queue the
     neighbours across faces the surface crosses. Returns the (possibly grown) workspace.
 
-    Vertices: linear interpolation on the edge, then one Newton step on the analytic field,
-    kept when it stays on the edge; normal = -grad f / |grad f| (outward). A loop of 4 or more
-    crossings whose estimated sag exceeds sag_tol * h gets a centre vertex (one Newton step
-    along the mean normal); otherwise it is fanned from the vertex with the shortest diagonals."""
+    Vertices: linear interpolation on the edge, then Newton steps on the analytic field along
+    the edge (kept on it) until a step is below NEWTON_TOL * h (usually one evaluation); normal
+    = -grad f / |grad f| (outward). A loop of 4 or more crossings whose estimated sag exceeds
+    sag_tol * h gets a centre vertex (Newton along the mean normal, within h); otherwise it is
+    fanned from the vertex with the shortest diagonals."""
     bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt = ws
     kind, packed, meta, dims, starts, items, T0, tkind, tparams, ox, oy, oz, h, sag_tol = fa
     mask = cnt[MASK]
@@ -217,6 +219,7 @@ def flood(ws, fa, loop_t, edge_t, face_m):
     pend = np.empty(16, np.int64)        # vertex ids waiting for their Newton step
     pdir = np.empty((16, 3))             # step direction (unit)
     plim = np.empty((16, 2))             # allowed step range along it (m)
+    pout = np.empty(16)                  # +1 / -1: pdir points from inside to outside / back
     sag_limit = (8.0 * sag_tol * h) ** 2
     while top > 0:
         if (nblocks + 11) * 2 > bkeys.shape[0]:
@@ -318,6 +321,7 @@ def flood(ws, fa, loop_t, edge_t, face_m):
                     pdir[npend, ax] = 1.0
                     plim[npend, 0] = -tt * h
                     plim[npend, 1] = (1.0 - tt) * h
+                    pout[npend] = 1.0 if v0 > T0 else -1.0
                     npend += 1
                     vid = nv
                     nv += 1
@@ -367,63 +371,83 @@ def flood(ws, fa, loop_t, edge_t, face_m):
                     pdir[npend, 2] = nz / nl
                     plim[npend, 0] = -h
                     plim[npend, 1] = h
+                    pout[npend] = 1.0
                     npend += 1
                     loop_c[lp] = nv
                     nv += 1
-            # one Newton step along each pending vertex's direction, normal from the gradient
+            # Newton steps along each pending vertex's direction (until a step is under
+            # NEWTON_TOL * h, at most 4 evaluations); the normal is -grad f at the last point
             for w in range(npend):
                 vid = pend[w]
                 px = np.float64(verts[vid, 0])
                 py = np.float64(verts[vid, 1])
                 pz = np.float64(verts[vid, 2])
-                X, Y, Z = px, py, pz
-                j00 = j11 = j22 = 1.0
-                j01 = j02 = j10 = j12 = j20 = j21 = 0.0
-                if tkind != KIND_IDENTITY:
-                    X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22 = apply(tkind, tparams, px, py, pz)
-                f = 0.0
-                gx = gy = gz = 0.0
-                cell = culling_cell(g0, g1, g2, ginv, d0, d1, d2, X, Y, Z)
-                if cell >= 0:
-                    for t in range(starts[cell], starts[cell + 1]):
-                        b = items[t]
-                        dx = X - packed[b, 0]
-                        dy = Y - packed[b, 1]
-                        dz = Z - packed[b, 2]
-                        dd = dx * dx + dy * dy + dz * dz
-                        if dd < packed[b, 5]:
-                            inv = packed[b, 3]
-                            dv0, dv1 = density_ds(kind, dd * inv)
-                            qb = packed[b, 4]
-                            f += qb * dv0
-                            kk = 2.0 * qb * dv1 * inv
-                            gx += kk * dx
-                            gy += kk * dy
-                            gz += kk * dz
-                if tkind != KIND_IDENTITY:
-                    gx, gy, gz = (j00 * gx + j10 * gy + j20 * gz, j01 * gx + j11 * gy + j21 * gz,
-                                  j02 * gx + j12 * gy + j22 * gz)
-                evals += 1
-                slope = gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]
-                if slope != 0.0:
+                lo_s = plim[w, 0]
+                hi_s = plim[w, 1]
+                for _it in range(4):
+                    X, Y, Z = px, py, pz
+                    j00 = j11 = j22 = 1.0
+                    j01 = j02 = j10 = j12 = j20 = j21 = 0.0
+                    if tkind != KIND_IDENTITY:
+                        X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22 = apply(tkind, tparams, px, py, pz)
+                    f = 0.0
+                    gx = gy = gz = 0.0
+                    cell = culling_cell(g0, g1, g2, ginv, d0, d1, d2, X, Y, Z)
+                    if cell >= 0:
+                        for t in range(starts[cell], starts[cell + 1]):
+                            b = items[t]
+                            dx = X - packed[b, 0]
+                            dy = Y - packed[b, 1]
+                            dz = Z - packed[b, 2]
+                            dd = dx * dx + dy * dy + dz * dz
+                            if dd < packed[b, 5]:
+                                inv = packed[b, 3]
+                                dv0, dv1 = density_ds(kind, dd * inv)
+                                qb = packed[b, 4]
+                                f += qb * dv0
+                                kk = 2.0 * qb * dv1 * inv
+                                gx += kk * dx
+                                gy += kk * dy
+                                gz += kk * dz
+                    if tkind != KIND_IDENTITY:
+                        gx, gy, gz = (j00 * gx + j10 * gy + j20 * gz, j01 * gx + j11 * gy + j21 * gz,
+                                      j02 * gx + j12 * gy + j22 * gz)
+                    evals += 1
+                    slope = gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]
+                    if slope == 0.0:
+                        break
                     step = -(f - T0) / slope
-                    if phase == 1:
-                        step = min(plim[w, 1], max(plim[w, 0], step))
-                    if plim[w, 0] <= step <= plim[w, 1]:
-                        verts[vid, 0] = px + step * pdir[w, 0]
-                        verts[vid, 1] = py + step * pdir[w, 1]
-                        verts[vid, 2] = pz + step * pdir[w, 2]
+                    # stay inside the allowed range: go halfway to the bound Newton would cross
+                    if step < lo_s:
+                        step = 0.5 * lo_s
+                    elif step > hi_s:
+                        step = 0.5 * hi_s
+                    px += step * pdir[w, 0]
+                    py += step * pdir[w, 1]
+                    pz += step * pdir[w, 2]
+                    lo_s -= step
+                    hi_s -= step
+                    if abs(step) < NEWTON_TOL * h:
+                        break
+                verts[vid, 0] = px
+                verts[vid, 1] = py
+                verts[vid, 2] = pz
                 gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-                if gl > 0.0:
+                # outward = towards the outside end of the edge. On a smooth single crossing
+                # -grad f never points clearly backwards (at worst sideways, on tangent edges);
+                # it does where the field jumps (Nishimura at R/3): flip it there
+                if gl > 0.0 and -(gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]) * pout[w] >= -0.5 * gl:
                     norms[vid, 0] = -gx / gl
                     norms[vid, 1] = -gy / gl
                     norms[vid, 2] = -gz / gl
+                elif gl > 0.0:
+                    norms[vid, 0] = gx / gl
+                    norms[vid, 1] = gy / gl
+                    norms[vid, 2] = gz / gl
                 else:
-                    # flat field: the step direction, pointing from inside to outside
-                    sgn = 1.0 if (f > T0) == (slope >= 0.0) else -1.0
-                    norms[vid, 0] = sgn * pdir[w, 0]
-                    norms[vid, 1] = sgn * pdir[w, 1]
-                    norms[vid, 2] = sgn * pdir[w, 2]
+                    norms[vid, 0] = pout[w] * pdir[w, 0]
+                    norms[vid, 1] = pout[w] * pdir[w, 1]
+                    norms[vid, 2] = pout[w] * pdir[w, 2]
         # triangles: a fan around the centre vertex, or from the vertex with shortest diagonals
         for lp in range(nloops):
             n = loop_len[lp]

@@ -1,0 +1,120 @@
+"""sim.fields: each numba kernel against its plain NumPy reference (thesis equations 1.1-1.5)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim.fields import Balls, DENSITY_CODES, field, field_and_gradient, gradient
+from sim.fields.cull import BallIndex
+from sim.fields.density import density, density_bounds, density_ds, support_factor
+from sim.fields.reference import (density_derivative_reference, density_reference, field_reference,
+                                  gradient_reference)
+
+KINDS = sorted(DENSITY_CODES)
+
+
+def random_balls(rng, n, kind, spread=2.0):
+    return Balls(rng.uniform(-spread, spread, (n, 3)), rng.uniform(0.4, 1.6, n), rng.uniform(0.3, 2.0, n),
+                 density=kind, threshold=0.5)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_density_kernel_matches_reference_in_r(kind):
+    R = 1.3
+    r = np.linspace(0.0, 3.0 * R, 2001)
+    r = r[np.abs(r - R / 3) > 1e-9]  # Nishimura's jump: compare off the discontinuity
+    code = DENSITY_CODES[kind]
+    f = np.array([density(code, (x / R) ** 2) for x in r])
+    fd = np.array([density_ds(code, (x / R) ** 2) for x in r])
+    assert np.allclose(f, density_reference(kind, r, R), atol=1e-12)
+    assert np.allclose(fd[:, 0], f, atol=0)
+    # chain rule: df/dr = df/ds * 2 r / R^2
+    assert np.allclose(fd[:, 1] * 2 * r / R**2, density_derivative_reference(kind, r, R), atol=1e-12)
+
+
+def test_thesis_values():
+    # Wyvill and Murakami give 1 at the centre, 0 at R; Wyvill is exactly 1/2 at R/2.
+    w, m, n = DENSITY_CODES["wyvill"], DENSITY_CODES["murakami"], DENSITY_CODES["nishimura"]
+    assert density(w, 0.0) == 1.0 and density(w, 1.0) == 0.0
+    assert density(w, 0.25) == pytest.approx(0.5, abs=1e-15)
+    assert density(m, 0.0) == 1.0 and density(m, 1.0) == 0.0
+    # Nishimura as printed: 1 - 3 s inside R/3, 3/2 (1 - s) outside (jumps 2/3 -> 4/3)
+    assert density(n, 1 / 9) == pytest.approx(2 / 3)
+    assert density(n, 1 / 9 + 1e-12) == pytest.approx(4 / 3)
+    assert support_factor(DENSITY_CODES["blinn"]) == pytest.approx(math.sqrt(math.log(1e6) / (4 * math.log(2))))
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_density_bounds_contain_sampled_values(kind):
+    code = DENSITY_CODES[kind]
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        a, b = np.sort(rng.uniform(0, 1.3, 2))
+        lo, hi = density_bounds(code, a, b)
+        samples = [density(code, s) for s in np.linspace(a, b, 50)]
+        assert lo <= min(samples) + 1e-12 and max(samples) <= hi + 1e-12
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_field_and_gradient_kernels_match_reference(kind):
+    rng = np.random.default_rng(DENSITY_CODES[kind])
+    balls = random_balls(rng, 25, kind)
+    pts = rng.uniform(-4.5, 4.5, (4000, 3))
+    f, g = field_and_gradient(balls, pts)
+    assert np.allclose(f, field_reference(balls, pts), atol=1e-12)
+    assert np.allclose(g, gradient_reference(balls, pts), atol=1e-11)
+    assert np.array_equal(field(balls, pts), f)
+    assert np.array_equal(gradient(balls, pts), g)
+    assert (f > 0).mean() > 0.05  # the sample reaches into the balls
+
+
+def test_gradient_matches_finite_differences():
+    rng = np.random.default_rng(11)
+    balls = random_balls(rng, 6, "wyvill", spread=0.7)
+    pts = rng.uniform(-1, 1, (300, 3))
+    g = gradient(balls, pts)
+    eps = 1e-6
+    for a in range(3):
+        d = np.zeros(3)
+        d[a] = eps
+        fd = (field(balls, pts + d) - field(balls, pts - d)) / (2 * eps)
+        assert np.allclose(g[:, a], fd, atol=1e-6)
+
+
+def test_ball_index_lists_every_ball_reaching_each_cell():
+    rng = np.random.default_rng(5)
+    balls = random_balls(rng, 30, "wyvill", spread=3.0)
+    idx = BallIndex.build(balls)
+    ox, oy, oz, inv, cell, margin = idx.meta
+    nx, ny, nz = idx.dims
+    support = balls.support_radii()
+    for c in rng.choice(nx * ny * nz, 300, replace=False):
+        ix, iy, iz = c // (ny * nz), (c // nz) % ny, c % nz
+        lo = np.array([ox + ix * cell, oy + iy * cell, oz + iz * cell])
+        nearest = np.clip(balls.centers, lo, lo + cell)
+        dist = np.linalg.norm(balls.centers - nearest, axis=1)
+        expected = set(np.nonzero(dist <= support + margin)[0])
+        got = set(idx.items[idx.starts[c]:idx.starts[c + 1]].tolist())
+        assert got == expected
+
+
+def test_points_outside_every_support_give_zero():
+    balls = Balls(np.zeros((1, 3)), np.ones(1), np.ones(1))
+    f, g = field_and_gradient(balls, np.array([[5.0, 0, 0], [0, -1.0001, 0], [0, 0, 100.0]]))
+    assert np.all(f == 0) and np.all(g == 0)
+
+
+@pytest.mark.parametrize("bad, message", [
+    (dict(radii=[0.0]), "radii must be positive"),
+    (dict(q=[-1.0]), "q must not be negative"),
+    (dict(density="gauss"), "density must be one of"),
+    (dict(threshold=0.0), "threshold must be positive"),
+    (dict(centers=[[np.nan, 0, 0]]), "finite"),
+])
+def test_balls_reject_bad_parameters(bad, message):
+    kw = dict(centers=[[0.0, 0, 0]], radii=[1.0], q=[1.0], density="wyvill", threshold=0.5)
+    kw.update(bad)
+    with pytest.raises(ValueError, match=message):
+        Balls(**kw)

@@ -1,0 +1,247 @@
+"""sim.surface.extract: sphere accuracy, closed outward meshes, volume against an independent
+fine-grid estimate, octree against marching, transforms, and the kernel against a NumPy
+full-grid marching-cubes count."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sim.fields import Balls
+from sim.fields.reference import field_reference, gradient_reference
+from sim.surface import PointTransform, extract, extract_with_stats
+from sim.surface import api, tables
+from sim.surface.marching import seed_and_flood
+
+
+def edge_report(mesh):
+    """(undirected edges not in exactly two triangles, directed edges used twice or unmatched)."""
+    t = mesh.triangles.astype(np.int64)
+    directed = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
+    n = int(t.max()) + 1 if len(t) else 1
+    code = directed[:, 0] * n + directed[:, 1]
+    reverse = directed[:, 1] * n + directed[:, 0]
+    uniq, counts = np.unique(code, return_counts=True)
+    doubled = int((counts > 1).sum())
+    unmatched = int((~np.isin(reverse, code)).sum())
+    und = np.sort(directed, axis=1)
+    _, ucounts = np.unique(und[:, 0] * n + und[:, 1], return_counts=True)
+    return int((ucounts != 2).sum()), doubled + unmatched
+
+
+def assert_closed(mesh):
+    """Each edge in exactly two triangles, used once in each direction (consistent orientation)."""
+    bad_count, bad_direction = edge_report(mesh)
+    assert len(mesh.triangles) > 0
+    assert bad_count == 0, f"{bad_count} edges not shared by exactly two triangles"
+    assert bad_direction == 0, f"{bad_direction} directed edges break consistent orientation"
+
+
+def vertex_face_normal_agreement(mesh):
+    """Per vertex: the dot of its normal with the area-weighted normal of its triangles (unit)."""
+    v = mesh.vertices.astype(np.float64)
+    t = mesh.triangles.astype(np.int64)
+    fn = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+    acc = np.zeros_like(v)
+    for c in range(3):
+        np.add.at(acc, t[:, c], fn)
+    length = np.linalg.norm(acc, axis=1)
+    ok = length > 0
+    return np.einsum("ij,ij->i", acc[ok] / length[ok, None], mesh.normals[ok].astype(np.float64))
+
+
+def fine_grid_volume(balls, spacing, lo, hi):
+    """Volume of {f > T0} from the NumPy reference field on a grid: each voxel counts its filled
+    fraction clamp(1/2 + d / spacing, 0, 1) with d = (f - T0) / |grad f| (second-order)."""
+    axes = [np.arange(lo[a] + spacing / 2, hi[a], spacing) for a in range(3)]
+    total = 0.0
+    X, Y = np.meshgrid(axes[0], axes[1], indexing="ij")
+    for z in axes[2]:
+        pts = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
+        f = field_reference(balls, pts) - balls.threshold
+        near = np.abs(f) < 0.5
+        frac = (f > 0).astype(np.float64)
+        g = np.linalg.norm(gradient_reference(balls, pts[near]), axis=1)
+        d = np.where(g > 0, f[near] / np.maximum(g, 1e-300), np.sign(f[near]) * spacing)
+        frac[near] = np.clip(0.5 + d / spacing, 0.0, 1.0)
+        total += frac.sum()
+    return total * spacing**3
+
+
+R_SURFACE = 0.5  # Wyvill, R = 1, q = 1, T0 = 0.5: the sphere's radius is exactly R / 2
+
+
+def one_ball(center=(0.013, -0.021, 0.034)):
+    return Balls(np.array([center]), np.ones(1), np.ones(1), density="wyvill", threshold=0.5)
+
+
+def two_balls():
+    return Balls(np.array([[0.0, 0, 0], [0.8, 0, 0]]), np.ones(2), np.ones(2))
+
+
+def twenty_balls():
+    rng = np.random.default_rng(2012)
+    return Balls(rng.uniform([0, 0, 0], [3, 3, 1], (20, 3)), np.ones(20), np.ones(20))
+
+
+@pytest.mark.parametrize("h, tolerance", [(0.075, 0.01), (0.02, 0.002)])
+def test_sphere_area_and_volume(h, tolerance):
+    mesh = extract(one_ball(), h)
+    area, volume = 4 * math.pi * R_SURFACE**2, 4 / 3 * math.pi * R_SURFACE**3
+    assert abs(mesh.area() / area - 1) < tolerance
+    assert abs(mesh.volume() / volume - 1) < tolerance
+    assert_closed(mesh)
+    # vertices on the true surface, normals radial and outward
+    r = np.linalg.norm(mesh.vertices - one_ball().centers[0], axis=1)
+    assert np.abs(r - R_SURFACE).max() < 1e-4
+    radial = (mesh.vertices - one_ball().centers[0]) / r[:, None]
+    assert np.einsum("ij,ij->i", radial, mesh.normals).min() > 0.9999
+
+
+@pytest.mark.parametrize("make, h", [(two_balls, 0.05), (twenty_balls, 0.05), (twenty_balls, 0.03)])
+def test_several_balls_volume_against_fine_grid_and_watertight(make, h):
+    balls = make()
+    mesh = extract(balls, h)
+    assert_closed(mesh)
+    lo = balls.centers.min(axis=0) - 1.0
+    hi = balls.centers.max(axis=0) + 1.0
+    reference = fine_grid_volume(balls, 0.025, lo, hi)
+    assert abs(mesh.volume() / reference - 1) < 0.005
+    assert vertex_face_normal_agreement(mesh).min() > 0.5
+
+
+def test_separate_components_are_all_found():
+    balls = Balls(np.array([[0.0, 0, 0], [3.0, 0, 0], [0, 5.0, 1.0]]), np.array([1.0, 0.6, 1.2]), np.ones(3))
+    mesh = extract(balls, 0.05)
+    assert_closed(mesh)
+    expected = sum(4 / 3 * math.pi * (0.5 * r) ** 3 for r in balls.radii)
+    assert abs(mesh.volume() / expected - 1) < 0.01
+
+
+def test_octree_agrees_with_marching_and_is_closed():
+    for balls in (one_ball(), two_balls(), twenty_balls()):
+        march = extract(balls, 0.03)
+        for depth in (6, 7):
+            tree = extract(balls, None, method="octree", max_depth=depth)
+            assert_closed(tree)
+            assert abs(tree.volume() / march.volume() - 1) < 0.01
+
+
+def test_octree_depth_from_cube_size():
+    mesh, stats = extract_with_stats(one_ball(), 0.05, method="octree")
+    assert abs(mesh.volume() / (4 / 3 * math.pi * R_SURFACE**3) - 1) < 0.01
+    assert stats.field_evals > 0
+
+
+def test_affine_transform_gives_the_ellipsoid_with_transformed_normals():
+    # T(p) = A p: the surface |A p| = 1/2 is an ellipsoid with semi-axes 1/4, 1/2, 2/3.
+    A = np.diag([2.0, 1.0, 0.75])
+    mesh = extract(Balls(np.zeros((1, 3)), np.ones(1), np.ones(1)), 0.02, transform=PointTransform.affine(A))
+    assert_closed(mesh)
+    axes = 0.5 / np.diag(A)
+    assert abs(mesh.volume() / (4 / 3 * math.pi * np.prod(axes)) - 1) < 0.003
+    v = mesh.vertices.astype(np.float64)
+    assert np.abs(np.linalg.norm(v @ A.T, axis=1) - 0.5).max() < 1e-4
+    expected = v / axes**2
+    expected /= np.linalg.norm(expected, axis=1)[:, None]
+    assert np.einsum("ij,ij->i", expected, mesh.normals).min() > 0.9999
+
+
+def test_affine_offset_moves_the_surface():
+    mesh = extract(one_ball((0.0, 0.0, 0.0)), 0.05, transform=PointTransform.affine(np.eye(3), (-1.5, 0.25, 0.0)))
+    centre = (mesh.vertices.max(axis=0) + mesh.vertices.min(axis=0)) / 2
+    assert np.allclose(centre, [1.5, -0.25, 0.0], atol=1e-3)
+
+
+def test_kernel_matches_numpy_full_grid_marching_cubes():
+    """Without centre vertices, the triangle count of each crossed cell is fixed by its case, and
+    the vertex count is the number of crossing edges: both from a NumPy pass over a full grid."""
+    balls = two_balls()
+    h = 0.05
+    fa = api.field_args(balls, None, np.zeros(3), h, sag_tolerance=1e40)
+    reach = balls.support_radii()
+    ws = seed_and_flood(api.new_workspace_for(balls, h, reach), fa, tables.LOOP_TABLE, tables.EDGE_TABLE,
+                        tables.FACE_MASKS, reach)
+    mesh = api._mesh(ws)
+    idx = [np.arange(-25, 40), np.arange(-25, 26), np.arange(-25, 26)]
+    I, J, K = np.meshgrid(*idx, indexing="ij")
+    pts = np.column_stack([I.ravel(), J.ravel(), K.ravel()]) * h
+    inside = (field_reference(balls, pts) > balls.threshold).reshape(I.shape)
+    crossings = sum(int((np.diff(inside, axis=a) != 0).sum()) for a in range(3))
+    case = np.zeros(np.array(I.shape) - 1, np.int64)
+    for c in range(8):
+        dx, dy, dz = c & 1, (c >> 1) & 1, c >> 2
+        case |= inside[dx:dx + case.shape[0], dy:dy + case.shape[1], dz:dz + case.shape[2]].astype(np.int64) << c
+    loops = tables.LOOP_TABLE[case.ravel()]
+    expected_tris = 0
+    for row in loops:
+        pos = 1
+        for _ in range(row[0]):
+            expected_tris += int(row[pos]) - 2
+            pos += row[pos] + 1
+    assert len(mesh.vertices) == crossings
+    assert len(mesh.triangles) == expected_tris
+    f = field_reference(balls, mesh.vertices.astype(np.float64))
+    assert np.abs(f - balls.threshold).max() < 1e-5
+
+
+def test_tables_orient_every_case_outward():
+    corner = lambda c: np.array([c & 1, (c >> 1) & 1, c >> 2], float)
+    for case in range(1, 255):
+        row = tables.LOOP_TABLE[case]
+        pos = 1
+        for _ in range(row[0]):
+            loop = row[pos + 1:pos + 1 + row[pos]]
+            pos += row[pos] + 1
+            pts = []
+            out = np.zeros(3)
+            for e in loop:
+                a, b = tables.edge_corners(int(e))
+                pts.append(0.5 * (corner(a) + corner(b)))
+                inner, outer = (a, b) if (case >> a) & 1 else (b, a)
+                out += corner(outer) - corner(inner)
+            pts = np.array(pts)
+            area = sum(np.cross(pts[m] - pts[0], pts[m + 1] - pts[0]) for m in range(1, len(pts) - 1))
+            assert np.dot(area, out) > 0, (case, loop)
+
+
+def test_empty_and_invalid_inputs():
+    empty = Balls(np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+    assert len(extract(empty, 0.1).triangles) == 0
+    faint = Balls(np.zeros((1, 3)), np.ones(1), np.array([0.3]))  # never reaches T0 = 0.5
+    assert len(extract(faint, 0.1).triangles) == 0
+    with pytest.raises(ValueError, match="cube size"):
+        extract(one_ball(), 0.0)
+    with pytest.raises(ValueError, match="method"):
+        extract(one_ball(), 0.1, method="dual")
+    with pytest.raises(ValueError, match="too small"):
+        extract(Balls(np.array([[1e5, 0, 0]]), np.ones(1), np.ones(1)), 0.01)
+
+
+ball_sets = st.integers(1, 6).flatmap(lambda n: st.tuples(
+    st.lists(st.tuples(*[st.floats(-1.2, 1.2)] * 3), min_size=n, max_size=n),
+    st.lists(st.floats(0.5, 1.5), min_size=n, max_size=n),
+    st.lists(st.floats(0.6, 2.0), min_size=n, max_size=n),
+    st.sampled_from(["wyvill", "murakami", "nishimura", "blinn"]),
+    st.floats(0.3, 0.9),
+    st.sampled_from([0.05, 0.08, 0.13, 0.2]),
+    st.sampled_from(["marching", "octree"]),
+))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(ball_sets)
+def test_random_configurations_are_closed_with_outward_normals(config):
+    centers, radii, q, density, threshold, h, method = config
+    balls = Balls(np.array(centers), np.array(radii), np.array(q), density=density, threshold=threshold)
+    mesh = extract(balls, h, method=method)
+    if len(mesh.triangles) == 0:
+        assert np.all(np.array(q) <= threshold)  # only when no ball exceeds T0 at its centre
+        return
+    assert_closed(mesh)
+    assert mesh.volume() > 0
+    agreement = vertex_face_normal_agreement(mesh)
+    assert np.mean(agreement > 0) > 0.99
