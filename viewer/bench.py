@@ -109,25 +109,35 @@ def _fresh(mesh: Mesh) -> Mesh:
     return Mesh(mesh.vertices.copy(), mesh.normals.copy(), mesh.triangles.copy())
 
 
-def time_frames(renderer: Renderer, frame: FrameState, frames: int, draw_hud: bool = True,
-                fresh_mesh: bool = True) -> tuple[float, float]:
-    """Median ms per frame (upload + render + finish) and median read-back ms over `frames` frames."""
+def _time_one(renderer: Renderer, frame: FrameState, draw_hud: bool, fresh_mesh: bool) -> tuple[float, float]:
+    """ms of one frame (upload + render + finish) and of its read-back."""
     ctx = renderer.ctx
-    renderer.render(frame, draw_hud=draw_hud)
+    meshes = [(n, _fresh(m)) for n, m in frame.meshes] if fresh_mesh else frame.meshes
+    f = FrameState(frame.scene, meshes, frame.focus, frame.gravity_board, frame.hud)
+    t0 = time.perf_counter()
+    renderer.render(f, draw_hud=draw_hud)
     ctx.finish()
-    render_ms, read_ms = [], []
+    t1 = time.perf_counter()
+    renderer.read_rgb()
+    t2 = time.perf_counter()
+    return (t1 - t0) * 1e3, (t2 - t1) * 1e3
+
+
+def time_side_by_side(cases: dict, frames: int) -> dict:
+    """Median (render ms, read-back ms) per case {key: (renderer, frame, draw_hud, fresh_mesh)}.
+
+    The cases take turns frame by frame, so a load that comes and goes on a shared machine
+    falls on all of them alike.
+    """
+    for case in cases.values():  # warm-up: shader compilation, first uploads
+        _time_one(*case)
+    samples = {key: ([], []) for key in cases}
     for _ in range(frames):
-        meshes = [(n, _fresh(m)) for n, m in frame.meshes] if fresh_mesh else frame.meshes
-        f = FrameState(frame.scene, meshes, frame.focus, frame.gravity_board, frame.hud)
-        t0 = time.perf_counter()
-        renderer.render(f, draw_hud=draw_hud)
-        ctx.finish()
-        t1 = time.perf_counter()
-        renderer.read_rgb()
-        t2 = time.perf_counter()
-        render_ms.append((t1 - t0) * 1e3)
-        read_ms.append((t2 - t1) * 1e3)
-    return statistics.median(render_ms), statistics.median(read_ms)
+        for key, case in cases.items():
+            render_ms, read_ms = _time_one(*case)
+            samples[key][0].append(render_ms)
+            samples[key][1].append(read_ms)
+    return {key: (statistics.median(r), statistics.median(b)) for key, (r, b) in samples.items()}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -138,23 +148,23 @@ def run(args: argparse.Namespace) -> int:
     ctx = create_headless()
     meshes = _metaball_meshes(scene) or _icosphere_meshes(scene)
     renderer_name = ctx.info.get("GL_RENDERER", "?")
-    results = {}
-    for size in SIZES:
-        renderer = Renderer(ctx, size)
+    thesis = _thesis_frame()
+    renderers = {size: Renderer(ctx, size) for size in SIZES}
+    cases = {}
+    for size, renderer in renderers.items():
         for i in range(30):
             renderer.hud.record_frame(12.0 + 10.0 * math.sin(i / 4.0) ** 2)
-        level_only = sample_frame(scene)
-        level_only = FrameState(scene, [], level_only.focus, level_only.gravity_board, level_only.hud)
-        results[(size, "level")] = time_frames(renderer, level_only, frames, fresh_mesh=False)
+        base = sample_frame(scene, pitch=math.radians(6), roll=math.radians(-4))
+        cases[(size, "level")] = (renderer, FrameState(scene, [], base.focus, base.gravity_board, base.hud), True, False)
         for label, mesh, cs in meshes:
-            base = sample_frame(scene, pitch=math.radians(6), roll=math.radians(-4))
             hud = dict(base.hud, surface={"method": label, "cube_size": cs, "triangles": len(mesh.triangles)})
             frame = FrameState(scene, [("moving", mesh)], base.focus, base.gravity_board, hud)
-            results[(size, label, "hud")] = time_frames(renderer, frame, frames, draw_hud=True)
-            results[(size, label, "nohud")] = time_frames(renderer, frame, frames, draw_hud=False)
-        thesis = _thesis_frame()
+            cases[(size, label, "hud")] = (renderer, frame, True, True)
+            cases[(size, label, "nohud")] = (renderer, frame, False, True)
         if thesis is not None:
-            results[(size, "thesis")] = time_frames(renderer, thesis, frames, draw_hud=True)
+            cases[(size, "thesis")] = (renderer, thesis, True, True)
+    results = time_side_by_side(cases, frames)
+    for renderer in renderers.values():
         renderer.release()
     ctx.release()
 
@@ -164,7 +174,8 @@ def run(args: argparse.Namespace) -> int:
         f"`droplet-rig bench render{' --quick' if frames == 8 else ''}` — {benchdoc.machine_line()}; "
         f"OpenGL renderer: {renderer_name}; LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')}; "
         f"load average before / after: {load_before:.1f} / {os.getloadavg()[0]:.1f}. "
-        f"Median of {frames} frames; each frame uploads a new droplet mesh, draws the sample level "
+        f"Median of {frames} frames per row, the rows taking turns frame by frame; each frame uploads new "
+        "droplet meshes, draws the sample level "
         "(5 boxes, contact shadows), the water (refraction copy, Fresnel, highlights) and the HUD, then "
         "waits for the GPU (`ctx.finish`). Read-back (for video) is the extra ms of `read_rgb()`. "
         "No MSAA. Taken on a machine shared with other jobs: numbers are noisy.",

@@ -83,7 +83,7 @@ class Renderer:
         w, h = max(int(size[0]), 1), max(int(size[1]), 1)
         if (w, h) == self.size:
             return
-        for name in ("fbo", "_color_only", "_color", "_depth", "_scene_tex"):
+        for name in ("fbo", "_color_only", "_scene_fbo", "_color", "_depth", "_scene_tex"):
             obj = getattr(self, name, None)
             if obj is not None:
                 obj.release()
@@ -98,6 +98,7 @@ class Renderer:
         self._scene_tex = self.ctx.texture((w, h), 4)
         self._scene_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self._scene_tex.repeat_x = self._scene_tex.repeat_y = False
+        self._scene_fbo = self.ctx.framebuffer([self._scene_tex])
 
     # ----------------------------------------------------------------- uploads
     def _set_scene(self, scene: Scene) -> None:
@@ -182,11 +183,7 @@ class Renderer:
         ctx.depth_mask = True
         target.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
 
-        ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
-        self._bg["u_bottom"].value = SKY_LOW
-        self._bg["u_top"].value = SKY_HIGH
-        self._bg_vao.render(moderngl.TRIANGLES, vertices=3)
-
+        ctx.disable(moderngl.BLEND)
         ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         light, fill = _unit(LIGHT_DIR), _unit(FILL_DIR)
         if self._level_count:
@@ -197,13 +194,27 @@ class Renderer:
             p["u_light_dir"].value = light
             p["u_grid"].value = float(2.0 * frame.scene.droplet_radius)
             self._level_vao.render(moderngl.TRIANGLES, vertices=self._level_count)
+        # The sky after the level, at the far plane: only where no solid is (saves a full-screen pass).
+        ctx.disable(moderngl.CULL_FACE)
+        ctx.depth_func = "<="
+        ctx.depth_mask = False
+        self._bg["u_bottom"].value = SKY_LOW
+        self._bg["u_top"].value = SKY_HIGH
+        self._bg_vao.render(moderngl.TRIANGLES, vertices=3)
+        ctx.depth_func = "<"
+        ctx.depth_mask = True
+        if self._level_count:
             self._draw_shadows(frame, model, view_proj)
             target.use()
 
         if self._water_count:
-            # The refraction samples the opaque image: copy it into a texture.
+            # The refraction samples the opaque image: copy it into a texture, only around the water.
             ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
-            ctx.copy_framebuffer(self._scene_tex, target)
+            for rect in self._water_rects(model, view_proj, proj):
+                self._scene_fbo.scissor = rect
+                self._scene_fbo.use()
+                ctx.copy_framebuffer(self._scene_fbo, target)
+            self._scene_fbo.scissor = None
             target.use()
             wp = self._water_prog
             wp["u_model"].write(gl_matrix(model))
@@ -224,6 +235,33 @@ class Renderer:
             self._hud_painter.draw(self.hud.layout(hud, frame.gravity_board, self.last_triangles, self.size), self.size)
         if previous is not None and not isinstance(previous.mglo, moderngl.InvalidObject):
             previous.use()  # the framebuffer bound before (a window's), unless already released
+
+    def _water_rects(self, model: np.ndarray, view_proj: np.ndarray, proj: np.ndarray) -> list[tuple]:
+        """Pixel rectangles (x, y, w, h) around each water mesh, wide enough for the refracted
+        rays (3 radii); the whole frame when they would cover most of it or one is behind the eye."""
+        w, h = self.size
+        whole = [(0, 0, w, h)]
+        spheres = self._water_spheres
+        if not len(spheres):
+            return []
+        centers = spheres[:, :3] @ model[:3, :3].T + model[:3, 3]
+        clip = np.hstack([centers, np.ones((len(centers), 1))]) @ view_proj.T
+        near_w = 3.0 * spheres[:, 3]
+        if np.any(clip[:, 3] <= near_w):
+            return whole
+        ndc = clip[:, :2] / clip[:, 3:4]
+        px = (ndc[:, 0] * 0.5 + 0.5) * w
+        py = (ndc[:, 1] * 0.5 + 0.5) * h
+        half = 3.0 * spheres[:, 3] * proj[1, 1] * 0.5 * h / clip[:, 3] + 2.0
+        x0 = np.clip(np.floor(px - half), 0, w).astype(int)
+        x1 = np.clip(np.ceil(px + half), 0, w).astype(int)
+        y0 = np.clip(np.floor(py - half), 0, h).astype(int)
+        y1 = np.clip(np.ceil(py + half), 0, h).astype(int)
+        keep = (x1 > x0) & (y1 > y0)
+        area = ((x1 - x0) * (y1 - y0))[keep].sum()
+        if area > 0.6 * w * h or keep.sum() > 64:
+            return whole
+        return [(int(a), int(c), int(b - a), int(d - c)) for a, b, c, d in zip(x0[keep], x1[keep], y0[keep], y1[keep])]
 
     def _draw_shadows(self, frame: FrameState, model: np.ndarray, view_proj: np.ndarray) -> None:
         """Multiply the contact shadows of the visible droplets into the opaque image."""
@@ -272,10 +310,11 @@ class Renderer:
     def release(self) -> None:
         """Free every GL object the renderer made (binding the default framebuffer if ours was bound:
         moderngl rebinds the current framebuffer when it makes the next one, an error if deleted)."""
-        if self.ctx.fbo is self.fbo or self.ctx.fbo is self._color_only:
+        if self.ctx.fbo in (self.fbo, self._color_only, self._scene_fbo):
             (self.ctx.screen or self.ctx.detect_framebuffer(0)).use()
         objs = [self._level_vao, self._level_buf, self._water_vao, self._water_vbo, self._water_ibo, self._bg_vao,
-                self._shadow_vao, self._box_buf, self._drop_buf, self.fbo, self._color_only, self._color, self._depth,
+                self._shadow_vao, self._box_buf, self._drop_buf, self.fbo, self._color_only, self._scene_fbo,
+                self._color, self._depth,
                 self._scene_tex, self._bg, self._level_prog, self._water_prog, self._shadow_prog]
         for obj in objs:
             if obj is not None:
