@@ -27,7 +27,7 @@ warm: venv
 	@$(BIN)/python -m rig.warm
 
 demo: setup
-	$(BIN)/droplet-rig demo
+	$(BIN)/droplet-rig run
 
 test: setup
 	$(BIN)/python -m pytest -n 2 -q

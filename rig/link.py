@@ -45,13 +45,15 @@ class Link:
     """Reader thread over `port` (device path or pyserial URL); see the module doc.
 
     raw_sink(data, recv_ns), if given, is called on the reader thread with every chunk as read
-    (the recorder writes it to the trace). finished_port_ends: when the port is a replay that
+    (the recorder writes it to the trace). backpressure: when the queue is full the reader waits
+    for the consumer instead of dropping the oldest frames (for sources that can wait: a replay
+    or the emulated board, whose pty bridge then pauses the emulation). finished_port_ends: when the port is a replay that
     has played out (`finished`), the thread ends and sets `ended` (queued frames stay to drain).
     """
 
     def __init__(self, port: str, baud: int = 115200, queue_size: int = 8192, read_timeout_s: float = 0.05,
                  reconnect: bool = True, min_backoff_s: float = 0.02, max_backoff_s: float = 0.25,
-                 raw_sink=None, finished_port_ends: bool = True):
+                 raw_sink=None, finished_port_ends: bool = True, backpressure: bool = False):
         self.port_name = port
         self.baud = baud
         self.reconnect = reconnect
@@ -60,6 +62,7 @@ class Link:
         self.max_backoff_s = max_backoff_s
         self.raw_sink = raw_sink
         self.finished_port_ends = finished_port_ends
+        self.backpressure = backpressure
         self.port_done = False  # set when a replay port played out (and the link ended for it)
         self.decoder = P.Decoder()
         self.stats = LinkStats(decoder=self.decoder.stats)
@@ -122,7 +125,9 @@ class Link:
                 if remaining is not None and remaining <= 0:
                     return None
                 self._cond.wait(0.1 if remaining is None else min(remaining, 0.1))
-            return self._queue.popleft()
+            frame = self._queue.popleft()
+            self._cond.notify_all()
+            return frame
 
     def drain(self, max_frames: int | None = None) -> list:
         """All queued frames (at most max_frames) without waiting."""
@@ -132,6 +137,7 @@ class Link:
                 self._queue.clear()
             else:
                 out = [self._queue.popleft() for _ in range(max_frames)]
+            self._cond.notify_all()
         return out
 
     def write(self, data: bytes) -> bool:
@@ -248,8 +254,10 @@ class Link:
         self.stats.frames += len(frames)
         with self._cond:
             q = self._queue
+            while self.backpressure and len(q) >= self._queue_size and not self._stop.is_set():
+                self._cond.wait(0.1)
             q.extend(frames)
-            over = len(q) - self._queue_size
+            over = 0 if self.backpressure else len(q) - self._queue_size
             if over > 0:
                 for _ in range(over):
                     q.popleft()

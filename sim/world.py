@@ -86,7 +86,8 @@ class World:
     def meshes(self, cube_size=None) -> list:
         """[(name, Mesh)]: the moving droplet first, then the static droplets still there."""
         out = [("droplet", self.droplet.mesh(cube_size))]
-        out.extend((s.name, s.mesh(cube_size)) for s in self.statics)
+        merging = self.droplet.merging_with  # already drawn inside the moving droplet's mesh
+        out.extend((s.name, s.mesh(cube_size)) for s in self.statics if s.name != merging)
         return out
 
     # --- stepping -----------------------------------------------------------------------

@@ -1,0 +1,171 @@
+"""`droplet-rig run`: the daemon. Tilt source -> World -> window, or headless video and snapshot.
+
+Source: --port, --trace, --emulated, else a board found on USB (HELLO handshake), else the
+bundled thesis route on the emulated board. Display: a window when there is a display (and
+DROPLET_HEADLESS is not 1), else headless files in --out: run.mp4 (or --video) and run.png.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from rig.errors import BadInput, Failure
+
+HELP = "run the rig: board (or trace, emulated board, bundled route) -> droplet -> window or video"
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'WxH' -> (w, h) pixels."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size must be WxH, e.g. 640x480, not {text!r}") from None
+    if not (16 <= w <= 7680 and 16 <= h <= 4320):
+        raise argparse.ArgumentTypeError(f"size {text} out of range (16x16 to 7680x4320)")
+    return w, h
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    src = parser.add_argument_group("tilt source (default: a board on USB, else the bundled route)")
+    src.add_argument("--port", help="serial port of the board (or a pyserial URL)")
+    src.add_argument("--trace", type=Path, help="replay a recorded trace (.mcap) or a tilt script (.yaml)")
+    src.add_argument("--emulated", type=Path, metavar="SCRIPT.yaml", help="run the emulated board on a tilt script")
+    src.add_argument("--route", default="a", choices="abcd", help="bundled thesis route when there is no board (default a)")
+    src.add_argument("--manual", action="store_true", help="no board: tilt with the arrow keys and the mouse (window only)")
+    src.add_argument("--baud", type=int, default=115200, help="baud rate of a real board (default 115200)")
+    src.add_argument("--speed", type=float, default=None,
+                     help="replay/emulation speed (1 = real time, 0 = as fast as possible; default 1 in a window, 0 headless)")
+    sim = parser.add_argument_group("simulation")
+    sim.add_argument("--scene", default="thesis", help="level: bundled name or a scene YAML file (default thesis)")
+    sim.add_argument("--movement", default="following", choices=("following", "interpolation"),
+                     help="droplet movement method (thesis ch. 2.2)")
+    sim.add_argument("--cube-size", type=float, default=None,
+                     help="surface cube size relative to the droplet's influence radius (default: kept constant in triangles)")
+    sim.add_argument("--duration", type=float, default=None, help="stop after this many seconds of device time")
+    out = parser.add_argument_group("output")
+    out.add_argument("--headless", action="store_true", help="render to files even if a display exists")
+    out.add_argument("--out", type=Path, default=Path("out"), help="folder for headless output (default out/)")
+    out.add_argument("--video", default="run.mp4", help="video file name in --out (.mp4 or .gif; default run.mp4)")
+    out.add_argument("--size", type=parse_size, default=(640, 480), help="frame size WxH (default 640x480)")
+    out.add_argument("--fps", type=float, default=30.0, help="frames per second of device time (default 30)")
+    out.add_argument("--record", type=Path, default=None, help="also record the raw bytes to this MCAP trace")
+    out.add_argument("--quiet", action="store_true", help="no event log on stdout")
+
+
+def _make_world(args):
+    from sim.world import World
+
+    try:
+        return World.from_scene(args.scene, method=args.movement)
+    except FileNotFoundError as exc:
+        raise BadInput(f"{args.scene}: no such scene file or bundled level") from exc
+
+
+def run(args: argparse.Namespace) -> int:
+    from rig import sources
+    from rig.daemon import Session, SessionLog
+    from viewer.context import display_available
+
+    windowed = display_available() and not args.headless
+    speed = sources.check_speed(args.speed if args.speed is not None else (1.0 if windowed else 0.0))
+    if args.manual and not windowed:
+        raise BadInput("--manual needs a window (a display, and no --headless / DROPLET_HEADLESS=1)")
+    if args.fps <= 0 or (args.duration is not None and args.duration <= 0):
+        raise BadInput("--fps and --duration must be positive")
+    log = SessionLog(echo=None if args.quiet else print)
+    world = _make_world(args)
+    if args.manual:
+        return _run_manual(args, world, log)
+
+    writer = None
+    if args.record is not None:
+        from rig.trace import TraceWriter
+
+        writer = TraceWriter(args.record, port=args.port or "", baud=args.baud, source="droplet-rig run")
+    source = sources.open_source(args.port, args.trace, args.emulated, args.route, args.baud, speed,
+                                 raw_sink=writer.write_chunk if writer else None, log=log.echo or (lambda _m: None))
+    duration = args.duration if args.duration is not None else source.duration_s
+    session = Session(source.link, world, source.label, cube_size=args.cube_size,
+                      stop_at_us=None if duration is None else int(duration * 1e6), log=log)
+    session.take_frames(source.first_frames)
+    log.add(None, f"source: {source.label}")
+    try:
+        if windowed:
+            from viewer.app import run_window
+
+            shown = run_window(session.live_frames(), size=args.size, snapshot_dir=args.out)
+            written = []
+        else:
+            shown, written = _render_files(args, session)
+    finally:
+        source.close()
+        if writer is not None:
+            writer.close()
+    if session.samples == 0:
+        raise Failure(f"{source.label}: no samples arrived (decoder: {source.link.decoder.stats.as_dict()})")
+    _summary(session, shown, written + ([args.record] if args.record else []))
+    return 0
+
+
+def _render_files(args, session) -> tuple[int, list[Path]]:
+    """Headless: the video of the whole run, and a PNG of the frame halfway through it (the
+    last frame when the run's length is not known in advance)."""
+    from viewer.app import render_headless
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    video = args.out / args.video
+    if video.suffix.lower() not in (".mp4", ".gif"):
+        raise BadInput(f"--video {args.video}: use a .mp4 or .gif name")
+    middle = None if session.stop_at_us is None else int(session.stop_at_us * 1e-6 * args.fps / 2)
+    kept: dict = {}
+
+    def frames():
+        for i, frame in enumerate(session.frames_by_device_time(args.fps)):
+            if middle is None or i <= middle:
+                kept["snapshot"] = frame
+            kept["count"] = i + 1
+            yield frame
+
+    render_headless(frames(), video, size=args.size, fps=args.fps)
+    snapshot = args.out / "run.png"
+    render_headless(iter([kept["snapshot"]]), snapshot, size=args.size)
+    return kept["count"], [video, snapshot]
+
+
+def _run_manual(args, world, log) -> int:
+    """Window with keyboard/mouse tilt through the same TiltSample path a board feeds."""
+    from viewer.app import keyboard_tilt, run_window
+    from viewer.frame import FrameState
+
+    tilt = keyboard_tilt()
+
+    def pull():
+        world.step(tilt.poll())
+        return FrameState(world.scene, world.meshes(), world.droplet_position.copy(), world.gravity_board.copy(),
+                          {"source": "keyboard / mouse"})
+
+    shown = run_window(pull, size=args.size, tilt=tilt, snapshot_dir=args.out)
+    for e in world.events:
+        log.add(e.t_us, f"{e.kind} {e.subject}")
+    print(f"{shown} frames shown; state {world.state_hash()[:16]}")
+    return 0
+
+
+def _summary(session, frames: int, files: list[Path]) -> None:
+    stats = session.link.decoder.stats
+    world = session.world
+    t_s = (world.t_us - session.first_t_us) * 1e-6 if world.t_us is not None else 0.0
+    lines = [
+        f"source:   {session.source}",
+        f"samples:  {session.samples} over {t_s:.2f} s of device time; {frames} frames rendered",
+        f"decoder:  {stats.frames_ok} frames ok, {stats.crc_errors} CRC errors, {stats.malformed} malformed, "
+        f"{stats.dropped} dropped, {stats.bytes_skipped} bytes skipped",
+        f"events:   {len(world.events)} ({', '.join(sorted({e.kind for e in world.events})) or 'none'})",
+        f"droplet:  at {tuple(round(float(v), 3) for v in world.droplet_position)} m, "
+        f"volume {world.droplet.volume * 1e9:.1f} mm^3, {len(world.statics)} static droplets left",
+        f"state:    {world.state_hash()}",
+    ]
+    lines += [f"wrote:    {p}" for p in files]
+    print("\n".join(lines))
+    sys.stdout.flush()

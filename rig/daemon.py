@@ -1,0 +1,223 @@
+"""The daemon: serial link -> protocol -> World -> FrameState, for a window or headless files.
+
+A `Session` owns one link (a board, an emulated board, or a `replay://` trace) and one World.
+`pump()` takes every frame the link has decoded, in order: SAMPLEs step the world, HELLO and
+STATUS frames are kept for the HUD and the log. Two ways to show it:
+
+- live (`live_frames`): each display frame pumps what has arrived and shows the latest state;
+- by device time (`frames_by_device_time`): a frame every 1/fps seconds of *device* time, so a
+  replay or an emulated run gives the same frames however fast the machine is.
+
+The reader thread never blocks the consumer; a malformed byte stream only shows up in the
+decoder's counters; a board that disappears is reconnected by the link.
+"""
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rig import protocol as P
+from rig.link import Link
+
+SENSOR_FLAG_TEXT = "sensor lost"
+
+
+@dataclass
+class SessionLog:
+    """What happened in a session (board, sensor, events), for the summary and the HUD."""
+
+    entries: list[tuple[int | None, str]] = field(default_factory=list)
+    echo: Callable[[str], None] | None = None
+
+    def add(self, t_us: int | None, text: str) -> None:
+        """Log `text` at device time t_us (None: not tied to a sample)."""
+        self.entries.append((t_us, text))
+        if self.echo is not None:
+            stamp = "" if t_us is None else f"{t_us / 1e6:9.3f} s  "
+            self.echo(f"{stamp}{text}")
+
+    @property
+    def last(self) -> str:
+        """The latest text, '' if none."""
+        return self.entries[-1][1] if self.entries else ""
+
+
+class Session:
+    """One link feeding one World; see the module docstring.
+
+    source: one line naming the tilt source (for the HUD); cube_size: the surface's cube size
+    relative to the droplet's influence radius (None: the droplet's own default); stop_at_us: device time (us after the first sample) to end at.
+    """
+
+    def __init__(self, link: Link, world, source: str, cube_size: float | None = None, stop_at_us: int | None = None, log: SessionLog | None = None):
+        self.link = link
+        self.world = world
+        self.source = source
+        self.cube_size = cube_size
+        self.stop_at_us = stop_at_us
+        self.log = log or SessionLog()
+        self.hello: P.Hello | None = None
+        self.status: P.Status | None = None
+        self.samples = 0
+        self.first_t_us: int | None = None
+        self._recent_t: deque = deque(maxlen=256)  # device times of recent samples, for frames/s
+        self._events_seen = 0
+        self._pending: deque = deque()  # samples read but not yet stepped (frames_by_device_time)
+        self._last_sim_ms = 0.0
+        self.live = False  # True once live_frames() drives the session
+
+    def take_frames(self, frames: list) -> None:
+        """Frames read before the session started (a handshake's HELLO), in order."""
+        for frame in frames:
+            self._take(frame)
+
+    # --- intake ------------------------------------------------------------------------
+    def _take(self, frame) -> None:
+        if isinstance(frame, P.Sample):
+            if self.first_t_us is None:
+                self.first_t_us = frame.t_us
+            self._pending.append(frame)
+        elif isinstance(frame, P.Hello):
+            self.hello = frame
+            self.log.add(None, f"board: {frame.name!r} firmware {frame.firmware} sensor 0x{frame.who_am_i:02x} "
+                               f"{frame.rate_hz} Hz {frame.baud} baud")
+        elif isinstance(frame, P.Status):
+            lost_before = self.status is not None and self.status.sensor_lost
+            self.status = frame
+            if frame.sensor_lost != lost_before:
+                self.log.add(frame.t_us, "sensor lost" if frame.sensor_lost else "sensor back")
+        elif isinstance(frame, P.Ack):
+            self.log.add(None, f"ack {frame.command} tag {frame.tag}: result {frame.result}")
+
+    def _read(self, timeout_s: float) -> bool:
+        """Move what the link has into the pending queue; wait up to timeout_s for the first frame."""
+        frame = self.link.get(timeout_s)
+        if frame is None:
+            return False
+        self._take(frame)
+        for frame in self.link.drain():
+            self._take(frame)
+        return True
+
+    def _step(self, samples: list) -> None:
+        if not samples:
+            return
+        t0 = time.perf_counter()
+        self.world.step(samples)
+        self._last_sim_ms = (time.perf_counter() - t0) * 1e3
+        self.samples += len(samples)
+        self._recent_t.extend(s.t_us for s in samples)
+        events = self.world.events
+        for event in events[self._events_seen:]:
+            self.log.add(event.t_us, f"{event.kind} {event.subject}")
+        self._events_seen = len(events)
+
+    @property
+    def ended(self) -> bool:
+        """True when the device time limit is reached or the link has nothing more to give."""
+        if self.stop_at_us is not None and self.world.t_us is not None and self.first_t_us is not None:
+            if self.world.t_us - self.first_t_us >= self.stop_at_us:
+                return True
+        return self.link.ended.is_set() and not self._pending and not self.link.drain_pending()
+
+    def pump(self, timeout_s: float = 0.0) -> int:
+        """Step the world with every sample that has arrived (waiting up to timeout_s); returns how many."""
+        self._read(timeout_s)
+        batch = list(self._pending)
+        self._pending.clear()
+        self._step(batch)
+        return len(batch)
+
+    # --- output ----------------------------------------------------------------------------
+    def hud(self, meshes: list, extract_ms: float) -> dict:
+        """The HUD dict of viewer.frame.FrameState for the current state."""
+        stats = self.link.decoder.stats
+        rate = 0.0
+        if len(self._recent_t) > 1 and self._recent_t[-1] > self._recent_t[0]:
+            rate = (len(self._recent_t) - 1) / ((self._recent_t[-1] - self._recent_t[0]) * 1e-6)
+        # Host-side latency: what waits in the queues, at the board's rate (live mode only: in
+        # device-time mode the queue is full by design, the source waiting on backpressure).
+        waiting = len(self._pending) + self.link.queued()
+        latency_ms = 1e3 * waiting / rate if rate > 0 and self.live else None
+        status = self.log.last
+        if self.status is not None and self.status.sensor_lost:
+            status = SENSOR_FLAG_TEXT
+        return {
+            "sim_ms": self._last_sim_ms + extract_ms,
+            "link": {"frames_per_s": rate, "dropped": stats.dropped, "crc_errors": stats.crc_errors,
+                     "latency_ms": latency_ms},
+            "surface": {"method": "marching",
+                        "cube_size": self.relative_cube_size(),
+                        "triangles": int(sum(len(m.triangles) for _, m in meshes))},
+            "source": self.source,
+            "t_s": None if self.world.t_us is None else (self.world.t_us - (self.first_t_us or 0)) * 1e-6,
+            "status": status,
+        }
+
+    def frame_state(self):
+        """The FrameState of the current state (extracts the droplet's surface now)."""
+        from viewer.frame import FrameState
+
+        t0 = time.perf_counter()
+        meshes = self.world.meshes(self._absolute_cube_size())
+        extract_ms = (time.perf_counter() - t0) * 1e3
+        return FrameState(self.world.scene, meshes, np.array(self.world.droplet_position),
+                          np.array(self.world.gravity_board), self.hud(meshes, extract_ms))
+
+    def _influence_radius(self) -> float:
+        return float(self.world.droplet.balls().radii.max())
+
+    def _absolute_cube_size(self) -> float | None:
+        """The cube size in metres: --cube-size is relative to the droplet's influence radius."""
+        return None if self.cube_size is None else self.cube_size * self._influence_radius()
+
+    def relative_cube_size(self) -> float:
+        """The cube size in use, relative to the droplet's influence radius (as in the thesis)."""
+        if self.cube_size is not None:
+            return self.cube_size
+        return self.world.droplet.default_cube_size() / self._influence_radius()
+
+    def live_frames(self) -> Callable[[], object]:
+        """A frames source for a window: each call pumps what arrived and returns the latest frame
+        (None once the session has ended)."""
+        self.live = True
+
+        def pull():
+            self.pump(0.0)
+            if self.ended:
+                return None
+            return self.frame_state()
+
+        return pull
+
+    def frames_by_device_time(self, fps: float, idle_timeout_s: float = 10.0) -> Iterator[object]:
+        """Yield a FrameState every 1/fps s of device time until the session ends.
+
+        Before each frame the world has taken every sample up to that frame's device time and
+        none after, so the frames depend only on the bytes received, not on the machine's speed.
+        Ends when the link has ended and everything is consumed, when stop_at_us is reached, or
+        when nothing arrived for idle_timeout_s of wall time (a board that went silent)."""
+        period_us = int(round(1e6 / fps))
+        next_us: int | None = None
+        limit: int | None = None  # device time of the last frame (stop_at_us after the first sample)
+        while limit is None or next_us <= limit:
+            if not self._pending and not self._read(idle_timeout_s):
+                break  # the link ended, or a silent source
+            if next_us is None:
+                next_us = self._pending[0].t_us
+                limit = None if self.stop_at_us is None else next_us + self.stop_at_us
+            batch = []
+            while self._pending and self._pending[0].t_us <= next_us:
+                batch.append(self._pending.popleft())
+            self._step(batch)
+            while self._pending and self._pending[0].t_us > next_us and (limit is None or next_us <= limit):
+                yield self.frame_state()
+                next_us += period_us
+        if next_us is not None and (limit is None or next_us <= limit):
+            self._step(list(self._pending))  # the link ended: the rest, then the last frame
+            self._pending.clear()
+            yield self.frame_state()
