@@ -1,6 +1,6 @@
 """Droplet Rig, host side: wire protocol, serial link, traces, board discovery, CLI.
 
-Importing `rig` registers the `replay://` pyserial URL handler (see `rig.ports`).
+Importing `rig` registers the `replay://` pyserial URL handler (`rig.protocol_replay`).
 """
 __version__ = "0.1.0"
 
