@@ -1,0 +1,223 @@
+"""`droplet-rig bench surface`: our extraction against full-grid peers on the same field.
+
+In one process and interleaved (each repetition runs every contender once, in rotating order):
+- ours: sim.surface.extract (surface-following marching cubes, normals from the analytic field);
+- numba full-grid field (each ball added only inside its support, float32) + VTK
+  vtkFlyingEdges3D with ComputeNormals on;
+- the same grid + scikit-image marching_cubes (Lewiner), which returns normals too;
+- the octree (sim.surface.extract method="octree") at depths 2 to 8.
+Field: Wyvill, R = 1, q = 1, T0 = 0.5 (the anchors note's set-up). Peak extra memory: ours by
+explicit accounting of the work buffers (ExtractStats.work_bytes: corner pages, block table,
+queue, spare mesh capacity, ball index); VTK: the float32 grid it needs (explicit; VTK's own
+buffers are not visible from Python, so this is a lower bound); scikit-image: tracemalloc peak
+(the grid included).
+"""
+from __future__ import annotations
+
+import math
+import time
+import tracemalloc
+
+import numpy as np
+from numba import njit
+
+from sim.fields import Balls
+from sim.fields.density import density
+from sim.surface import extract, extract_with_stats
+
+CUBE_SIZES = (0.2, 0.1, 0.075, 0.05, 0.03, 0.02)
+QUICK_CUBE_SIZES = (0.1, 0.05)
+DEPTHS = (2, 3, 4, 5, 6, 7, 8)
+QUICK_DEPTHS = (3, 5)
+
+
+def workloads() -> list[tuple[str, Balls]]:
+    """The three workloads of the anchors note (20 balls: seeded, in a 3 x 3 x 1 box)."""
+    rng = np.random.default_rng(2012)
+    return [
+        ("1 ball", Balls(np.zeros((1, 3)), np.ones(1), np.ones(1))),
+        ("2 balls 0.8 apart", Balls(np.array([[0.0, 0, 0], [0.8, 0, 0]]), np.ones(2), np.ones(2))),
+        ("20 balls 3x3x1", Balls(rng.uniform([0, 0, 0], [3, 3, 1], (20, 3)), np.ones(20), np.ones(20))),
+    ]
+
+
+@njit(cache=True)
+def grid_field(kind, packed, origin, h, shape):
+    """Float32 grid (nx, ny, nz) of the field at origin + h * (i, j, k): each ball is added only
+    over the grid points inside its support."""
+    out = np.zeros((shape[0], shape[1], shape[2]), np.float32)
+    for b in range(packed.shape[0]):
+        reach = math.sqrt(packed[b, 5])
+        lo = np.empty(3, np.int64)
+        hi = np.empty(3, np.int64)
+        for a in range(3):
+            lo[a] = max(0, int(math.ceil((packed[b, a] - reach - origin[a]) / h)))
+            hi[a] = min(shape[a] - 1, int(math.floor((packed[b, a] + reach - origin[a]) / h)))
+        for i in range(lo[0], hi[0] + 1):
+            dx = origin[0] + i * h - packed[b, 0]
+            for j in range(lo[1], hi[1] + 1):
+                dy = origin[1] + j * h - packed[b, 1]
+                dxy = dx * dx + dy * dy
+                if dxy >= packed[b, 5]:
+                    continue
+                for k in range(lo[2], hi[2] + 1):
+                    dz = origin[2] + k * h - packed[b, 2]
+                    dd = dxy + dz * dz
+                    if dd < packed[b, 5]:
+                        out[i, j, k] += packed[b, 4] * density(kind, dd * packed[b, 3])
+    return out
+
+
+def grid_box(balls: Balls, h: float):
+    """Origin and shape of the peers' grid: the supports' box plus one cell."""
+    s = balls.support_radii()[:, None]
+    lo = (balls.centers - s).min(axis=0) - h
+    hi = (balls.centers + s).max(axis=0) + h
+    shape = np.ceil((hi - lo) / h).astype(np.int64) + 1
+    return lo, shape
+
+
+def run_vtk(balls: Balls, h: float):
+    """Full-grid field + vtkFlyingEdges3D with normals: returns (triangles, extra bytes)."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonDataModel import vtkImageData
+    from vtkmodules.vtkFiltersCore import vtkFlyingEdges3D
+
+    origin, shape = grid_box(balls, h)
+    grid = grid_field(balls.kind, balls.packed(), origin, h, shape)
+    image = vtkImageData()
+    image.SetDimensions(int(shape[2]), int(shape[1]), int(shape[0]))  # VTK: x fastest
+    image.SetSpacing(h, h, h)
+    image.GetPointData().SetScalars(numpy_to_vtk(grid.ravel(), deep=0))
+    fe = vtkFlyingEdges3D()
+    fe.SetInputData(image)
+    fe.SetValue(0, balls.threshold)
+    fe.ComputeNormalsOn()
+    fe.ComputeGradientsOff()
+    fe.ComputeScalarsOff()
+    fe.Update()
+    return fe.GetOutput().GetNumberOfPolys(), grid.nbytes
+
+
+def run_skimage(balls: Balls, h: float):
+    """Full-grid field + skimage.measure.marching_cubes (Lewiner, normals): (triangles, bytes)."""
+    from skimage.measure import marching_cubes
+
+    origin, shape = grid_box(balls, h)
+    grid = grid_field(balls.kind, balls.packed(), origin, h, shape)
+    verts, faces, normals, _ = marching_cubes(grid, level=balls.threshold, spacing=(h, h, h))
+    return len(faces), grid.nbytes
+
+
+def run_ours(balls: Balls, h: float):
+    mesh, stats = extract_with_stats(balls, h)
+    return len(mesh.triangles), stats.work_bytes
+
+
+def run_octree(balls: Balls, depth: int):
+    mesh, stats = extract_with_stats(balls, None, method="octree", max_depth=depth)
+    return len(mesh.triangles), stats.work_bytes
+
+
+def _measure(contenders: dict, reps_budget_s: float, min_reps: int, max_reps: int) -> dict:
+    """Median ms of each contender, interleaved in rotating order; plus triangles and bytes."""
+    names = list(contenders)
+    first = {}
+    for name in names:  # warm-up run (also sizes the repetitions)
+        t = time.perf_counter()
+        first[name] = contenders[name]()
+        first[name] = (*first[name], time.perf_counter() - t)
+    slowest = max(v[2] for v in first.values())
+    reps = int(min(max_reps, max(min_reps, reps_budget_s / max(slowest, 1e-6))))
+    times = {name: [] for name in names}
+    for rep in range(reps):
+        order = names[rep % len(names):] + names[:rep % len(names)]
+        for name in order:
+            t = time.perf_counter()
+            contenders[name]()
+            times[name].append(time.perf_counter() - t)
+    return {name: dict(ms=1e3 * float(np.median(times[name])), tris=first[name][0], bytes=first[name][1],
+                       reps=reps) for name in names}
+
+
+def _skimage_peak(balls: Balls, h: float) -> int:
+    tracemalloc.start()
+    try:
+        run_skimage(balls, h)
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def _kib(n: int) -> str:
+    return f"{n / 1024:.0f} KiB" if n < 10 * 1024 * 1024 else f"{n / 1024 / 1024:.1f} MiB"
+
+
+def run(args) -> int:
+    """Run the benchmark, print the tables and (unless --no-write) update docs/benchmarks.md."""
+    import rig.benchdoc as benchdoc
+
+    quick = bool(getattr(args, "quick", False))
+    sizes = QUICK_CUBE_SIZES if quick else CUBE_SIZES
+    depths = QUICK_DEPTHS if quick else DEPTHS
+    budget, min_reps, max_reps = (0.2, 3, 10) if quick else (1.0, 5, 60)
+    extract(workloads()[0][1], 0.1)  # load the kernels before timing
+    rows = []
+    lines = ["| workload | h | grid | ours ms | VTK flying edges ms | skimage ms | VTK / ours | "
+             "triangles ours / VTK / skimage | extra memory ours / VTK grid / skimage peak | ours / grid |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for name, balls in workloads():
+        for h in sizes:
+            res = _measure({
+                "ours": lambda b=balls, h=h: run_ours(b, h),
+                "vtk": lambda b=balls, h=h: run_vtk(b, h),
+                "skimage": lambda b=balls, h=h: run_skimage(b, h),
+            }, budget, min_reps, max_reps)
+            _, shape = grid_box(balls, h)
+            grid_bytes = int(np.prod(shape)) * 4
+            peak = _skimage_peak(balls, h)
+            ratio = res["vtk"]["ms"] / res["ours"]["ms"]
+            rows.append((name, h, res, ratio))
+            lines.append(
+                f"| {name} | {h} | {'x'.join(map(str, shape))} | {res['ours']['ms']:.3f} | {res['vtk']['ms']:.3f} | "
+                f"{res['skimage']['ms']:.3f} | {ratio:.2f}x | {res['ours']['tris']} / {res['vtk']['tris']} / "
+                f"{res['skimage']['tris']} | {_kib(res['ours']['bytes'])} / {_kib(grid_bytes)} / {_kib(peak)} | "
+                f"{res['ours']['bytes'] / grid_bytes:.2f} |")
+            print(lines[-1], flush=True)
+    tree = ["| workload | depth | leaf cube | octree ms | triangles | extra memory |", "|---|---|---|---|---|---|"]
+    for name, balls in workloads():
+        s = balls.support_radii()[:, None]
+        extent = float(np.max((balls.centers + s).max(axis=0) - (balls.centers - s).min(axis=0)))
+        for depth in depths:
+            res = _measure({"octree": lambda b=balls, d=depth: run_octree(b, d)}, budget / 2, 3, max_reps)["octree"]
+            tree.append(f"| {name} | {depth} | {extent / 2**depth:.4f} | {res['ms']:.3f} | {res['tris']} | "
+                        f"{_kib(res['bytes'])} |")
+            print(tree[-1], flush=True)
+    worst = min(r[3] for r in rows)
+    command = "droplet-rig bench surface" + (" --quick" if quick else "")
+    doc = "\n".join([
+        "## surface: metaball surface extraction (ms per surface, with normals)",
+        "",
+        f"`{command}` on {benchdoc.machine_line()}. Medians of interleaved repetitions in one process;",
+        "the machine was shared with other jobs, so absolute times vary; the ratios come from the same run.",
+        "Field: Wyvill, R = 1, q = 1, T0 = 0.5. Peers: numba full-grid float32 field (each ball only",
+        "inside its support) + VTK vtkFlyingEdges3D (normals on) or + scikit-image marching_cubes (Lewiner).",
+        "Ours: surface-following marching cubes (sim.surface.extract), vertices refined onto the",
+        "analytic surface, analytic normals. Memory: ours by explicit accounting of the work buffers",
+        "(corner pages, block table, queue, spare mesh capacity, ball index); VTK: its float32 grid (a lower",
+        "bound); skimage: tracemalloc peak. Triangle counts differ: ours adds a centre vertex to strongly",
+        "bent loops at coarse cube sizes.",
+        "",
+        *lines,
+        "",
+        f"Slowest ratio VTK / ours in this run: {worst:.2f}x.",
+        "",
+        "Octree (the thesis's, split while a cube may hold surface, leaves at the maximum depth):",
+        "",
+        *tree,
+    ])
+    print(f"slowest VTK/ours ratio {worst:.2f}x")
+    if not getattr(args, "no_write", False):
+        path = benchdoc.update_section("surface", doc)
+        print(f"wrote {path}")
+    return 0
