@@ -89,7 +89,7 @@ def _wyvill_surface_fraction() -> float:
 def _icosphere_meshes(scene) -> list[tuple[str, Mesh, float | None]]:
     r = scene.droplet_radius
     center = np.asarray(scene.start, float)
-    return [(f"icosphere {k}", icosphere(k, r, center), None) for k in range(2, 7)]
+    return [(f"icosphere {k}", icosphere(k, r, center), None) for k in range(4, 7)]
 
 
 def _thesis_frame() -> FrameState | None:
@@ -146,7 +146,8 @@ def run(args: argparse.Namespace) -> int:
     load_before = os.getloadavg()[0]
     scene = sample_level()
     ctx = create_headless()
-    meshes = _metaball_meshes(scene) or _icosphere_meshes(scene)
+    # The real droplet at the thesis's cube sizes, then icospheres for the scaling to more triangles.
+    meshes = (_metaball_meshes(scene) or []) + _icosphere_meshes(scene)
     renderer_name = ctx.info.get("GL_RENDERER", "?")
     thesis = _thesis_frame()
     renderers = {size: Renderer(ctx, size) for size in SIZES}
@@ -208,7 +209,7 @@ def run(args: argparse.Namespace) -> int:
                      f"({tris:,} triangles): {fps_lo:.0f} fps here, {verdict}. "
                      f"1280x720: {fps_hi:.0f} fps (the >= {FPS_GOAL_GPU:.0f} fps goal is for a GPU).")
     else:
-        lines.append("sim.surface.extract is not available in this checkout: the droplet meshes are icospheres; "
+        lines.append("sim.surface.extract is not available in this checkout: only icosphere rows; "
                      f"the cube-size-{GOAL_CUBE} row appears once the surface code is present.")
     text = "\n".join(lines)
     print(text)
