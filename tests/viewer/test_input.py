@@ -104,3 +104,38 @@ def test_hud_lines_show_link_surface_and_tilt():
     hud.record_frame(12.0)
     hud.record_frame(float("nan"))
     assert list(hud.frame_ms) == [12.0]
+
+
+def test_window_controls_keys_zoom_and_orbit(renderer):
+    from viewer.app import WindowControls
+    from viewer.sample_level import sample_frame
+
+    tilt = ManualTilt(clock=FakeClock())
+    controls = WindowControls(renderer, tilt)
+    renderer.render(sample_frame(), draw_hud=False)
+    controls.key("h", True)
+    assert renderer.hud.show_help
+    controls.key("h", False)  # releases do nothing
+    assert renderer.hud.show_help
+    controls.key("u", True)
+    assert not renderer.hud.visible
+    controls.key("p", True)
+    assert controls.snapshot_requested
+    start = renderer.last_distance
+    controls.zoom(2.0)
+    assert renderer.camera.distance == pytest.approx(start * 0.81)
+    controls.key("minus", True)
+    assert renderer.camera.distance == pytest.approx(start * 0.9)
+    azimuth = renderer.camera.azimuth
+    controls.drag(50, 0, left=False, right=True)  # orbit: the tilt directions turn with the camera
+    assert renderer.camera.azimuth == pytest.approx(azimuth - 0.5)
+    np.testing.assert_allclose(tilt.screen_right, renderer.camera.screen_axes()[0])
+    controls.key("d", True)
+    assert tilt._held == {"right": True}
+    controls.key("d", False)
+    controls.drag(10, 0, left=True, right=False)
+    assert tilt.pitch != 0.0 or tilt.roll != 0.0
+    controls.key("space", True)
+    assert (tilt.pitch, tilt.roll) == (0.0, 0.0)
+    controls.key("escape", True)
+    assert controls.quit

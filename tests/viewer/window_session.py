@@ -34,6 +34,8 @@ def main() -> int:
             native.dispatch_event("on_key_press", pyglet.window.key.RIGHT, 0)
         if k == 3:
             window.size = (400, 300)
+        if k == 8:
+            native.dispatch_event("on_key_press", pyglet.window.key.P, 0)
         if k == 12:
             native.dispatch_event("on_key_release", pyglet.window.key.RIGHT, 0)
             native.dispatch_event("on_key_press", pyglet.window.key.H, 0)
@@ -46,7 +48,9 @@ def main() -> int:
             got["window_matches_render"].append(bool(screen.size == ours.size and
                                                      np.abs(screen.astype(int) - ours).max() <= 2))
 
-    got["shown"] = run_window(frames, size=(320, 240), tilt=tilt, max_frames=16, on_frame=on_frame)
+    snapshots = sys.argv[1]
+    got["shown"] = run_window(frames, size=(320, 240), tilt=tilt, max_frames=16, on_frame=on_frame,
+                              snapshot_dir=snapshots)
     got["pitch"] = tilt.pitch
     got["renderer"] = "ok"
     print(json.dumps(got))
