@@ -13,8 +13,8 @@ from viewer.sample_level import sample_frame, sample_level
 
 
 def srgb(color) -> np.ndarray:
-    """Linear RGB to the gamma-encoded value the shaders write (gamma 2.2)."""
-    return np.power(np.asarray(color, float), 1 / 2.2)
+    """Linear RGB to the gamma-encoded value the shaders write (gamma 2.0, close to sRGB)."""
+    return np.sqrt(np.asarray(color, float))
 
 
 def chroma(rgb) -> np.ndarray:

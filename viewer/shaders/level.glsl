@@ -47,7 +47,9 @@ void main() {
     vec3 col = base * (0.30 + 0.25 * hemi + 0.65 * diffuse);
     vec3 v = normalize(u_eye - v_world);
     vec3 h = normalize(v + u_light_dir);
-    col += vec3(0.06) * pow(max(dot(n, h), 0.0), 32.0);
-    f_color = vec4(pow(max(col, vec3(0.0)), vec3(1.0 / 2.2)), 1.0);
+    float s2 = max(dot(n, h), 0.0);
+    s2 *= s2; s2 *= s2; s2 *= s2; s2 *= s2; s2 *= s2;  // ^32 by squaring (cheaper than pow on llvmpipe)
+    col += vec3(0.06) * s2;
+    f_color = vec4(sqrt(max(col, vec3(0.0))), 1.0);  // gamma 2.0 (pow costs ~25 % of a frame on llvmpipe)
 }
 #endif

@@ -40,6 +40,6 @@ void main() {
     float occ = exp(-1.6 * l2 / (spread * spread)) * fade;
     float caustic = exp(-l2 / (0.16 * r * r)) * fade;
     float factor = (1.0 - 0.65 * occ) * (1.0 + 0.9 * caustic);   // on linear colour
-    f_color = vec4(vec3(0.5 * pow(factor, 1.0 / 2.2)), 1.0);     // the target is gamma encoded
+    f_color = vec4(vec3(0.5 * sqrt(factor)), 1.0);     // the target is gamma (2.0) encoded
 }
 #endif

@@ -40,7 +40,8 @@ void main() {
     vec3 refr = refract(-v, n, ETA);
     vec4 clip = u_view_proj * vec4(v_world + refr * u_thickness, 1.0);
     vec2 uv = clamp(clip.xy / max(clip.w, 1e-6) * 0.5 + 0.5, vec2(0.001), vec2(0.999));
-    vec3 behind = pow(texture(u_scene, uv).rgb, vec3(2.2));
+    vec3 behind = texture(u_scene, uv).rgb;
+    behind *= behind;  // gamma 2.0 decode
     // Grazing rays travel further through the water: absorb a little more towards the rim.
     vec3 transmitted = behind * mix(vec3(0.62, 0.78, 0.88), vec3(0.90, 0.97, 1.0), cos_v) + vec3(0.010, 0.020, 0.030);
 
@@ -53,6 +54,6 @@ void main() {
     float spec = 2.5 * pow(max(dot(n, h1), 0.0), 240.0) + 0.20 * pow(max(dot(n, h1), 0.0), 30.0)
                + 0.8 * pow(max(dot(n, h2), 0.0), 120.0);
     col += vec3(spec);
-    f_color = vec4(pow(max(col, vec3(0.0)), vec3(1.0 / 2.2)), 1.0);
+    f_color = vec4(sqrt(max(col, vec3(0.0))), 1.0);
 }
 #endif
