@@ -8,8 +8,6 @@ context with a window or anything else.
 """
 from __future__ import annotations
 
-import math
-
 import moderngl
 import numpy as np
 

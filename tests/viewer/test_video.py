@@ -66,3 +66,15 @@ def test_render_headless_writes_video_and_snapshot(tmp_path, gl_context):
     assert img.shape == (120, 160, 3) and img.std() > 10
     with pytest.raises(Failure, match="no frame"):
         render_headless(iter([]), tmp_path / "none.png", size=(32, 32))
+
+
+def test_run_picks_headless_without_a_display(tmp_path, monkeypatch, gl_context):
+    from viewer.app import run
+
+    assert gl_context.error == "GL_NO_ERROR"
+    monkeypatch.setenv("DROPLET_HEADLESS", "1")
+    with pytest.raises(Failure, match="no output file"):
+        run(iter([sample_frame(subdivisions=1)]))
+    frames = [sample_frame(subdivisions=1, pitch=0.2 * k) for k in range(2)]
+    out = run(iter(frames), out=tmp_path / "x.gif", size=(96, 64), fps=5, draw_hud=False)
+    assert Image.open(out).n_frames == 2
