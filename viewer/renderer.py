@@ -127,8 +127,9 @@ class Renderer:
         verts, tris = water_vertices(meshes)
         self._water_count = tris.size
         self._water_key = key
-        self._water_spheres = np.array([[*c, max(r, 1e-6)] for c, r in (bounding_sphere(m) for m in key if len(m.vertices))],
-                                       dtype=np.float64).reshape(-1, 4)
+        spheres = np.array([[*c, max(r, 1e-6)] for c, r in (bounding_sphere(m) for m in key if len(m.vertices))],
+                           dtype=np.float64).reshape(-1, 4)
+        self._water_spheres = spheres[np.all(np.isfinite(spheres), axis=1)]  # a broken mesh casts no shadow
         if not self._water_count:
             return
         need = (verts.nbytes, tris.nbytes)
@@ -152,7 +153,10 @@ class Renderer:
         self._set_scene(frame.scene)
         cam = camera or self.camera
         model = tilt_matrix(frame.gravity_board, self._pivot)
-        target = (model @ np.append(np.asarray(frame.focus, float), 1.0))[:3]
+        focus = np.asarray(frame.focus, float)
+        if focus.shape != (3,) or not np.all(np.isfinite(focus)):
+            focus = self._pivot  # a broken focus: look at the level's centre instead
+        target = (model @ np.append(focus, 1.0))[:3]
         distance = cam.distance if cam.distance else max(14.0 * frame.scene.droplet_radius, 0.2 * self._extent)
         self.last_distance = distance
         w, h = self.size
@@ -245,7 +249,7 @@ class Renderer:
         centers = spheres[:, :3] @ model[:3, :3].T + model[:3, 3]
         clip = np.hstack([centers, np.ones((len(centers), 1))]) @ view_proj.T
         near_w = 3.0 * spheres[:, 3]
-        if np.any(clip[:, 3] <= near_w):
+        if not np.all(np.isfinite(clip)) or np.any(clip[:, 3] <= near_w):
             return whole
         ndc = clip[:, :2] / clip[:, 3:4]
         px = (ndc[:, 0] * 0.5 + 0.5) * w

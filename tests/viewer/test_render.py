@@ -185,3 +185,15 @@ def test_new_meshes_are_uploaded_and_unchanged_ones_reused(renderer):
     x, y = renderer.project(b, np.asarray(a.focus) + 2.5 * scene.droplet_radius * right)
     assert np.abs(img_b.astype(int) - img_a.astype(int)).max() > 50
     assert np.abs(_patch(img_b, x, y) - _patch(img_a, x, y)).max() > 10  # the droplet moved there
+
+
+def test_a_broken_mesh_or_focus_does_not_crash_the_renderer(renderer):
+    scene = sample_level()
+    good = sample_frame(scene)
+    mesh = good.meshes[0][1]
+    bad_vertices = mesh.vertices.copy()
+    bad_vertices[::7] = np.nan
+    broken = type(mesh)(bad_vertices, mesh.normals, mesh.triangles)
+    _render(renderer, FrameState(scene, [("moving", broken)], good.focus, good.gravity_board, {}))
+    image = _render(renderer, FrameState(scene, good.meshes, np.array([np.nan, 0, 0]), np.zeros(3), {}))
+    assert image.shape == (renderer.size[1], renderer.size[0], 3)
