@@ -38,8 +38,8 @@ void main() {
     if (along < -0.5 * r || along > 2.5 * r || l2 > 2.9 * spread * spread) discard;  // blob < 1 %
     float fade = clamp(1.0 - (along - r) / (1.5 * r), 0.0, 1.0);
     float occ = exp(-1.6 * l2 / (spread * spread)) * fade;
-    float caustic = exp(-l2 / (0.16 * r * r)) * fade;
-    float factor = (1.0 - 0.65 * occ) * (1.0 + 0.9 * caustic);   // on linear colour
+    float caustic = exp(-l2 / (0.12 * r * r)) * fade;
+    float factor = (1.0 - 0.65 * occ) * (1.0 + 1.5 * caustic);   // on linear colour
     f_color = vec4(vec3(0.5 * sqrt(factor)), 1.0);     // the target is gamma (2.0) encoded
 }
 #endif
