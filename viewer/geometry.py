@@ -53,22 +53,31 @@ def scene_bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
 
 def water_vertices(meshes: list[tuple[str, Mesh]]) -> tuple[np.ndarray, np.ndarray]:
     """Interleaved (n, 6) float32 position+normal array and (m, 3) uint32 indices of all meshes."""
-    verts, tris, offset = [], [], 0
-    for _name, mesh in meshes:
-        if len(mesh.triangles) == 0:
-            continue
-        verts.append(np.hstack([mesh.vertices, mesh.normals]))
-        tris.append(mesh.triangles + np.uint32(offset))
-        offset += len(mesh.vertices)
-    if not verts:
-        return np.zeros((0, 6), np.float32), np.zeros((0, 3), np.uint32)
-    return np.concatenate(verts).astype(np.float32, copy=False), np.concatenate(tris).astype(np.uint32, copy=False)
+    parts = [m for _name, m in meshes if len(m.triangles)]
+    n_v = sum(len(m.vertices) for m in parts)
+    n_t = sum(len(m.triangles) for m in parts)
+    verts = np.empty((n_v, 6), np.float32)
+    tris = np.empty((n_t, 3), np.uint32)
+    v = t = 0
+    for m in parts:
+        nv, nt = len(m.vertices), len(m.triangles)
+        verts[v:v + nv, :3] = m.vertices
+        verts[v:v + nv, 3:] = m.normals
+        np.add(m.triangles, np.uint32(v), out=tris[t:t + nt])
+        v, t = v + nv, t + nt
+    return verts, tris
 
 
-def bounding_sphere(mesh: Mesh) -> tuple[np.ndarray, float]:
-    """Centre (3,) of the bounding box and the radius of its largest horizontal half extent (m)."""
-    lo, hi = mesh.vertices.min(axis=0).astype(float), mesh.vertices.max(axis=0).astype(float)
-    return (lo + hi) / 2.0, float(max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) / 2.0)
+def bounding_spheres(meshes: list[Mesh]) -> np.ndarray:
+    """(k, 4) centre of the bounding box and half its largest extent (m) of each non-empty mesh."""
+    parts = [m for m in meshes if len(m.vertices)]
+    if not parts:
+        return np.zeros((0, 4))
+    allv = np.concatenate([m.vertices for m in parts]) if len(parts) > 1 else parts[0].vertices
+    starts = np.cumsum([0] + [len(m.vertices) for m in parts[:-1]])
+    lo = np.minimum.reduceat(allv, starts, axis=0).astype(np.float64)
+    hi = np.maximum.reduceat(allv, starts, axis=0).astype(np.float64)
+    return np.hstack([(lo + hi) / 2.0, (hi - lo).max(axis=1, keepdims=True) / 2.0])
 
 
 def icosphere(subdivisions: int, radius: float = 1.0, center=(0.0, 0.0, 0.0)) -> Mesh:

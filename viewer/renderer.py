@@ -15,7 +15,7 @@ from sim.scene import Scene
 from viewer import glsl
 from viewer.camera import Camera
 from viewer.frame import FrameState
-from viewer.geometry import bounding_sphere, level_vertices, scene_bounds, water_vertices
+from viewer.geometry import bounding_spheres, level_vertices, scene_bounds, water_vertices
 from viewer.hud import Hud, HudPainter
 from viewer.transforms import gl_matrix, tilt_matrix
 
@@ -127,8 +127,8 @@ class Renderer:
         verts, tris = water_vertices(meshes)
         self._water_count = tris.size
         self._water_key = key
-        spheres = np.array([[*c, max(r, 1e-6)] for c, r in (bounding_sphere(m) for m in key if len(m.vertices))],
-                           dtype=np.float64).reshape(-1, 4)
+        spheres = bounding_spheres(list(key))
+        spheres[:, 3] = np.maximum(spheres[:, 3], 1e-6)
         self._water_spheres = spheres[np.all(np.isfinite(spheres), axis=1)]  # a broken mesh casts no shadow
         if not self._water_count:
             return
