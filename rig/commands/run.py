@@ -46,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     out = parser.add_argument_group("output")
     out.add_argument("--headless", action="store_true", help="render to files even if a display exists")
     out.add_argument("--out", type=Path, default=Path("out"), help="folder for headless output (default out/)")
-    out.add_argument("--video", default="run.mp4", help="video file name in --out (.mp4 or .gif; default run.mp4)")
+    out.add_argument("--video", default="run.mp4", help="video file name in --out (.mp4 or .gif; default run.mp4); the snapshot takes its name with .png")
     out.add_argument("--size", type=parse_size, default=(640, 480), help="frame size WxH (default 640x480)")
     out.add_argument("--fps", type=float, default=30.0, help="frames per second of device time (default 30)")
     out.add_argument("--record", type=Path, default=None, help="also record the raw bytes to this MCAP trace")
@@ -128,7 +128,7 @@ def _render_files(args, session) -> tuple[int, list[Path]]:
             yield frame
 
     render_headless(frames(), video, size=args.size, fps=args.fps)
-    snapshot = args.out / "run.png"
+    snapshot = video.with_suffix(".png")
     render_headless(iter([kept["snapshot"]]), snapshot, size=args.size)
     return kept["count"], [video, snapshot]
 
