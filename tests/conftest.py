@@ -2,9 +2,17 @@
 `emulated_board` fixture (a real board with --port, else the emulated one)."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# CI explores the same hypothesis examples every run (a red CI is reproducible); at the desk the
+# examples vary from run to run. No deadline: a loaded 2-core machine is not a failure.
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+settings.register_profile("dev", deadline=None, print_blob=True)
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 
 def pytest_addoption(parser):
