@@ -180,15 +180,7 @@ def value_at(fa, x, y, z):
     return field_at(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], x, y, z)
 
 
-# Corner offsets of the 8 cell corners, then the lowest corners of the -x, -y, -z neighbours.
-_DI = np.array([0, 1, 0, 1, 0, 1, 0, 1, -1, 0, 0], np.int64)
-_DJ = np.array([0, 0, 1, 1, 0, 0, 1, 1, 0, -1, 0], np.int64)
-_DK = np.array([0, 0, 0, 0, 1, 1, 1, 1, 0, 0, -1], np.int64)
-# Face f = 2 * axis + side -> which of those 11 entries is the neighbour's lowest corner.
-_NEIGHBOUR_CORNER = np.array([8, 1, 9, 2, 10, 4], np.int64)
-
-
-@njit(cache=True, error_model="numpy")
+@njit(cache=True)
 def flood(ws, fa, loop_t, edge_t, face_m):
     """Process queued cells until the queue is empty: triangulate each cell and queue the
     neighbours across faces the surface crosses. Returns the (possibly grown) workspace.
@@ -199,6 +191,31 @@ def flood(ws, fa, loop_t, edge_t, face_m):
     sag_tol * h gets a centre vertex (Newton along the mean normal, within h); otherwise it is
     fanned from the vertex with the shortest diagonals."""
     bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt = ws
+    while True:
+        _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt, fa, loop_t, edge_t, face_m)
+        if cnt[TOP] == 0:
+            break
+        # the batch stopped for room: grow what is short and go on
+        if (cnt[N_BLOCKS] + 11) * 2 > bkeys.shape[0]:
+            bkeys, bpages = _rehash_blocks(bkeys, bpages)
+            cnt[MASK] = bkeys.shape[0] - 1
+        if (cnt[N_PAGES] + 11) * PAGE > vals.shape[0]:
+            vals, flags, edges = _grow_pages(vals, flags, edges, cnt[N_PAGES])
+        if cnt[N_VERTS] + 16 > verts.shape[0]:
+            verts = _grow_rows(verts, cnt[N_VERTS], 16)
+            norms = _grow_rows(norms, cnt[N_VERTS], 16)
+        if cnt[N_TRIS] + 12 > tris.shape[0]:
+            tris = _grow_rows(tris, cnt[N_TRIS], 12)
+        if cnt[TOP] + 6 > stack.shape[0]:
+            stack = _grow_stack(stack, cnt[TOP], 6)
+    return (bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt)
+
+
+@njit(cache=True, error_model="numpy")
+def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt, fa, loop_t, edge_t, face_m):
+    """The flood proper, until the queue is empty or some buffer could overflow (then the caller
+    grows it). Arrays are never reassigned here: numba would otherwise adjust their reference
+    counts on every iteration (about 200 ns per cell)."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams, ox, oy, oz, h, sag_tol = fa
     mask = cnt[MASK]
     npages = cnt[N_PAGES]
@@ -209,7 +226,7 @@ def flood(ws, fa, loop_t, edge_t, face_m):
     evals = cnt[EVALS]
     g0, g1, g2, ginv = meta[0], meta[1], meta[2], meta[3]
     d0, d1, d2 = dims[0], dims[1], dims[2]
-    idx = np.empty(11, np.int64)
+    idx = np.empty(8, np.int64)
     sv = np.empty(8)
     cache_key = np.full(8, EMPTY, np.int64)
     cache_page = np.zeros(8, np.int64)
@@ -222,26 +239,17 @@ def flood(ws, fa, loop_t, edge_t, face_m):
     pout = np.empty(16)                  # +1 / -1: pdir points from inside to outside / back
     sag_limit = (8.0 * sag_tol * h) ** 2
     while top > 0:
-        if (nblocks + 11) * 2 > bkeys.shape[0]:
-            bkeys, bpages = _rehash_blocks(bkeys, bpages)
-            mask = bkeys.shape[0] - 1
-        if (npages + 11) * PAGE > vals.shape[0]:
-            vals, flags, edges = _grow_pages(vals, flags, edges, npages)
-        if nv + 16 > verts.shape[0]:
-            verts = _grow_rows(verts, nv, 16)
-            norms = _grow_rows(norms, nv, 16)
-        if nt + 12 > tris.shape[0]:
-            tris = _grow_rows(tris, nt, 12)
-        if top + 6 > stack.shape[0]:
-            stack = _grow_stack(stack, top, 6)
+        if ((nblocks + 11) * 2 > bkeys.shape[0] or (npages + 11) * PAGE > vals.shape[0]
+                or nv + 16 > verts.shape[0] or nt + 12 > tris.shape[0] or top + 6 > stack.shape[0]):
+            break
         top -= 1
         i, j, k = unpack(stack[top])
-        # corners (values computed once) and the -x, -y, -z neighbours' lowest corners
-        cube = 0
-        for c in range(11):
-            ci = i + _DI[c]
-            cj = j + _DJ[c]
-            ck = k + _DK[c]
+        # the 8 corners: page lookup (8-entry block cache); most cells lie inside one block
+        single = (i & 3) != 3 and (j & 3) != 3 and (k & 3) != 3
+        for c in range(1 if single else 8):
+            ci = i + (c & 1)
+            cj = j + ((c >> 1) & 1)
+            ck = k + (c >> 2)
             bi, bj, bk = ci >> 2, cj >> 2, ck >> 2
             slot8 = (bi & 1) | ((bj & 1) << 1) | ((bk & 1) << 2)
             bkey = pack(bi, bj, bk)
@@ -261,14 +269,19 @@ def flood(ws, fa, loop_t, edge_t, face_m):
                 p = bpages[s]
                 cache_key[slot8] = bkey
                 cache_page[slot8] = p
-            q = p * PAGE + ((ci & 3) | ((cj & 3) << 2) | ((ck & 3) << 4))
-            idx[c] = q
-            if c >= 8:
-                continue
+            idx[c] = p * PAGE + ((ci & 3) | ((cj & 3) << 2) | ((ck & 3) << 4))
+        if single:
+            base = idx[0]
+            for c in range(1, 8):
+                idx[c] = base + (c & 1) + ((c & 2) << 1) + ((c & 4) << 2)
+        # field values (computed once per corner) and the cube's case
+        cube = 0
+        for c in range(8):
+            q = idx[c]
             if (flags[q] & 1) == 0:
-                x = ox + ci * h
-                y = oy + cj * h
-                z = oz + ck * h
+                x = ox + (i + (c & 1)) * h
+                y = oy + (j + ((c >> 1) & 1)) * h
+                z = oz + (k + (c >> 2)) * h
                 if tkind != KIND_IDENTITY:
                     r = apply(tkind, tparams, x, y, z)
                     x, y, z = r[0], r[1], r[2]
@@ -288,8 +301,7 @@ def flood(ws, fa, loop_t, edge_t, face_m):
                 evals += 1
             v = np.float64(vals[q])
             sv[c] = v
-            if v > T0:
-                cube |= 1 << c
+            cube |= np.int64(v > T0) << c
         if cube == 0 or cube == 255:
             continue
         # loops: look up or start each crossing's vertex (linear interpolation first)
@@ -337,17 +349,17 @@ def flood(ws, fa, loop_t, edge_t, face_m):
                     if n <= 3 or sag_tol >= 1e30:
                         continue
                     worst = 0.0
-                    for a in range(n):
+                    half = n // 2
+                    for a in range(n - half):
                         va = loop_v[lp, a]
-                        for bb in range(a + 1, n):
-                            vb = loop_v[lp, bb]
-                            ex = verts[va, 0] - verts[vb, 0]
-                            ey = verts[va, 1] - verts[vb, 1]
-                            ez = verts[va, 2] - verts[vb, 2]
-                            nx = norms[va, 0] - norms[vb, 0]
-                            ny = norms[va, 1] - norms[vb, 1]
-                            nz = norms[va, 2] - norms[vb, 2]
-                            worst = max(worst, (ex * ex + ey * ey + ez * ez) * (nx * nx + ny * ny + nz * nz))
+                        vb = loop_v[lp, a + half]
+                        ex = verts[va, 0] - verts[vb, 0]
+                        ey = verts[va, 1] - verts[vb, 1]
+                        ez = verts[va, 2] - verts[vb, 2]
+                        nx = norms[va, 0] - norms[vb, 0]
+                        ny = norms[va, 1] - norms[vb, 1]
+                        nz = norms[va, 2] - norms[vb, 2]
+                        worst = max(worst, (ex * ex + ey * ey + ez * ez) * (nx * nx + ny * ny + nz * nz))
                     if worst <= sag_limit:
                         continue
                     cx = cy = cz = nx = ny = nz = 0.0
@@ -433,10 +445,12 @@ def flood(ws, fa, loop_t, edge_t, face_m):
                 verts[vid, 1] = py
                 verts[vid, 2] = pz
                 gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-                # outward = towards the outside end of the edge. On a smooth single crossing
-                # -grad f never points clearly backwards (at worst sideways, on tangent edges);
-                # it does where the field jumps (Nishimura at R/3): flip it there
-                if gl > 0.0 and -(gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]) * pout[w] >= -0.5 * gl:
+                # -grad f is the outward normal wherever Newton converged. Where it could not
+                # (the field jumps, as Nishimura's does at R/3) the gradient says nothing about
+                # the crossing: orient it towards the outside end of the edge instead
+                along = gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]
+                converged = abs(f - T0) <= 0.05 * gl * h  # within about h / 20 of the surface
+                if gl > 0.0 and (converged or -along * pout[w] >= 0.0):
                     norms[vid, 0] = -gx / gl
                     norms[vid, 1] = -gy / gl
                     norms[vid, 2] = -gz / gl
@@ -482,20 +496,43 @@ def flood(ws, fa, loop_t, edge_t, face_m):
                 w += 1
                 tris[nt, 2] = loop_v[lp, w - n if w >= n else w]
                 nt += 1
-        # neighbours across faces with both signs
+        # neighbours across faces with both signs (visited flag at the neighbour's lowest corner:
+        # one of this cell's corners for +x, +y, +z; looked up for -x, -y, -z)
         for fc in range(6):
             fm = face_m[fc]
             bits = cube & fm
             if bits == 0 or bits == fm:
-                continue
-            q = idx[_NEIGHBOUR_CORNER[fc]]
-            if (flags[q] & 2) != 0:
                 continue
             d = 1 if (fc & 1) else -1
             ax = fc >> 1
             ni = i + d if ax == 0 else i
             nj = j + d if ax == 1 else j
             nk = k + d if ax == 2 else k
+            if fc & 1:
+                q = idx[1 << ax]
+            else:
+                bi, bj, bk = ni >> 2, nj >> 2, nk >> 2
+                slot8 = (bi & 1) | ((bj & 1) << 1) | ((bk & 1) << 2)
+                bkey = pack(bi, bj, bk)
+                if cache_key[slot8] == bkey:
+                    p = cache_page[slot8]
+                else:
+                    s = home_slot(bkey, mask)
+                    while bkeys[s] != EMPTY and bkeys[s] != bkey:
+                        s = (s + 1) & mask
+                    if bkeys[s] == EMPTY:
+                        bkeys[s] = bkey
+                        bpages[s] = npages
+                        flags[npages * PAGE:(npages + 1) * PAGE] = 0
+                        edges[npages * PAGE * 3:(npages + 1) * PAGE * 3] = -1
+                        npages += 1
+                        nblocks += 1
+                    p = bpages[s]
+                    cache_key[slot8] = bkey
+                    cache_page[slot8] = p
+                q = p * PAGE + ((ni & 3) | ((nj & 3) << 2) | ((nk & 3) << 4))
+            if (flags[q] & 2) != 0:
+                continue
             if abs(ni) <= COORD_LIMIT and abs(nj) <= COORD_LIMIT and abs(nk) <= COORD_LIMIT:
                 flags[q] |= 2
                 stack[top] = pack(ni, nj, nk)
@@ -507,7 +544,6 @@ def flood(ws, fa, loop_t, edge_t, face_m):
     cnt[N_TRIS] = nt
     cnt[TOP] = top
     cnt[EVALS] = evals
-    return (bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt)
 
 
 @njit(cache=True)
