@@ -86,14 +86,15 @@ class BallIndex:
 
     @staticmethod
     def build(balls) -> "BallIndex":
-        """Index the balls with cells of half the largest support radius (coarser if huge)."""
+        """Index the balls with cells of a quarter of the largest support radius (coarser if huge);
+        the lists are grown by a margin of a quarter cell (the octree uses it for small cubes)."""
         packed = balls.packed()
         if len(packed) == 0:
             meta = np.array([0.0, 0.0, 0.0, 1.0, 1.0, 0.0])
             return BallIndex(meta, np.ones(3, np.int64), np.zeros(2, np.int32), np.zeros(0, np.int32))
         support = np.sqrt(packed[:, 5])
-        cell = 0.5 * float(support.max())
-        margin = 0.5 * cell
+        cell = 0.25 * float(support.max())
+        margin = 0.25 * cell
         lo = (packed[:, :3] - support[:, None]).min(axis=0) - margin
         hi = (packed[:, :3] + support[:, None]).max(axis=0) + margin
         extent = hi - lo

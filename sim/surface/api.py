@@ -14,7 +14,7 @@ from sim.surface.transform import KIND_IDENTITY, PointTransform, bind_kernels
 METHODS = ("marching", "octree")
 # A loop of 4 or more crossings gets a centre vertex on the surface when its estimated sag
 # exceeds this fraction of the cube size (see cells._needs_centre).
-SAG_TOLERANCE = 0.03
+SAG_TOLERANCE = 0.04
 
 
 @dataclass(frozen=True)

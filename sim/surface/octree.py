@@ -24,7 +24,7 @@ from numba import njit
 
 from sim.fields.cull import cell_of
 from sim.fields.density import density_bounds
-from sim.surface.cells import TOP, flood, push
+from sim.surface.cells import flood, push
 from sim.surface.transform import KIND_IDENTITY, apply
 
 FLOOD_BATCH = 256
@@ -83,34 +83,47 @@ def _may_hold_surface(fa, cx, cy, cz, radius):
 
 
 @njit(cache=True)
-def octree_extract(ws, fa, loop_t, edge_t, face_m, depth):
-    """Traverse the octree down to `depth`, triangulating the surface leaves; returns ws."""
+def _traverse(fa, depth, nodes, state, leaves):
+    """Continue the depth-first traversal (node stack `nodes`, its height in state[0]) until the
+    stack is empty or `leaves` is full; returns how many leaf cells were written."""
     ox, oy, oz, h = fa[9], fa[10], fa[11], fa[12]
-    stack = np.empty((8 * depth + 8, 4), np.int64)  # level, i, j, k (in cubes of that level)
-    stack[0, 0] = 0
-    stack[0, 1] = 0
-    stack[0, 2] = 0
-    stack[0, 3] = 0
-    top = 1
-    while top > 0:
+    top = state[0]
+    n = 0
+    while top > 0 and n < leaves.shape[0]:
         top -= 1
-        level, i, j, k = stack[top, 0], stack[top, 1], stack[top, 2], stack[top, 3]
-        span = 1 << (depth - level)  # leaf cells per side of this cube
-        side = span * h
+        level, i, j, k = nodes[top, 0], nodes[top, 1], nodes[top, 2], nodes[top, 3]
+        side = (1 << (depth - level)) * h
         cx = ox + (i + 0.5) * side
         cy = oy + (j + 0.5) * side
         cz = oz + (k + 0.5) * side
         if not _may_hold_surface(fa, cx, cy, cz, 0.5 * math.sqrt(3.0) * side):
             continue
         if level == depth:
-            ws = push(ws, i, j, k)
-            if ws[9][TOP] >= FLOOD_BATCH:
-                ws = flood(ws, fa, loop_t, edge_t, face_m)
+            leaves[n, 0] = i
+            leaves[n, 1] = j
+            leaves[n, 2] = k
+            n += 1
             continue
         for c in range(8):
-            stack[top, 0] = level + 1
-            stack[top, 1] = 2 * i + (c & 1)
-            stack[top, 2] = 2 * j + ((c >> 1) & 1)
-            stack[top, 3] = 2 * k + (c >> 2)
+            nodes[top, 0] = level + 1
+            nodes[top, 1] = 2 * i + (c & 1)
+            nodes[top, 2] = 2 * j + ((c >> 1) & 1)
+            nodes[top, 3] = 2 * k + (c >> 2)
             top += 1
-    return flood(ws, fa, loop_t, edge_t, face_m)
+    state[0] = top
+    return n
+
+
+@njit(cache=True)
+def octree_extract(ws, fa, loop_t, edge_t, face_m, depth):
+    """Traverse the octree down to `depth`, triangulating the surface leaves; returns ws.
+    Leaves are handed to the flood in batches (the traversal itself never touches ws)."""
+    nodes = np.zeros((7 * depth + 8, 4), np.int64)  # level, i, j, k (in cubes of that level)
+    state = np.ones(1, np.int64)  # the root is on the stack
+    leaves = np.empty((FLOOD_BATCH, 3), np.int64)
+    while state[0] > 0:
+        n = _traverse(fa, depth, nodes, state, leaves)
+        for m in range(n):
+            ws = push(ws, leaves[m, 0], leaves[m, 1], leaves[m, 2])
+        ws = flood(ws, fa, loop_t, edge_t, face_m)
+    return ws
