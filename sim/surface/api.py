@@ -56,15 +56,18 @@ def world_reach(balls: Balls, transform: PointTransform | None) -> tuple[np.ndar
 
 def new_workspace_for(balls: Balls, h: float, reach: np.ndarray):
     """A workspace sized from the balls' surfaces (an estimate; it grows if short)."""
+    # The summed sphere areas (overlapping balls share surface, so this is on the high side:
+    # growing the buffers later costs more than the untouched capacity).
     area = float(np.sum(4.0 * math.pi * (0.6 * reach) ** 2))
     cells_est = area / (h * h)
-    return cells.new_workspace(int(1.1 * cells_est), int(0.6 * cells_est), int(1.2 * cells_est))
+    return cells.new_workspace(int(1.1 * cells_est), int(1.05 * cells_est), int(2.1 * cells_est))
 
 
 def _mesh(ws) -> Mesh:
     cnt = ws[9]
     nv, nt = int(cnt[cells.N_VERTS]), int(cnt[cells.N_TRIS])
-    return Mesh(ws[5][:nv].copy(), ws[6][:nv].copy(), ws[7][:nt].copy())
+    # views, not copies: the spare capacity is counted in ExtractStats.work_bytes
+    return Mesh(ws[5][:nv], ws[6][:nv], ws[7][:nt])
 
 
 def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",

@@ -38,7 +38,7 @@ OFFSET = 1 << 20
 COORD_LIMIT = OFFSET - 2
 N_PAGES, N_VERTS, N_TRIS, TOP, MASK, EVALS, N_BLOCKS = range(7)
 PAGE = 64
-NEWTON_TOL = 0.02  # stop refining a vertex once a Newton step is below this fraction of h
+NEWTON_TOL = 0.05  # stop refining a vertex once a Newton step is below this fraction of h
 
 
 @njit(cache=True, inline="always")

@@ -149,4 +149,3 @@ TRI_TABLE, NTRI_TABLE = build_tables()
 LOOP_TABLE = build_loop_table()
 EDGE_TABLE = build_edge_table()
 FACE_MASKS = build_face_masks()
-MAX_TRIS_PER_CELL = 12  # a loop of n crossings gives at most n triangles; at most 12 crossings
