@@ -7,9 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.fields.balls import Balls
-from sim.fields.density import BLINN, DENSITY_CODES, MURAKAMI, NISHIMURA, WYVILL
-from sim.fields.kernels import field_gradient_points, field_points
+from sim.fields.kernel_cache import drop_stale_kernel_caches
+
+drop_stale_kernel_caches()  # before any kernel is loaded (see sim.fields.kernel_cache)
+
+from sim.fields.balls import Balls  # noqa: E402
+from sim.fields.density import BLINN, DENSITY_CODES, MURAKAMI, NISHIMURA, WYVILL  # noqa: E402
+from sim.fields.kernels import field_gradient_points, field_points  # noqa: E402
 
 __all__ = ["Balls", "field", "gradient", "field_and_gradient", "warm", "DENSITY_CODES",
            "BLINN", "MURAKAMI", "NISHIMURA", "WYVILL"]

@@ -16,15 +16,14 @@ How the droplet code registers YU: write `sim/shape/yu_kernel.py` defining
 importing only numpy, numba and math at module level, and build transforms with
 `PointTransform(KIND_YU, params)`. `bind_kernels()` (called by sim.surface.extract and warm
 before the first kernel call) imports it; until it exists, a YU transform is refused in Python.
-numba's cache does not notice edits of a called function in another file, so bind_kernels()
-also drops this package's cached kernels whenever yu_kernel.py changes (size or mtime).
+numba's cache does not notice edits of a called function in another file; sim.fields drops the
+cached kernels of sim.fields and sim.surface at import when any of their sources or
+yu_kernel.py changed (sim.fields.kernel_cache).
 """
 from __future__ import annotations
 
 import importlib
-import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -147,37 +146,9 @@ def bind_kernels() -> None:
         if exc.name is None or not _YU_MODULE.startswith(exc.name):
             raise
         module = None
-    stamp = "absent"
     if module is not None:
         _yu_apply = module.yu_apply
         YU_AVAILABLE = True
-        st = os.stat(module.__file__)
-        stamp = f"{st.st_size}:{st.st_mtime_ns}"
-    _drop_stale_cache(stamp)
-
-
-def _drop_stale_cache(stamp: str) -> None:
-    """Remove this package's numba cache files when the YU kernel changed since they were built."""
-    cache = Path(__file__).resolve().parent / "__pycache__"
-    record = cache / "yu_kernel.stamp"
-    try:
-        old = record.read_text()
-    except OSError:
-        old = None
-    if old == stamp:
-        return
-    if cache.is_dir():
-        for f in cache.iterdir():
-            if f.suffix in (".nbi", ".nbc"):
-                try:
-                    f.unlink()
-                except OSError:
-                    pass
-    try:
-        cache.mkdir(exist_ok=True)
-        record.write_text(stamp)
-    except OSError:
-        pass
 
 
 __all__ = ["PointTransform", "KIND_IDENTITY", "KIND_AFFINE", "KIND_YU", "apply", "inverse_point", "bind_kernels"]

@@ -118,3 +118,12 @@ def test_balls_reject_bad_parameters(bad, message):
     kw.update(bad)
     with pytest.raises(ValueError, match=message):
         Balls(**kw)
+
+
+def test_kernel_cache_stamp_is_recorded_and_stable():
+    from sim.fields.kernel_cache import drop_stale_kernel_caches, sources_stamp
+
+    drop_stale_kernel_caches()
+    assert drop_stale_kernel_caches() is False  # nothing changed since: caches kept
+    stamp = sources_stamp()
+    assert "cells.py" in stamp and "density.py" in stamp and "yu_kernel.py" in stamp
