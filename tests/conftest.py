@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -77,3 +79,23 @@ def emulated_board(request):
             board.wait(10)  # the emulator ends when the host closes the port
         finally:
             board.close()
+
+
+# --- a virtual display for the window tests ---------------------------------------------------
+@pytest.fixture
+def xvfb_display():
+    """The DISPLAY (":N") of an Xvfb server started for this test (skip if Xvfb is missing)."""
+    if shutil.which("Xvfb") is None:
+        pytest.skip("Xvfb is not installed (scripts/install-system-packages.sh installs xvfb)")
+    read_fd, write_fd = os.pipe()
+    proc = subprocess.Popen(["Xvfb", "-displayfd", str(write_fd), "-screen", "0", "800x600x24", "-nolisten", "tcp"],
+                            pass_fds=(write_fd,), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    os.close(write_fd)
+    with os.fdopen(read_fd) as r:
+        number = r.readline().strip()  # Xvfb writes the display number it chose once it is ready
+    if not number:
+        proc.kill()
+        pytest.fail(f"Xvfb did not start: {proc.stderr.read().decode(errors='replace')[-500:]}")
+    yield f":{number}"
+    proc.terminate()
+    proc.wait(timeout=10)

@@ -98,3 +98,30 @@ def test_run_command_bad_input_is_one_line_and_exit_2(argv, words, tmp_path):
                           timeout=120)
     assert proc.returncode == 2
     assert words in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_run_command_survives_a_faulty_trace_and_counts_the_faults(tmp_path):
+    """rig/data/demo.yaml injects garbage bytes, a CRC error, a truncated frame and a gap."""
+    from importlib import resources
+
+    script = Path(str(resources.files("rig") / "data" / "demo.yaml"))
+    env = dict(os.environ, DROPLET_HEADLESS="1")
+    proc = subprocess.run(CLI + ["run", "--trace", str(script), "--fps", "2", "--size", "96x64",
+                                 "--out", str(tmp_path), "--quiet"], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    decoder = next(line for line in proc.stdout.splitlines() if line.startswith("decoder:"))
+    assert "1 CRC errors" in decoder and " 0 dropped" not in decoder and " 0 bytes skipped" not in decoder
+
+
+def test_run_command_in_a_window_under_xvfb(xvfb_display, tmp_path):
+    """With a display, `run` opens the window and plays the trace in real time until it ends."""
+    env = {k: v for k, v in os.environ.items() if k != "DROPLET_HEADLESS"}
+    env["DISPLAY"] = xvfb_display
+    proc = subprocess.run(CLI + ["run", "--trace", str(sources.route_trace("c")), "--duration", "3",
+                                 "--size", "320x240", "--out", str(tmp_path), "--quiet"],
+                          capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    samples = next(line for line in proc.stdout.splitlines() if line.startswith("samples:"))
+    shown = int(samples.split(";")[1].split()[0])
+    assert shown > 10  # frames shown in the window over 3 s of real-time replay
+    assert int(samples.split()[1]) >= 3 * 200 - 5  # every sample of those 3 s stepped the world
