@@ -5,10 +5,13 @@
 #   make UART_BAUD=250000 all     another UART speed (115200 default; 250000, 500000, 1000000)
 #   make BOARD_NAME=nano all      the name in HELLO (default uno; at most 24 ASCII characters)
 #   make BUILD=/some/dir ...      build elsewhere (e.g. a second UART speed beside the default)
+#   make SAMPLE_MAX_HZ_CPU=N all  SAMPLE frames/s the CPU sends at most (default 800; more than the
+#                                 CPU can serve at a 1000 Hz tick, for the tests of missed ticks)
 MCU        ?= atmega328p
 F_CPU      ?= 16000000UL
 UART_BAUD  ?= 115200
 BOARD_NAME ?= uno
+SAMPLE_MAX_HZ_CPU ?= 800
 PORT       ?= /dev/ttyUSB0
 BAUD       ?= 115200
 FLASH_MAX  := 30720
@@ -22,7 +25,7 @@ CORE_HDR := $(wildcard core/*.h)
 
 AVR_CC     := avr-gcc
 AVR_CFLAGS := -std=gnu99 -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DTILT_UART_BAUD=$(UART_BAUD)UL \
-              -DTILT_BOARD_NAME='"$(BOARD_NAME)"' -Os \
+              -DTILT_BOARD_NAME='"$(BOARD_NAME)"' -DTILT_SAMPLE_MAX_HZ_CPU=$(SAMPLE_MAX_HZ_CPU)u -Os \
               -Wall -Wextra -Werror -ffunction-sections -fdata-sections -flto -Icore -MMD -MP
 AVR_LDFLAGS := -mmcu=$(MCU) -Os -flto -Wl,--gc-sections
 
@@ -34,9 +37,9 @@ EMU_LIBS    := -lsimavr -lutil -lm
 AVR_OBJ  := $(patsubst %.c,$(BUILD)/avr-obj/%.o,$(CORE_SRC) $(AVR_SRC))
 HOST_OBJ := $(patsubst %.c,$(BUILD)/host-obj/%.o,$(CORE_SRC))
 EMU_OBJ  := $(patsubst %.c,$(BUILD)/emu-obj/%.o,$(EMU_SRC))
-# The UART speed and the board name are baked into the firmware: rebuild when they (or this
+# The UART speed, the board name and the CPU's SAMPLE limit are baked into the firmware: rebuild when they (or this
 # Makefile) change.
-BAUD_STAMP := $(BUILD)/config-$(UART_BAUD)-$(BOARD_NAME)
+BAUD_STAMP := $(BUILD)/config-$(UART_BAUD)-$(BOARD_NAME)-$(SAMPLE_MAX_HZ_CPU)
 
 .PHONY: all firmware emu host flash size clean
 all: firmware emu host

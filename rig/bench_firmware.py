@@ -62,9 +62,10 @@ def run(args: argparse.Namespace) -> int:
     span = 10.0 if args.quick else 30.0
     peers = [("speed 0, 200 Hz, Python reads + decodes (rig.protocol)", span, 0.0, 200, True),
              ("speed 0, 200 Hz, Python reads raw bytes", span, 0.0, 200, False),
-             ("speed 0, 1000 Hz (SET_RATE; line-limited), reads + decodes", span, 0.0, 1000, True),
+             ("speed 0, 1000 Hz tick (SET_RATE; every 3rd sample sent, 333 Hz), reads + decodes", span, 0.0, 1000,
+              True),
              ("speed 1 (real-time pacing), 200 Hz, reads + decodes", 5.0, 1.0, 200, True)]
-    rows, awake_200 = [], None
+    rows, awake_200, awake_1000 = [], None, None
     for name, emulated_s, speed, rate, decode in peers:
         runs = [run_once(emulated_s, speed, rate, decode) for _ in range(repeats)]
         med = statistics.median(w for w, _ in runs)
@@ -72,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
         rows.append(f"| {name} | {emulated_s:g} | {med:.2f} | {emulated_s / med:.1f}x | {awake:.0f} % |")
         if rate == 200 and speed == 0 and awake_200 is None:
             awake_200 = awake
+        if rate == 1000:
+            awake_1000 = awake
         print(rows[-1], flush=True)
     if flash > FLASH_MAX or ram > RAM_MAX:
         raise Failure(f"firmware too big: flash {flash} B (max {FLASH_MAX}), RAM {ram} B (max {RAM_MAX})")
@@ -94,11 +97,17 @@ def run(args: argparse.Namespace) -> int:
         "",
         "The emulator's speed follows the AVR's load: sleeping cycles are skipped, awake ones cost about "
         "30 ns each. \"AVR CPU awake\" is the share of emulated cycles not asleep (the whole run, start-up "
-        "included); at 1000 Hz the CPU cannot serve every tick and the board skips samples (sequence gaps).",
+        "included, and for the 1000 Hz row its first 0.5 s at 200 Hz). The sensor read runs on the TWI "
+        "interrupt, started by the timer tick, so the CPU sleeps through the bus transfer.",
         "",
-        f"At 200 Hz one tick keeps the 16 MHz AVR awake for about {awake_200 / 100 * 16e6 / 200:,.0f} cycles "
-        f"({awake_200 / 100 / 200 * 1e3:.2f} ms: sensor read, filter, frame, UART interrupts), so the highest "
-        f"rate it can serve is about {100 / awake_200 * 200:,.0f} Hz.",
+        f"At 200 Hz a tick with its SAMPLE keeps the 16 MHz AVR awake for about "
+        f"{awake_200 / 100 * 16e6 / 200:,.0f} cycles ({awake_200 / 100 / 200 * 1e3:.2f} ms: sensor read "
+        "interrupts, filter, frame, UART interrupts; 19,840 with the polled read and the shift-loop CRC before). "
+        f"At a 1000 Hz tick with every 3rd sample sent (115200 baud) about {awake_1000 / 100 * 16e6 / 1000:,.0f} "
+        f"cycles a tick ({awake_1000:.0f} % of the CPU): every tick is served (`tests/firmware/test_rate.py` "
+        "checks consecutive sequence numbers and tx_dropped = 0). Sending every sample at 1000 Hz (500000 baud) "
+        "would take a little more than the whole CPU, so the firmware sends at most 800 SAMPLE frames a second "
+        "(docs/protocol.md, Bandwidth).",
     ])
     print(md)
     if not args.no_write:

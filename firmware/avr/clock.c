@@ -4,6 +4,8 @@
 #include <avr/io.h>
 #include <util/atomic.h>
 
+#include "sampler.h"
+
 /* Prescaler 8: the timer counts half microseconds at 16 MHz. */
 #define COUNTS_PER_SECOND (F_CPU / 8u)
 
@@ -48,6 +50,7 @@ ISR(TIMER1_COMPA_vect)
     half_us_left = (uint8_t)(total & 1u);
     if (ticks != 0xFF)
         ticks++;
+    sampler_on_tick(us_at_tick);
 }
 
 uint32_t clock_us(void)

@@ -10,6 +10,7 @@
 #include "command.h"
 #include "frame.h"
 #include "mpu6050.h"
+#include "sampler.h"
 #include "settings.h"
 #include "tilt_filter.h"
 #include "twi.h"
@@ -27,6 +28,14 @@
 #define RETRY_US 100000UL          /* while lost, look for the sensor every 100 ms */
 #define SETTLE_US 50000UL          /* after set-up, let the gyro start (30 ms typical) before use */
 #define STATUS_PERIOD_US 1000000UL
+/* Line time per SAMPLE frame with 10 % to spare: 31 bytes of 10 bits, / 0.9, in bit times. */
+#define SAMPLE_BITS_WITH_MARGIN 345u
+/* SAMPLE frames per second the CPU sends beside the sensor read and filter step at every tick:
+ * a tick costs about 11k cycles, a SAMPLE (frame, 31 UART interrupts) about 5.6k more, so a
+ * 1000 Hz tick sending every sample would need 103 % of the 16 MHz CPU; at 800 a second, 83 %. */
+#ifndef TILT_SAMPLE_MAX_HZ_CPU
+#define TILT_SAMPLE_MAX_HZ_CPU 800u
+#endif
 /* Still during a calibration window: spread (max - min) of each axis below these counts. */
 #define STILL_ACCEL_SPREAD 820     /* 0.1 g */
 #define STILL_GYRO_SPREAD 330      /* 5 deg/s */
@@ -47,9 +56,12 @@ static calibration_window window;
 static int32_t pose_sum[6][3];
 static uint16_t pose_n[6];
 
-static uint16_t rate_hz = DEFAULT_RATE_HZ;
-static uint8_t who_am_i, sensor_ok, read_fails, streaming = 1, tx_overflow, watchdog_reset;
-static uint16_t seq, i2c_errors, sensor_resets, tx_dropped, rx_bad;
+static uint16_t rate_hz = DEFAULT_RATE_HZ; /* the tick: sensor read and filter step */
+static uint8_t output_divider = 1;          /* a SAMPLE every output_divider ticks */
+static uint8_t output_phase;                /* ticks since the last SAMPLE, 0..output_divider-1 */
+static uint8_t who_am_i, sensor_ok, reading, resync, read_fails, streaming = 1, tx_overflow,
+    watchdog_reset;
+static uint16_t seq, last_tick, i2c_errors, sensor_resets, tx_dropped, rx_bad;
 static uint32_t last_status_us, last_retry_us, settle_from_us;
 
 uint8_t saved_mcusr __attribute__((section(".noinit")));
@@ -69,6 +81,23 @@ static void count(uint16_t *counter)
         (*counter)++;
 }
 
+static void count_by(uint16_t *counter, uint16_t n)
+{
+    *counter = (uint16_t)(*counter > 0xFFFFu - n ? 0xFFFFu : *counter + n);
+}
+
+/* The smallest divider that keeps the SAMPLE stream within the line's and the CPU's capacity. */
+static void set_tick_rate(uint16_t hz)
+{
+    uint8_t for_cpu = (uint8_t)((hz + TILT_SAMPLE_MAX_HZ_CPU - 1u) / TILT_SAMPLE_MAX_HZ_CPU);
+    rate_hz = hz;
+    output_divider = (uint8_t)(((uint32_t)hz * SAMPLE_BITS_WITH_MARGIN + TILT_UART_BAUD - 1u)
+                               / TILT_UART_BAUD);
+    if (output_divider < for_cpu)
+        output_divider = for_cpu;
+    output_phase = (uint8_t)(output_divider - 1u); /* the next tick sends */
+}
+
 static void send(const uint8_t *frame, uint8_t n)
 {
     if (!uart_send(frame, n)) {
@@ -85,7 +114,7 @@ static void send_hello(void)
     h.fw_minor = FW_MINOR;
     h.fw_patch = FW_PATCH;
     h.who_am_i = sensor_ok ? who_am_i : 0;
-    h.rate_hz = rate_hz;
+    h.rate_hz = (uint16_t)(rate_hz / output_divider); /* SAMPLE frames per second */
     h.baud = TILT_UART_BAUD;
     h.name = TILT_BOARD_NAME;
     send(out, (uint8_t)frame_encode_hello(&h, out));
@@ -223,7 +252,7 @@ static uint8_t dispatch(const cmd_command *c)
             return ACK_BAD_ARGUMENT;
         if (window.kind != CAL_NONE)
             return ACK_BUSY;
-        rate_hz = c->arg;
+        set_tick_rate(c->arg);
         clock_set_rate(rate_hz);
         tf_set_rate(&filter, rate_hz);
         return ACK_OK;
@@ -313,6 +342,8 @@ static void emit_sample(uint32_t t_us, const int16_t raw_accel[3], const int16_t
 static void sensor_lost(uint32_t now_us)
 {
     sensor_ok = 0;
+    reading = 0;
+    sampler_arm(0);
     last_retry_us = now_us;
     if (window.kind != CAL_NONE) {
         window.kind = CAL_NONE;
@@ -340,28 +371,46 @@ static void look_for_sensor(uint32_t now_us)
     send_status(now_us);
 }
 
-static void tick(void)
+/* A tick while the sensor is not being read: look for a lost one, or wait for it to settle. */
+static void idle_tick(uint32_t now)
 {
-    int16_t raw_accel[3], gyro[3], accel[3];
-    uint32_t now = clock_us();
     if (!sensor_ok) {
         look_for_sensor(now);
-    } else if (now - settle_from_us < SETTLE_US) {
-        /* the sensor was just set up: its first gyro readings are not yet valid */
-    } else if (mpu_read(raw_accel, gyro) != 0) {
-        count(&i2c_errors);
-        if (++read_fails >= LOST_AFTER_FAILS)
-            sensor_lost(now);
-    } else {
-        read_fails = 0;
-        tf_accel_cal_apply(&accel_cal, raw_accel, accel);
-        tf_update(&filter, accel, gyro);
-        if (streaming)
-            emit_sample(now, raw_accel, gyro);
-        feed_window(raw_accel, gyro);
+    } else if (now - settle_from_us >= SETTLE_US) {
+        /* the gyro has started: read the sensor at every tick from now on */
+        reading = 1;
+        resync = 1;
+        sampler_arm(1);
     }
-    if (now - last_status_us >= STATUS_PERIOD_US)
-        send_status(now);
+}
+
+/* One finished sensor read: filter step at every tick, a SAMPLE every output_divider ticks. */
+static void use_reading(const sampler_reading *r)
+{
+    int16_t accel[3];
+    /* Ticks since the previous reading; more than one when the CPU fell behind. */
+    uint16_t elapsed = resync ? 1u : (uint16_t)(r->tick - last_tick);
+    resync = 0;
+    last_tick = r->tick;
+    if (elapsed > 1u)
+        count_by(&tx_dropped, (uint16_t)(elapsed - 1u));
+    if (r->result != TWI_OK) {
+        count(&i2c_errors); /* a stuck bus was already cleared by sampler_take */
+        if (++read_fails >= LOST_AFTER_FAILS)
+            sensor_lost(r->t_us);
+        return;
+    }
+    read_fails = 0;
+    tf_accel_cal_apply(&accel_cal, r->accel, accel);
+    tf_update(&filter, accel, r->gyro);
+    elapsed += output_phase;
+    output_phase = (uint8_t)(elapsed % output_divider);
+    if (streaming && elapsed >= output_divider) {
+        /* An output slot lost to missed ticks uses up its sequence number: the host sees a gap. */
+        seq = (uint16_t)(seq + elapsed / output_divider - 1u);
+        emit_sample(r->t_us, r->accel, r->gyro);
+    }
+    feed_window(r->accel, r->gyro);
 }
 
 int main(void)
@@ -372,6 +421,7 @@ int main(void)
     twi_init();
     cmd_parser_init(&parser);
     settings_load_accel_cal(&accel_cal);
+    set_tick_rate(DEFAULT_RATE_HZ);
     tf_init(&filter, rate_hz);
     clock_init(rate_hz);
     set_sleep_mode(SLEEP_MODE_IDLE);
@@ -386,23 +436,31 @@ int main(void)
         count(&i2c_errors);
 
     for (;;) {
+        sampler_reading r;
         uint8_t ticks;
         wdt_reset();
         poll_commands();
         ticks = clock_take_ticks();
-        if (ticks) {
-            /* Ticks missed while busy produce no sample; their sequence numbers are skipped so
-             * the host counts them as dropped. */
-            if (streaming && sensor_ok)
-                seq = (uint16_t)(seq + ticks - 1u);
-            tick();
+        if (reading ? sampler_take(&r) : ticks) {
+            /* every interrupt wakes the loop (each UART and TWI byte): only a tick's work gets here */
+            uint32_t now = clock_us();
+            if (reading)
+                use_reading(&r);
+            else
+                idle_tick(now);
+            if (now - last_status_us >= STATUS_PERIOD_US)
+                send_status(now);
         }
+        /* Sleep until there is work. Each UART and TWI byte interrupt wakes the CPU: go straight
+         * back to sleep then, without a pass through the loop (a pass per byte cost ~1.5k cycles
+         * per tick at 1000 Hz). A tick or a received byte comes at least every 10 ms. */
         cli();
-        if (!uart_receive_pending() && !clock_ticks_pending()) {
+        while (!uart_receive_pending() && !(reading ? sampler_ready() : clock_ticks_pending())) {
             sleep_enable();
             sei();
             sleep_cpu();
             sleep_disable();
+            cli();
         }
         sei();
     }

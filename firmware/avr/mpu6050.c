@@ -6,7 +6,6 @@
 #define REG_CONFIG       0x1Au
 #define REG_GYRO_CONFIG  0x1Bu
 #define REG_ACCEL_CONFIG 0x1Cu
-#define REG_ACCEL_XOUT_H 0x3Bu
 #define REG_PWR_MGMT_1   0x6Bu
 #define REG_WHO_AM_I     0x75u
 
@@ -29,14 +28,11 @@ uint8_t mpu_init(void)
     return who;
 }
 
-uint8_t mpu_read(int16_t accel[3], int16_t gyro[3])
+void mpu_decode(const uint8_t raw[MPU_DATA_LEN], int16_t accel[3], int16_t gyro[3])
 {
-    uint8_t raw[14], i;
-    if (twi_read_regs(MPU_ADDR, REG_ACCEL_XOUT_H, raw, sizeof raw) != TWI_OK)
-        return 1;
+    uint8_t i;
     for (i = 0; i < 3; i++) {
         accel[i] = (int16_t)(((uint16_t)raw[2 * i] << 8) | raw[2 * i + 1]);
         gyro[i] = (int16_t)(((uint16_t)raw[8 + 2 * i] << 8) | raw[8 + 2 * i + 1]); /* after temp */
     }
-    return 0;
 }

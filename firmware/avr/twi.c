@@ -1,5 +1,6 @@
 #include "twi.h"
 
+#include <avr/interrupt.h>
 #include <avr/io.h>
 #include <util/delay.h>
 #include <util/twi.h>
@@ -120,4 +121,110 @@ uint8_t twi_read_regs(uint8_t addr7, uint8_t reg, uint8_t *buf, uint8_t n)
         return fail(s);
     twi_stop();
     return TWI_OK;
+}
+
+/* Interrupt-driven burst read. Each TWI interrupt checks the status of the step just done and
+ * starts the next: START, SLA+W, register, repeated START, SLA+R, n data bytes, STOP. */
+enum { STEP_START, STEP_SLA_W, STEP_REG, STEP_REP_START, STEP_SLA_R, STEP_DATA };
+
+static volatile uint8_t async_state = TWI_ASYNC_IDLE;
+static uint8_t async_result, async_step, async_sla, async_reg, async_n, async_i;
+static uint8_t *async_buf;
+
+static void async_go(uint8_t control)
+{
+    TWCR = (uint8_t)(control | _BV(TWINT) | _BV(TWEN) | _BV(TWIE));
+}
+
+static void async_finish(uint8_t result)
+{
+    TWCR = _BV(TWINT) | _BV(TWEN) | _BV(TWSTO); /* STOP; no wait: the next read is a tick away */
+    async_result = result;
+    async_state = TWI_ASYNC_DONE;
+}
+
+void twi_async_start(uint8_t addr7, uint8_t reg, uint8_t *buf, uint8_t n)
+{
+    async_sla = (uint8_t)(addr7 << 1);
+    async_reg = reg;
+    async_buf = buf;
+    async_n = n;
+    async_i = 0;
+    async_step = STEP_START;
+    async_state = TWI_ASYNC_BUSY;
+    async_go(_BV(TWSTA));
+}
+
+uint8_t twi_async_state(void)
+{
+    return async_state;
+}
+
+uint8_t twi_async_result(void)
+{
+    return async_result;
+}
+
+void twi_async_release(void)
+{
+    async_state = TWI_ASYNC_IDLE;
+}
+
+void twi_async_abort(void)
+{
+    TWCR = 0;
+    async_result = TWI_TIMEOUT;
+    async_state = TWI_ASYNC_DONE;
+}
+
+static uint8_t async_failure(uint8_t s)
+{
+    return (s == TW_MT_SLA_NACK || s == TW_MR_SLA_NACK || s == TW_MT_DATA_NACK) ? TWI_NACK : TWI_BUS;
+}
+
+/* Kept lean (it runs 20 times a read): the data bytes, 14 of the 20, take the first branch. */
+ISR(TWI_vect)
+{
+    uint8_t s = TW_STATUS, step = async_step;
+    if (async_state != TWI_ASYNC_BUSY) { /* a stray interrupt after an abort: stay quiet */
+        TWCR = (uint8_t)(TWCR & (uint8_t)~_BV(TWIE));
+        return;
+    }
+    if (step == STEP_DATA) {
+        uint8_t i = async_i, last = (uint8_t)(i + 1u == async_n);
+        if (s == (last ? TW_MR_DATA_NACK : TW_MR_DATA_ACK)) {
+            async_buf[i] = TWDR;
+            async_i = ++i;
+            if (last)
+                async_finish(TWI_OK);
+            else
+                async_go(i + 1u < async_n ? _BV(TWEA) : 0); /* NACK the last byte */
+            return;
+        }
+    } else if (step == STEP_START || step == STEP_REP_START) {
+        if (s == TW_START || s == TW_REP_START) {
+            TWDR = step == STEP_START ? async_sla : (uint8_t)(async_sla | 1u);
+            async_step = (uint8_t)(step + 1u); /* SLA_W after START, SLA_R after REP_START */
+            async_go(0);
+            return;
+        }
+    } else if (step == STEP_SLA_R) {
+        if (s == TW_MR_SLA_ACK) {
+            async_step = STEP_DATA;
+            async_go(async_n > 1u ? _BV(TWEA) : 0);
+            return;
+        }
+    } else if (s == TW_MT_DATA_ACK || (step == STEP_SLA_W && s == TW_MT_SLA_ACK)) {
+        /* 0x18 after SLA+W on silicon; simavr 1.6 reports 0x28 */
+        if (step == STEP_SLA_W) {
+            TWDR = async_reg;
+            async_step = STEP_REG;
+            async_go(0);
+        } else {
+            async_step = STEP_REP_START;
+            async_go(_BV(TWSTA));
+        }
+        return;
+    }
+    async_finish(async_failure(s));
 }

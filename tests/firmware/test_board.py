@@ -129,23 +129,6 @@ def test_set_rate(emulated_board):
     assert ack.result == AckResult.OK and of(frames, Hello)[-1].rate_hz == 100
 
 
-def test_sequence_numbers_count_ticks_at_1000_hz(emulated_board):
-    """At 1000 Hz the 115200-baud line (371 samples/s) cannot carry every sample: the board drops
-    whole frames (TX_OVERFLOW, tx_dropped) and skips the sequence numbers of samples it could not
-    send or compute, so the host sees every loss as a sequence gap matching the time gap."""
-    link = Link(emulated_board)
-    link.samples_until(0.5)
-    assert link.command(CommandId.SET_RATE, 1000)[0].result == AckResult.OK
-    link.samples_until(link.samples_until(0)[-1].t + 0.1)
-    samples = of(link.samples_until(link.samples_until(0)[-1].t + 2.5), Sample)
-    assert link.decoder.stats.dropped > 1000
-    for a, b in zip(samples, samples[1:]):  # a late tick reads the sensor late, within its period
-        assert abs((b.t_us - a.t_us) - 1000 * ((b.seq - a.seq) & 0xFFFF)) < 1000
-    status = of(link.read_until(lambda fs: isinstance(fs[-1], Status), 5), Status)[-1]
-    assert status.tx_dropped > 0 and any(s.flags & SampleFlag.TX_OVERFLOW for s in samples)
-    assert link.decoder.stats.crc_errors == link.decoder.stats.bytes_skipped == 0
-
-
 def test_commands_are_acknowledged(emulated_board):
     link = Link(emulated_board)
     link.samples_until(0.3)
