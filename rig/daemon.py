@@ -13,6 +13,7 @@ decoder's counters; a board that disappears is reconnected by the link.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import deque
 from collections.abc import Callable, Iterator
@@ -24,6 +25,7 @@ from rig import protocol as P
 from rig.link import Link
 
 SENSOR_FLAG_TEXT = "sensor lost"
+RESTART_GAP_US = 5000  # device time put between the last sample before a board restart and the first after
 
 
 @dataclass
@@ -50,10 +52,16 @@ class Session:
     """One link feeding one World; see the module docstring.
 
     source: one line naming the tilt source (for the HUD); cube_size: the surface's cube size
-    relative to the droplet's influence radius (None: the droplet's own default); stop_at_us: device time (us after the first sample) to end at.
+    relative to the droplet's influence radius (None: the droplet's own default); stop_at_us:
+    device time (us after the first sample) to end at.
+
+    A board that restarts (unplugged and plugged back: an Uno resets when its port opens) starts
+    its clock again at zero; the session rebases such samples so device time keeps going forward
+    (a function of the bytes alone, so replays stay deterministic).
     """
 
-    def __init__(self, link: Link, world, source: str, cube_size: float | None = None, stop_at_us: int | None = None, log: SessionLog | None = None):
+    def __init__(self, link: Link, world, source: str, cube_size: float | None = None,
+                 stop_at_us: int | None = None, log: SessionLog | None = None):
         self.link = link
         self.world = world
         self.source = source
@@ -69,6 +77,8 @@ class Session:
         self._pending: deque = deque()  # samples read but not yet stepped (frames_by_device_time)
         self._last_sim_ms = 0.0
         self.live = False  # True once live_frames() drives the session
+        self._t_offset_us = 0  # added to device times after a board restart
+        self._last_t_us: int | None = None
 
     def take_frames(self, frames: list) -> None:
         """Frames read before the session started (a handshake's HELLO), in order."""
@@ -78,8 +88,16 @@ class Session:
     # --- intake ------------------------------------------------------------------------
     def _take(self, frame) -> None:
         if isinstance(frame, P.Sample):
+            t_us = frame.t_us + self._t_offset_us
+            if self._last_t_us is not None and t_us <= self._last_t_us:
+                self._t_offset_us += self._last_t_us + RESTART_GAP_US - t_us
+                self.log.add(self._last_t_us, f"device time went back to {frame.t_us / 1e6:.3f} s (board restart): rebased")
+                t_us = frame.t_us + self._t_offset_us
+            if t_us != frame.t_us:
+                frame = dataclasses.replace(frame, t_us=t_us)
             if self.first_t_us is None:
-                self.first_t_us = frame.t_us
+                self.first_t_us = t_us
+            self._last_t_us = t_us
             self._pending.append(frame)
         elif isinstance(frame, P.Hello):
             self.hello = frame
