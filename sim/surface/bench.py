@@ -1,7 +1,8 @@
 """`droplet-rig bench surface`: our extraction against full-grid peers on the same field.
 
 In one process and interleaved (each repetition runs every contender once, in rotating order):
-- ours: sim.surface.extract (surface-following marching cubes, normals from the analytic field);
+- ours: sim.surface.extract (surface-following marching cubes, normals from the analytic field),
+  both the brick flood (method="bricks") and the cell flood (method="marching");
 - numba full-grid field (each ball added only inside its support, float32) + VTK
   vtkFlyingEdges3D with ComputeNormals on;
 - the same grid + scikit-image marching_cubes (Lewiner), which returns normals too;
@@ -24,6 +25,7 @@ from numba import njit
 from sim.fields import Balls
 from sim.fields.density import density
 from sim.surface import extract, extract_with_stats
+from sim.surface.bricks import BRICK
 
 CUBE_SIZES = (0.2, 0.1, 0.075, 0.05, 0.03, 0.02)
 QUICK_CUBE_SIZES = (0.1, 0.05)
@@ -109,8 +111,8 @@ def run_skimage(balls: Balls, h: float):
     return len(faces), grid.nbytes
 
 
-def run_ours(balls: Balls, h: float):
-    mesh, stats = extract_with_stats(balls, h)
+def run_ours(balls: Balls, h: float, method: str = "marching"):
+    mesh, stats = extract_with_stats(balls, h, method=method)
     return len(mesh.triangles), stats.work_bytes
 
 
@@ -149,6 +151,22 @@ def _skimage_peak(balls: Balls, h: float) -> int:
         tracemalloc.stop()
 
 
+GOALS_MS = {("1 ball", 0.075): 0.15, ("1 ball", 0.02): 1.5, ("20 balls 3x3x1", 0.075): 1.5,
+            ("20 balls 3x3x1", 0.02): 15.0}
+
+
+def _goal_lines(rows) -> list[str]:
+    """The issue's absolute goals against the bricks times of this run (reached or not)."""
+    out = []
+    for name, h, res, _ in rows:
+        goal = GOALS_MS.get((name, h))
+        if goal is not None:
+            ms = res["bricks"]["ms"]
+            out.append(f"Goal {name} h = {h}: <= {goal} ms; bricks {ms:.3f} ms: "
+                       f"{'reached' if ms <= goal else 'not reached'}.")
+    return out
+
+
 def _kib(n: int) -> str:
     return f"{n / 1024:.0f} KiB" if n < 10 * 1024 * 1024 else f"{n / 1024 / 1024:.1f} MiB"
 
@@ -162,13 +180,16 @@ def run(args) -> int:
     depths = QUICK_DEPTHS if quick else DEPTHS
     budget, min_reps, max_reps = (0.2, 3, 10) if quick else (1.0, 5, 60)
     extract(workloads()[0][1], 0.1)  # load the kernels before timing
+    extract(workloads()[0][1], 0.1, method="bricks")
     rows = []
-    lines = ["| workload | h | grid | ours ms | VTK flying edges ms | skimage ms | VTK / ours | "
-             "triangles ours / VTK / skimage | extra memory ours / VTK grid / skimage peak | ours / grid |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| workload | h | grid | bricks ms | cells ms | VTK flying edges ms | skimage ms | VTK / bricks | "
+             "VTK / cells | triangles bricks / cells / VTK / skimage | extra memory bricks / cells / VTK grid / "
+             "skimage peak | bricks / grid |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, balls in workloads():
         for h in sizes:
             res = _measure({
+                "bricks": lambda b=balls, h=h: run_ours(b, h, "bricks"),
                 "ours": lambda b=balls, h=h: run_ours(b, h),
                 "vtk": lambda b=balls, h=h: run_vtk(b, h),
                 "skimage": lambda b=balls, h=h: run_skimage(b, h),
@@ -176,13 +197,15 @@ def run(args) -> int:
             _, shape = grid_box(balls, h)
             grid_bytes = int(np.prod(shape)) * 4
             peak = _skimage_peak(balls, h)
-            ratio = res["vtk"]["ms"] / res["ours"]["ms"]
+            ratio = res["vtk"]["ms"] / res["bricks"]["ms"]
             rows.append((name, h, res, ratio))
             lines.append(
-                f"| {name} | {h} | {'x'.join(map(str, shape))} | {res['ours']['ms']:.3f} | {res['vtk']['ms']:.3f} | "
-                f"{res['skimage']['ms']:.3f} | {ratio:.2f}x | {res['ours']['tris']} / {res['vtk']['tris']} / "
-                f"{res['skimage']['tris']} | {_kib(res['ours']['bytes'])} / {_kib(grid_bytes)} / {_kib(peak)} | "
-                f"{res['ours']['bytes'] / grid_bytes:.2f} |")
+                f"| {name} | {h} | {'x'.join(map(str, shape))} | {res['bricks']['ms']:.3f} | {res['ours']['ms']:.3f} | "
+                f"{res['vtk']['ms']:.3f} | {res['skimage']['ms']:.3f} | {ratio:.2f}x | "
+                f"{res['vtk']['ms'] / res['ours']['ms']:.2f}x | {res['bricks']['tris']} / {res['ours']['tris']} / "
+                f"{res['vtk']['tris']} / {res['skimage']['tris']} | {_kib(res['bricks']['bytes'])} / "
+                f"{_kib(res['ours']['bytes'])} / {_kib(grid_bytes)} / {_kib(peak)} | "
+                f"{res['bricks']['bytes'] / grid_bytes:.2f} |")
             print(lines[-1], flush=True)
     tree = ["| workload | depth | leaf cube | octree ms | triangles | extra memory |", "|---|---|---|---|---|---|"]
     for name, balls in workloads():
@@ -194,6 +217,9 @@ def run(args) -> int:
                         f"{_kib(res['bytes'])} |")
             print(tree[-1], flush=True)
     worst = min(r[3] for r in rows)
+    worst_cells = min(r[2]["vtk"]["ms"] / r[2]["ours"]["ms"] for r in rows)
+    speedup = [r[2]["ours"]["ms"] / r[2]["bricks"]["ms"] for r in rows]
+    goals = _goal_lines(rows)
     command = "droplet-rig bench surface" + (" --quick" if quick else "")
     doc = "\n".join([
         "## surface: metaball surface extraction (ms per surface, with normals)",
@@ -203,20 +229,25 @@ def run(args) -> int:
         "Field: Wyvill, R = 1, q = 1, T0 = 0.5. Peers: numba full-grid float32 field (each ball only",
         "inside its support) + VTK vtkFlyingEdges3D (normals on) or + scikit-image marching_cubes (Lewiner).",
         "Ours: surface-following marching cubes (sim.surface.extract), vertices refined onto the",
-        "analytic surface, analytic normals. Memory: ours by explicit accounting of the work buffers",
-        "(corner pages, block table, queue, spare mesh capacity, ball index); VTK: its float32 grid (a lower",
+        "analytic surface, analytic normals; \"bricks\": method=\"bricks\" (sim.surface.bricks, the flood over",
+        f"bricks of {BRICK}^3 cells, dense corner values per brick from the balls reaching it); \"cells\": the",
+        "cell flood with the paged corner hash (sim.surface.cells). Memory: ours by explicit accounting of",
+        "the work buffers (brick and face-edge tables, loop list, scratch / corner pages, block table,",
+        "queue; spare mesh capacity, ball index); VTK: its float32 grid (a lower",
         "bound); skimage: tracemalloc peak. Triangle counts differ: ours adds a centre vertex to strongly",
         "bent loops at coarse cube sizes.",
         "",
         *lines,
         "",
-        f"Slowest ratio VTK / ours in this run: {worst:.2f}x.",
+        f"Slowest ratio VTK / ours in this run: bricks {worst:.2f}x, cells {worst_cells:.2f}x (goal: 3x).",
+        f"bricks / cells speed-up: {min(speedup):.2f}x to {max(speedup):.2f}x.",
+        *goals,
         "",
         "Octree (the thesis's, split while a cube may hold surface, leaves at the maximum depth):",
         "",
         *tree,
     ])
-    print(f"slowest VTK/ours ratio {worst:.2f}x")
+    print(f"slowest VTK/ours ratio bricks {worst:.2f}x cells {worst_cells:.2f}x")
     if not getattr(args, "no_write", False):
         path = benchdoc.update_section("surface", doc)
         print(f"wrote {path}")

@@ -1,0 +1,191 @@
+"""sim.surface method="bricks" (sim.surface.bricks): every correctness check of test_surface.py's
+marching method, run for the brick flood, plus agreement with the cell flood (same grid, same
+case table: same vertices and triangles) and the kernel against a NumPy full-grid count."""
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sim.fields import Balls
+from sim.fields.reference import field_reference
+from sim.surface import KIND_YU, PointTransform, extract, extract_with_stats, tables
+from sim.surface.bricks import extract_bricks
+
+# the marching tests' helpers (test files are not a package under --import-mode=importlib)
+_spec = importlib.util.spec_from_file_location("surface_checks", Path(__file__).with_name("test_surface.py"))
+checks = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(checks)
+
+R_SURFACE = checks.R_SURFACE
+
+
+@pytest.mark.parametrize("h, tolerance", [(0.075, 0.01), (0.02, 0.002)])
+def test_sphere_area_and_volume(h, tolerance):
+    ball = checks.one_ball()
+    mesh = extract(ball, h, method="bricks")
+    area, volume = 4 * math.pi * R_SURFACE**2, 4 / 3 * math.pi * R_SURFACE**3
+    assert abs(mesh.area() / area - 1) < tolerance
+    assert abs(mesh.volume() / volume - 1) < tolerance
+    checks.assert_closed(mesh)
+    r = np.linalg.norm(mesh.vertices - ball.centers[0], axis=1)
+    assert np.abs(r - R_SURFACE).max() < 1e-4
+    radial = (mesh.vertices - ball.centers[0]) / r[:, None]
+    assert np.einsum("ij,ij->i", radial, mesh.normals).min() > 0.9999
+
+
+@pytest.mark.parametrize("make, h", [(checks.two_balls, 0.05), (checks.twenty_balls, 0.05),
+                                     (checks.twenty_balls, 0.03)])
+def test_several_balls_volume_against_fine_grid_and_watertight(make, h):
+    balls = make()
+    mesh = extract(balls, h, method="bricks")
+    checks.assert_closed(mesh)
+    lo = balls.centers.min(axis=0) - 1.0
+    hi = balls.centers.max(axis=0) + 1.0
+    reference = checks.fine_grid_volume(balls, 0.025, lo, hi)
+    assert abs(mesh.volume() / reference - 1) < 0.005
+    assert checks.vertex_face_normal_agreement(mesh).min() > 0.5
+
+
+@pytest.mark.parametrize("make, h", [(checks.one_ball, 0.1), (checks.one_ball, 0.03), (checks.two_balls, 0.05),
+                                     (checks.twenty_balls, 0.1), (checks.twenty_balls, 0.05)])
+def test_same_mesh_as_the_cell_flood(make, h):
+    """Same grid, case table and vertex rules: the same crossings and triangles, up to order."""
+    balls = make()
+    a, b = extract(balls, h, method="bricks"), extract(balls, h, method="marching")
+    assert len(a.vertices) == len(b.vertices) and len(a.triangles) == len(b.triangles)
+    key = lambda v: np.round(v.astype(np.float64) / 1e-6).astype(np.int64)
+    ka, kb = key(a.vertices), key(b.vertices)
+    order_a, order_b = np.lexsort(ka.T), np.lexsort(kb.T)
+    assert np.abs(a.vertices[order_a] - b.vertices[order_b]).max() < 1e-5
+    assert np.abs(a.normals[order_a] - b.normals[order_b]).max() < 1e-4
+    assert a.volume() == pytest.approx(b.volume(), rel=1e-9)
+
+
+def test_separate_components_are_all_found():
+    balls = Balls(np.array([[0.0, 0, 0], [3.0, 0, 0], [0, 5.0, 1.0]]), np.array([1.0, 0.6, 1.2]), np.ones(3))
+    mesh = extract(balls, 0.05, method="bricks")
+    checks.assert_closed(mesh)
+    expected = sum(4 / 3 * math.pi * (0.5 * r) ** 3 for r in balls.radii)
+    assert abs(mesh.volume() / expected - 1) < 0.01
+
+
+def test_affine_transform_gives_the_ellipsoid_with_transformed_normals():
+    A = np.diag([2.0, 1.0, 0.75])
+    mesh = extract(Balls(np.zeros((1, 3)), np.ones(1), np.ones(1)), 0.02, method="bricks",
+                   transform=PointTransform.affine(A))
+    checks.assert_closed(mesh)
+    axes = 0.5 / np.diag(A)
+    assert abs(mesh.volume() / (4 / 3 * math.pi * np.prod(axes)) - 1) < 0.003
+    v = mesh.vertices.astype(np.float64)
+    assert np.abs(np.linalg.norm(v @ A.T, axis=1) - 0.5).max() < 1e-4
+    expected = v / axes**2
+    expected /= np.linalg.norm(expected, axis=1)[:, None]
+    assert np.einsum("ij,ij->i", expected, mesh.normals).min() > 0.9999
+
+
+def test_affine_offset_moves_the_surface():
+    mesh = extract(checks.one_ball((0.0, 0.0, 0.0)), 0.05, method="bricks",
+                   transform=PointTransform.affine(np.eye(3), (-1.5, 0.25, 0.0)))
+    centre = (mesh.vertices.max(axis=0) + mesh.vertices.min(axis=0)) / 2
+    assert np.allclose(centre, [1.5, -0.25, 0.0], atol=1e-3)
+
+
+def test_yu_transform_matches_the_cell_flood():
+    from sim.shape import surface_frame, yu_params
+
+    balls = Balls(np.array([[0.2, 0.0, 0.1], [0.5, 0.1, 0.1]]), np.array([1.0, 0.8]), np.ones(2))
+    params = yu_params(np.array([0.3, 0.05, 0.1]), surface_frame([0, 0, 1], [1, 0.5, 0]), 0.6, math.radians(40))
+    t = PointTransform(KIND_YU, params)
+    a = extract(balls, 0.04, method="bricks", transform=t)
+    b = extract(balls, 0.04, method="marching", transform=t)
+    checks.assert_closed(a)
+    assert len(a.triangles) == len(b.triangles) and len(a.vertices) == len(b.vertices)
+    assert a.volume() == pytest.approx(b.volume(), rel=1e-9)
+    assert np.mean(checks.vertex_face_normal_agreement(a) > 0) > 0.99
+    # the normals are J^T grad f of the deformed field: the same as the cell flood's
+    key = lambda v: np.round(v.astype(np.float64) / 1e-6).astype(np.int64)
+    order_a, order_b = np.lexsort(key(a.vertices).T), np.lexsort(key(b.vertices).T)
+    assert np.abs(a.normals[order_a] - b.normals[order_b]).max() < 1e-4
+
+
+def test_kernel_matches_numpy_full_grid_marching_cubes():
+    """Without centre vertices: one vertex per crossed grid edge and the case table's triangle
+    count per cell, both counted by NumPy over a full grid."""
+    balls = checks.two_balls()
+    h = 0.05
+    mesh, _ = extract_bricks(balls, h, None, balls.support_radii(), sag_tolerance=1e40)
+    idx = [np.arange(-25, 40), np.arange(-25, 26), np.arange(-25, 26)]
+    I, J, K = np.meshgrid(*idx, indexing="ij")
+    pts = np.column_stack([I.ravel(), J.ravel(), K.ravel()]) * h
+    inside = (field_reference(balls, pts) > balls.threshold).reshape(I.shape)
+    crossings = sum(int((np.diff(inside, axis=a) != 0).sum()) for a in range(3))
+    case = np.zeros(np.array(I.shape) - 1, np.int64)
+    for c in range(8):
+        dx, dy, dz = c & 1, (c >> 1) & 1, c >> 2
+        case |= inside[dx:dx + case.shape[0], dy:dy + case.shape[1], dz:dz + case.shape[2]].astype(np.int64) << c
+    expected_tris = 0
+    for row in tables.LOOP_TABLE[case.ravel()]:
+        pos = 1
+        for _ in range(row[0]):
+            expected_tris += int(row[pos]) - 2
+            pos += row[pos] + 1
+    assert len(mesh.vertices) == crossings
+    assert len(mesh.triangles) == expected_tris
+    f = field_reference(balls, mesh.vertices.astype(np.float64))
+    assert np.abs(f - balls.threshold).max() < 1e-5
+
+
+@pytest.mark.parametrize("brick", [2, 3, 4, 8])
+def test_brick_size_does_not_change_the_mesh(brick):
+    balls = checks.twenty_balls()
+    ref, _ = extract_bricks(balls, 0.1, None, balls.support_radii(), brick=4)
+    mesh, stats = extract_bricks(balls, 0.1, None, balls.support_radii(), brick=brick)
+    checks.assert_closed(mesh)
+    assert len(mesh.triangles) == len(ref.triangles)
+    assert mesh.volume() == pytest.approx(ref.volume(), rel=1e-9)
+    assert stats.corners > 0 and stats.work_bytes > 0
+
+
+def test_empty_inputs():
+    empty = Balls(np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+    assert len(extract(empty, 0.1, method="bricks").triangles) == 0
+    faint = Balls(np.zeros((1, 3)), np.ones(1), np.array([0.3]))
+    assert len(extract(faint, 0.1, method="bricks").triangles) == 0
+    with pytest.raises(ValueError, match="too small"):
+        extract(Balls(np.array([[1e5, 0, 0]]), np.ones(1), np.ones(1)), 0.01, method="bricks")
+
+
+ball_sets = st.integers(1, 6).flatmap(lambda n: st.tuples(
+    st.lists(st.tuples(*[st.floats(-1.2, 1.2)] * 3), min_size=n, max_size=n),
+    st.lists(st.floats(0.5, 1.5), min_size=n, max_size=n),
+    st.lists(st.floats(0.6, 2.0), min_size=n, max_size=n),
+    st.sampled_from(["wyvill", "murakami", "nishimura", "blinn"]),
+    st.floats(0.3, 0.9),
+    st.sampled_from([0.05, 0.08, 0.13, 0.2]),
+))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(ball_sets)
+def test_random_configurations_are_closed_with_outward_normals(config):
+    centers, radii, q, density, threshold, h = config
+    balls = Balls(np.array(centers), np.array(radii), np.array(q), density=density, threshold=threshold)
+    mesh, stats = extract_with_stats(balls, h, method="bricks")
+    if len(mesh.triangles) == 0:
+        assert np.all(np.array(q) <= threshold)
+        return
+    checks.assert_closed(mesh)
+    assert mesh.volume() > 0
+    agreement = checks.vertex_face_normal_agreement(mesh)
+    if density != "nishimura":
+        assert np.mean(agreement > 0) > 0.99
+    # the brick corner values (the dense per-brick sums) decide the same signs as the reference
+    f = field_reference(balls, mesh.vertices.astype(np.float64))
+    if density != "nishimura":
+        assert np.abs(f - threshold).max() < 0.05
