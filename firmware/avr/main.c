@@ -343,13 +343,13 @@ static void sensor_lost(uint32_t now_us)
 {
     sensor_ok = 0;
     reading = 0;
-    sampler_arm(0);
     last_retry_us = now_us;
     if (window.kind != CAL_NONE) {
         window.kind = CAL_NONE;
         send_ack(window.command, window.tag, ACK_SENSOR_LOST);
     }
     send_status(now_us);
+    sampler_arm(0); /* after the STATUS: this waits for a read in flight (at most a tick) */
 }
 
 static void look_for_sensor(uint32_t now_us)

@@ -7,7 +7,7 @@
 
 static volatile uint8_t armed;
 static volatile uint16_t tick_count, read_tick;
-static volatile uint32_t read_t_us;
+static volatile uint32_t read_t_us, tick_us;
 static uint8_t raw[MPU_DATA_LEN];
 
 void sampler_arm(uint8_t on)
@@ -25,17 +25,23 @@ void sampler_arm(uint8_t on)
     }
 }
 
+/* Start the read of the latest tick (interrupts off). */
+static void start_read(void)
+{
+    read_tick = tick_count;
+    read_t_us = tick_us;
+    twi_async_start(MPU_ADDR, MPU_DATA_REG, raw, MPU_DATA_LEN);
+}
+
 void sampler_on_tick(uint32_t t_us)
 {
     uint8_t state = twi_async_state();
     tick_count++;
-    if (state == TWI_ASYNC_BUSY) {
-        twi_async_abort(); /* a whole tick without an end: the bus is stuck */
-    } else if (armed && state == TWI_ASYNC_IDLE) {
-        read_tick = tick_count;
-        read_t_us = t_us;
-        twi_async_start(MPU_ADDR, MPU_DATA_REG, raw, MPU_DATA_LEN);
-    }
+    tick_us = t_us;
+    if (state == TWI_ASYNC_BUSY)
+        twi_async_abort(); /* a whole tick without an end: the bus is stuck (sampler_take restarts) */
+    else if (armed && state == TWI_ASYNC_IDLE)
+        start_read();
     /* DONE: the main loop has not taken the last reading yet, so this tick is missed. */
 }
 
@@ -56,7 +62,14 @@ uint8_t sampler_take(sampler_reading *r)
     mpu_decode(raw, r->accel, r->gyro);
     r->result = twi_async_result();
     if (r->result == TWI_TIMEOUT)
-        twi_bus_clear(); /* before the next tick can start a read */
-    twi_async_release(); /* from here the next tick may read into raw again */
+        twi_bus_clear(); /* before the next read */
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+    {
+        twi_async_release(); /* from here the next tick may read into raw again */
+        /* The tick that gave a stuck read up started none: start its read now, so that the
+         * failures needed to call the sensor lost come a tick apart (30 ms at 100 Hz). */
+        if (r->result == TWI_TIMEOUT && armed)
+            start_read();
+    }
     return 1;
 }

@@ -21,7 +21,8 @@ void sampler_on_tick(uint32_t t_us);
 uint8_t sampler_ready(void);
 /* Take the finished reading into *r; returns 0 when none is ready. The next tick may then start
  * a new read. A tick that finds the previous reading not yet taken starts none (the main loop
- * fell behind); one that finds a read still running gives it up as TWI_TIMEOUT (bus stuck). */
+ * fell behind); one that finds a read still running gives it up as TWI_TIMEOUT (bus stuck), and
+ * taking that result clears the bus and starts the read of the latest tick at once. */
 uint8_t sampler_take(sampler_reading *r);
 
 #endif
