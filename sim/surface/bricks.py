@@ -12,11 +12,11 @@ Shared corners get bit-identical values in both bricks (coordinates are global i
 candidates are summed in ball order), so the signs agree. Each edge crossing becomes one vertex:
 edges inside a brick through a dense per-brick scratch array, edges on brick faces through a
 small hash table keyed by (global corner, axis). Memory is the brick table, the face-edge table,
-the loop list and the mesh buffers: it follows the surface, there is no grid.
+the centre-vertex list and the mesh buffers: it follows the surface, there is no grid.
 
-Three passes in one kernel: bricks (linear crossings and the cells' loops), Newton refinement of
-every vertex on the analytic field along its edge with the analytic normal (cells.flood's rule),
-then the loops become triangles (a centre vertex for strongly bent loops, as cells.flood does).
+One pass per brick: its crossed edges (linear interpolation, then Newton steps on the analytic
+field along the edge, analytic normal; cells.flood's rules), then its cells' loops become triangles
+(a centre vertex for strongly bent loops, refined at the end, as cells.flood does).
 """
 from __future__ import annotations
 
@@ -69,21 +69,14 @@ def _rehash(keys, axes, vals):
     return nk, na, nv
 
 
-@njit(cache=True, inline="always")
-def _value(kind, packed, meta, dims, starts, items, tkind, tparams, x, y, z):
-    """Field at world point (x, y, z) through the transform."""
-    if tkind != KIND_IDENTITY:
-        r = apply(tkind, tparams, x, y, z)
-        x, y, z = r[0], r[1], r[2]
-    return field_at(kind, packed, meta, dims, starts, items, x, y, z)
-
-
 @njit(cache=True)
 def _seed(fa, B, reach, bkeys, bax, bval, queue):
     """Bricks holding a sign change on the axis lines through each ball centre: queued and marked
     in the brick table (value 0). Returns (bkeys, bax, bval, queue, queued, n_bricks, evals)."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
+    g0, g1, g2, ginv = meta[0], meta[1], meta[2], meta[3]
+    gd0, gd1, gd2 = dims[0], dims[1], dims[2]
     top = 0
     nb = 0
     evals = 0
@@ -97,14 +90,31 @@ def _seed(fa, B, reach, bkeys, bax, bval, queue):
             di = 1 if axis == 0 else 0
             dj = 1 if axis == 1 else 0
             dk = 1 if axis == 2 else 0
-            i, j, k = ci - n * di, cj - n * dj, ck - n * dk
-            prev = _value(kind, packed, meta, dims, starts, items, tkind, tparams, i * h, j * h, k * h) > T0
-            for _ in range(2 * n):
+            i, j, k = ci - n * di - di, cj - n * dj - dj, ck - n * dk - dk
+            prev = False
+            for step in range(2 * n + 1):
                 i += di
                 j += dj
                 k += dk
-                cur = _value(kind, packed, meta, dims, starts, items, tkind, tparams, i * h, j * h, k * h) > T0
-                if cur != prev:
+                # the field at corner (i, j, k), written out: numba counts references of the
+                # arrays handed to a helper on every call (cells.py's performance note)
+                x, y, z = i * h, j * h, k * h
+                if tkind != KIND_IDENTITY:
+                    r = apply(tkind, tparams, x, y, z)
+                    x, y, z = r[0], r[1], r[2]
+                f = 0.0
+                cell = culling_cell(g0, g1, g2, ginv, gd0, gd1, gd2, x, y, z)
+                if cell >= 0:
+                    for t in range(starts[cell], starts[cell + 1]):
+                        ib = items[t]
+                        dx = x - packed[ib, 0]
+                        dy = y - packed[ib, 1]
+                        dz = z - packed[ib, 2]
+                        dd = dx * dx + dy * dy + dz * dz
+                        if dd < packed[ib, 5]:
+                            f += packed[ib, 4] * density(kind, dd * packed[ib, 3])
+                cur = f > T0
+                if step > 0 and cur != prev:
                     if (nb + 1) * 2 > bkeys.shape[0]:
                         bkeys, bax, bval = _rehash(bkeys, bax, bval)
                     key = pack((i - di) // B, (j - dj) // B, (k - dk) // B)
@@ -127,10 +137,10 @@ def _seed(fa, B, reach, bkeys, bax, bval, queue):
 
 @njit(cache=True, error_model="numpy")
 def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
-                 ekeys, eax, eval_, ne_in, verts, norms, nv_in, loops, nl_in,
+                 ekeys, eax, eval_, ne_in, verts, norms, nv_in, tris, nt_in, centres, ncen_in,
                  vals, ins, ev, cand, d2x, d2y, d2z, counters):
     """Process queued bricks until the queue is empty or a buffer could overflow in the next
-    brick (the caller grows it). Returns (top, n_bricks, n_face_edges, n_verts, loop_fill).
+    brick (the caller grows it). Returns (top, n_bricks, n_face_edges, n_verts, n_tris, n_centres).
     Arrays are never reassigned here (numba would count references on every iteration)."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
@@ -141,20 +151,26 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
     nb = nb_in
     ne = ne_in
     nv = nv_in
-    nl = nl_in
+    nt = nt_in
+    ncen = ncen_in
+    sag_tol = fa[13]
+    sag_limit = (8.0 * sag_tol * h) ** 2
+    lv = np.empty(12, np.int64)
     corners = 0
     evals = 0
     g0, g1, g2, ginv = meta[0], meta[1], meta[2], meta[3]
     gd0, gd1, gd2 = dims[0], dims[1], dims[2]
     max_v = 3 * B * NN
-    max_l = 16 * B * B * B
+    max_c = 4 * B * B * B
+    max_t = 12 * B * B * B
     max_e = 6 * 2 * B * N
     doff = np.empty(8, np.int64)
     for c in range(8):
         doff[c] = (c & 1) + N * ((c >> 1) & 1) + NN * (c >> 2)
     while top > 0:
         if (nb + 6) * 2 > bkeys.shape[0] or (ne + max_e) * 2 > ekeys.shape[0] \
-                or nv + max_v > verts.shape[0] or nl + max_l > loops.shape[0] or top + 6 > queue.shape[0]:
+                or nv + max_v + max_c > verts.shape[0] or nt + max_t > tris.shape[0] \
+                or ncen + max_c > centres.shape[0] or top + 6 > queue.shape[0]:
             break
         top -= 1
         I, J, K = unpack(queue[top])
@@ -211,10 +227,128 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
         corners += N3
         for c in range(N3):
             ins[c] = 1 if vals[c] > T0 else 0
-            ev[3 * c] = -1
-            ev[3 * c + 1] = -1
-            ev[3 * c + 2] = -1
-        # cells: crossings (linear, refined later) and loops
+        # crossings: one pass over the brick's edges (each crossed edge gets its vertex, looked up
+        # in the face-edge table when the edge lies on a brick face); no reset of ev is needed,
+        # the cells below read only crossed edges
+        for ax in range(3):
+            stride = 1 if ax == 0 else (N if ax == 1 else NN)
+            for cc in range(B if ax == 2 else N):
+                for bb in range(B if ax == 1 else N):
+                    for a in range(B if ax == 0 else N):
+                        q = a + bb * N + cc * NN
+                        if ins[q] == ins[q + stride]:
+                            continue
+                        vid = -1
+                        gi, gj, gk = i0 + a, j0 + bb, k0 + cc
+                        # on a brick face unless both other local indices are inner
+                        if ax == 0:
+                            face = bb == 0 or bb == B or cc == 0 or cc == B
+                        elif ax == 1:
+                            face = a == 0 or a == B or cc == 0 or cc == B
+                        else:
+                            face = a == 0 or a == B or bb == 0 or bb == B
+                        slot = -1
+                        if face:
+                            key = pack(gi, gj, gk)
+                            emask = ekeys.shape[0] - 1
+                            slot = (home_slot(key, emask) + ax) & emask
+                            while ekeys[slot] != EMPTY and not (ekeys[slot] == key and eax[slot] == ax):
+                                slot = (slot + 1) & emask
+                            if ekeys[slot] != EMPTY:
+                                vid = eval_[slot]
+                        if vid < 0:
+                            v0 = vals[q]
+                            v1 = vals[q + (1 if ax == 0 else (N if ax == 1 else NN))]
+                            tt = min(1.0, max(0.0, (T0 - v0) / (v1 - v0)))
+                            verts[nv, 0] = gi * h
+                            verts[nv, 1] = gj * h
+                            verts[nv, 2] = gk * h
+                            verts[nv, ax] += tt * h
+                            lower = gi if ax == 0 else (gj if ax == 1 else gk)
+                            px = np.float64(verts[nv, 0])
+                            py = np.float64(verts[nv, 1])
+                            pz = np.float64(verts[nv, 2])
+                            lo_s = lower * h - (px if ax == 0 else (py if ax == 1 else pz))
+                            # Newton along the edge (kept on it); inline: numba counts
+                            # references of arrays handed to a helper, ~50 ns a call
+                            ux = 1.0 if ax == 0 else 0.0
+                            uy = 1.0 if ax == 1 else 0.0
+                            uz = 1.0 if ax == 2 else 0.0
+                            hi_s = lo_s + h
+                            f = gx = gy = gz = 0.0
+                            for _it in range(4):
+                                X, Y, Z = px, py, pz
+                                j00 = j11 = j22 = 1.0
+                                j01 = j02 = j10 = j12 = j20 = j21 = 0.0
+                                if tkind != KIND_IDENTITY:
+                                    X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22 = apply(
+                                        tkind, tparams, px, py, pz)
+                                    cell = culling_cell(g0, g1, g2, ginv, gd0, gd1, gd2, X, Y, Z)
+                                    t_lo = starts[cell] if cell >= 0 else 0
+                                    t_hi = starts[cell + 1] if cell >= 0 else 0
+                                else:
+                                    t_lo = 0
+                                    t_hi = nc
+                                f = gx = gy = gz = 0.0
+                                for t in range(t_lo, t_hi):
+                                    ib = items[t] if tkind != KIND_IDENTITY else cand[t]
+                                    dx = X - packed[ib, 0]
+                                    dy = Y - packed[ib, 1]
+                                    dz = Z - packed[ib, 2]
+                                    dd = dx * dx + dy * dy + dz * dz
+                                    if dd < packed[ib, 5]:
+                                        inv = packed[ib, 3]
+                                        w0, w1 = density_ds(kind, dd * inv)
+                                        qb = packed[ib, 4]
+                                        f += qb * w0
+                                        kk = 2.0 * qb * w1 * inv
+                                        gx += kk * dx
+                                        gy += kk * dy
+                                        gz += kk * dz
+                                if tkind != KIND_IDENTITY:
+                                    gx, gy, gz = (j00 * gx + j10 * gy + j20 * gz,
+                                                  j01 * gx + j11 * gy + j21 * gz,
+                                                  j02 * gx + j12 * gy + j22 * gz)
+                                evals += 1
+                                slope = gx * ux + gy * uy + gz * uz
+                                if slope == 0.0:
+                                    break
+                                step = -(f - T0) / slope
+                                if step < lo_s:
+                                    step = 0.5 * lo_s
+                                elif step > hi_s:
+                                    step = 0.5 * hi_s
+                                px += step * ux
+                                py += step * uy
+                                pz += step * uz
+                                lo_s -= step
+                                hi_s -= step
+                                if abs(step) < NEWTON_TOL * h:
+                                    break
+                            gl = math.sqrt(gx * gx + gy * gy + gz * gz)
+                            along = gx * ux + gy * uy + gz * uz
+                            sign = 1.0 if v0 > T0 else -1.0
+                            if gl > 0.0 and (abs(f - T0) <= 0.05 * gl * h or -along * sign >= 0.0):
+                                nx, ny, nz = -gx / gl, -gy / gl, -gz / gl
+                            elif gl > 0.0:
+                                nx, ny, nz = gx / gl, gy / gl, gz / gl
+                            else:
+                                nx, ny, nz = sign * ux, sign * uy, sign * uz
+                            verts[nv, 0] = px
+                            verts[nv, 1] = py
+                            verts[nv, 2] = pz
+                            norms[nv, 0] = nx
+                            norms[nv, 1] = ny
+                            norms[nv, 2] = nz
+                            vid = nv
+                            nv += 1
+                            if face:
+                                ekeys[slot] = key
+                                eax[slot] = ax
+                                eval_[slot] = vid
+                                ne += 1
+                        ev[3 * q + ax] = vid
+        # cells: their loops of crossing vertices
         for lk in range(B):
             for lj in range(B):
                 for li in range(B):
@@ -228,130 +362,79 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
                     pos = 1
                     for lp in range(nloops):
                         n = loop_t[cube, pos]
-                        loops[nl] = n
-                        nl += 1
                         for m in range(n):
                             e = loop_t[cube, pos + 1 + m]
-                            lc = edge_t[e, 0]
-                            ax = edge_t[e, 1]
-                            q = base + doff[lc]
-                            vid = ev[3 * q + ax]
-                            if vid < 0:
-                                a = li + (lc & 1)
-                                bb = lj + ((lc >> 1) & 1)
-                                cc = lk + (lc >> 2)
-                                gi, gj, gk = i0 + a, j0 + bb, k0 + cc
-                                # on a brick face unless both other local indices are inner
-                                if ax == 0:
-                                    face = bb == 0 or bb == B or cc == 0 or cc == B
-                                elif ax == 1:
-                                    face = a == 0 or a == B or cc == 0 or cc == B
-                                else:
-                                    face = a == 0 or a == B or bb == 0 or bb == B
-                                slot = -1
-                                if face:
-                                    key = pack(gi, gj, gk)
-                                    emask = ekeys.shape[0] - 1
-                                    slot = (home_slot(key, emask) + ax) & emask
-                                    while ekeys[slot] != EMPTY and not (ekeys[slot] == key and eax[slot] == ax):
-                                        slot = (slot + 1) & emask
-                                    if ekeys[slot] != EMPTY:
-                                        vid = eval_[slot]
-                                if vid < 0:
-                                    v0 = vals[q]
-                                    v1 = vals[q + (1 if ax == 0 else (N if ax == 1 else NN))]
-                                    tt = min(1.0, max(0.0, (T0 - v0) / (v1 - v0)))
-                                    verts[nv, 0] = gi * h
-                                    verts[nv, 1] = gj * h
-                                    verts[nv, 2] = gk * h
-                                    verts[nv, ax] += tt * h
-                                    lower = gi if ax == 0 else (gj if ax == 1 else gk)
-                                    px = np.float64(verts[nv, 0])
-                                    py = np.float64(verts[nv, 1])
-                                    pz = np.float64(verts[nv, 2])
-                                    lo_s = lower * h - (px if ax == 0 else (py if ax == 1 else pz))
-                                    # Newton along the edge (kept on it); inline: numba counts
-                                    # references of arrays handed to a helper, ~50 ns a call
-                                    ux = 1.0 if ax == 0 else 0.0
-                                    uy = 1.0 if ax == 1 else 0.0
-                                    uz = 1.0 if ax == 2 else 0.0
-                                    hi_s = lo_s + h
-                                    f = gx = gy = gz = 0.0
-                                    for _it in range(4):
-                                        X, Y, Z = px, py, pz
-                                        j00 = j11 = j22 = 1.0
-                                        j01 = j02 = j10 = j12 = j20 = j21 = 0.0
-                                        if tkind != KIND_IDENTITY:
-                                            X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22 = apply(
-                                                tkind, tparams, px, py, pz)
-                                            cell = culling_cell(g0, g1, g2, ginv, gd0, gd1, gd2, X, Y, Z)
-                                            t_lo = starts[cell] if cell >= 0 else 0
-                                            t_hi = starts[cell + 1] if cell >= 0 else 0
-                                        else:
-                                            t_lo = 0
-                                            t_hi = nc
-                                        f = gx = gy = gz = 0.0
-                                        for t in range(t_lo, t_hi):
-                                            bb = items[t] if tkind != KIND_IDENTITY else cand[t]
-                                            dx = X - packed[bb, 0]
-                                            dy = Y - packed[bb, 1]
-                                            dz = Z - packed[bb, 2]
-                                            dd = dx * dx + dy * dy + dz * dz
-                                            if dd < packed[bb, 5]:
-                                                inv = packed[bb, 3]
-                                                w0, w1 = density_ds(kind, dd * inv)
-                                                qb = packed[bb, 4]
-                                                f += qb * w0
-                                                kk = 2.0 * qb * w1 * inv
-                                                gx += kk * dx
-                                                gy += kk * dy
-                                                gz += kk * dz
-                                        if tkind != KIND_IDENTITY:
-                                            gx, gy, gz = (j00 * gx + j10 * gy + j20 * gz,
-                                                          j01 * gx + j11 * gy + j21 * gz,
-                                                          j02 * gx + j12 * gy + j22 * gz)
-                                        evals += 1
-                                        slope = gx * ux + gy * uy + gz * uz
-                                        if slope == 0.0:
-                                            break
-                                        step = -(f - T0) / slope
-                                        if step < lo_s:
-                                            step = 0.5 * lo_s
-                                        elif step > hi_s:
-                                            step = 0.5 * hi_s
-                                        px += step * ux
-                                        py += step * uy
-                                        pz += step * uz
-                                        lo_s -= step
-                                        hi_s -= step
-                                        if abs(step) < NEWTON_TOL * h:
-                                            break
-                                    gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-                                    along = gx * ux + gy * uy + gz * uz
-                                    sign = 1.0 if v0 > T0 else -1.0
-                                    if gl > 0.0 and (abs(f - T0) <= 0.05 * gl * h or -along * sign >= 0.0):
-                                        nx, ny, nz = -gx / gl, -gy / gl, -gz / gl
-                                    elif gl > 0.0:
-                                        nx, ny, nz = gx / gl, gy / gl, gz / gl
-                                    else:
-                                        nx, ny, nz = sign * ux, sign * uy, sign * uz
-                                    verts[nv, 0] = px
-                                    verts[nv, 1] = py
-                                    verts[nv, 2] = pz
-                                    norms[nv, 0] = nx
-                                    norms[nv, 1] = ny
-                                    norms[nv, 2] = nz
-                                    vid = nv
-                                    nv += 1
-                                    if face:
-                                        ekeys[slot] = key
-                                        eax[slot] = ax
-                                        eval_[slot] = vid
-                                        ne += 1
-                                ev[3 * q + ax] = vid
-                            loops[nl] = vid
-                            nl += 1
+                            lv[m] = ev[3 * (base + doff[edge_t[e, 0]]) + edge_t[e, 1]]
                         pos += n + 1
+                        # a fan around a centre vertex when the loop bends more than the sag
+                        # tolerance allows, else from the vertex with the shortest diagonals
+                        # (cells.flood's rules; the centre is refined by _refine_centres)
+                        centre = -1
+                        if n > 3 and sag_tol < 1e30:
+                            worst = 0.0
+                            half = n // 2
+                            for m in range(n - half):
+                                va = lv[m]
+                                vb = lv[m + half]
+                                ex = verts[va, 0] - verts[vb, 0]
+                                ey = verts[va, 1] - verts[vb, 1]
+                                ez = verts[va, 2] - verts[vb, 2]
+                                mx = norms[va, 0] - norms[vb, 0]
+                                my = norms[va, 1] - norms[vb, 1]
+                                mz = norms[va, 2] - norms[vb, 2]
+                                worst = max(worst, (ex * ex + ey * ey + ez * ez) * (mx * mx + my * my + mz * mz))
+                            if worst > sag_limit:
+                                cx = cy = cz = mx = my = mz = 0.0
+                                for m in range(n):
+                                    va = lv[m]
+                                    cx += verts[va, 0]
+                                    cy += verts[va, 1]
+                                    cz += verts[va, 2]
+                                    mx += norms[va, 0]
+                                    my += norms[va, 1]
+                                    mz += norms[va, 2]
+                                ml = math.sqrt(mx * mx + my * my + mz * mz)
+                                if ml > 0.0:
+                                    verts[nv, 0] = cx / n
+                                    verts[nv, 1] = cy / n
+                                    verts[nv, 2] = cz / n
+                                    norms[nv, 0] = mx / ml
+                                    norms[nv, 1] = my / ml
+                                    norms[nv, 2] = mz / ml
+                                    centres[ncen] = nv
+                                    ncen += 1
+                                    centre = nv
+                                    nv += 1
+                        if centre >= 0:
+                            for m in range(n):
+                                tris[nt, 0] = centre
+                                tris[nt, 1] = lv[m]
+                                tris[nt, 2] = lv[m + 1 if m + 1 < n else 0]
+                                nt += 1
+                            continue
+                        best = 0
+                        if n > 3:
+                            best_len = np.inf
+                            for o in range(n):
+                                total = 0.0
+                                va = lv[o]
+                                for m in range(2, n - 1):
+                                    w = o + m
+                                    vb = lv[w - n if w >= n else w]
+                                    ex = verts[va, 0] - verts[vb, 0]
+                                    ey = verts[va, 1] - verts[vb, 1]
+                                    ez = verts[va, 2] - verts[vb, 2]
+                                    total += ex * ex + ey * ey + ez * ez
+                                if total < best_len:
+                                    best_len = total
+                                    best = o
+                        for m in range(1, n - 1):
+                            w = best + m
+                            tris[nt, 0] = lv[best]
+                            tris[nt, 1] = lv[w - n if w >= n else w]
+                            w += 1
+                            tris[nt, 2] = lv[w - n if w >= n else w]
+                            nt += 1
         # neighbours across faces whose corners have both signs
         for fc in range(6):
             ax = fc >> 1
@@ -387,7 +470,7 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
                 top += 1
     counters[N_CORNERS] += corners
     counters[N_EVALS] += evals
-    return top, nb, ne, nv, nl
+    return top, nb, ne, nv, nt, ncen
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -454,14 +537,15 @@ def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, cand
 
 
 @njit(cache=True, error_model="numpy")
-def _refine_centres(fa, verts, norms, v_from, v_to, counters):
-    """Centre vertices v_from .. v_to - 1 onto the surface along the unit direction held in
+def _refine_centres(fa, verts, norms, centres, n_centres, counters):
+    """Centre vertices centres[:n_centres] onto the surface along the unit direction held in
     their normal rows (within h), with their analytic normals."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
     none = np.empty(0, np.int32)
     evals = 0
-    for v in range(v_from, v_to):
+    for c in range(n_centres):
+        v = centres[c]
         px, py, pz, nx, ny, nz, ne = _newton(
             kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, none, -1,
             np.float64(verts[v, 0]), np.float64(verts[v, 1]), np.float64(verts[v, 2]),
@@ -474,89 +558,6 @@ def _refine_centres(fa, verts, norms, v_from, v_to, counters):
         norms[v, 1] = ny
         norms[v, 2] = nz
     counters[N_EVALS] += evals
-
-
-@njit(cache=True, error_model="numpy")
-def _triangulate(fa, loops, nl, verts, norms, nv, tris):
-    """Loops -> triangles: a fan around a new centre vertex when the loop bends more than the
-    sag tolerance allows, else a fan from the vertex with the shortest diagonals (cells.flood's
-    rules). A centre vertex starts at the loop's mean with its mean normal as the direction to
-    refine along (see _refine_centres). Needs room for one centre vertex and n triangles per
-    loop of n. Returns (n_verts, n_tris)."""
-    h = fa[12]
-    sag_tol = fa[13]
-    sag_limit = (8.0 * sag_tol * h) ** 2
-    nt = 0
-    pos = 0
-    while pos < nl:
-        n = loops[pos]
-        s0 = pos + 1
-        pos += n + 1
-        centre = -1
-        if n > 3 and sag_tol < 1e30:
-            worst = 0.0
-            half = n // 2
-            for a in range(n - half):
-                va = loops[s0 + a]
-                vb = loops[s0 + a + half]
-                ex = verts[va, 0] - verts[vb, 0]
-                ey = verts[va, 1] - verts[vb, 1]
-                ez = verts[va, 2] - verts[vb, 2]
-                mx = norms[va, 0] - norms[vb, 0]
-                my = norms[va, 1] - norms[vb, 1]
-                mz = norms[va, 2] - norms[vb, 2]
-                worst = max(worst, (ex * ex + ey * ey + ez * ez) * (mx * mx + my * my + mz * mz))
-            if worst > sag_limit:
-                cx = cy = cz = mx = my = mz = 0.0
-                for m in range(n):
-                    va = loops[s0 + m]
-                    cx += verts[va, 0]
-                    cy += verts[va, 1]
-                    cz += verts[va, 2]
-                    mx += norms[va, 0]
-                    my += norms[va, 1]
-                    mz += norms[va, 2]
-                ml = math.sqrt(mx * mx + my * my + mz * mz)
-                if ml > 0.0:
-                    verts[nv, 0] = cx / n
-                    verts[nv, 1] = cy / n
-                    verts[nv, 2] = cz / n
-                    norms[nv, 0] = mx / ml
-                    norms[nv, 1] = my / ml
-                    norms[nv, 2] = mz / ml
-                    centre = nv
-                    nv += 1
-        if centre >= 0:
-            for m in range(n):
-                tris[nt, 0] = centre
-                tris[nt, 1] = loops[s0 + m]
-                tris[nt, 2] = loops[s0 + (m + 1 if m + 1 < n else 0)]
-                nt += 1
-            continue
-        best = 0
-        if n > 3:
-            best_len = np.inf
-            for o in range(n):
-                total = 0.0
-                va = loops[s0 + o]
-                for m in range(2, n - 1):
-                    w = o + m
-                    vb = loops[s0 + (w - n if w >= n else w)]
-                    ex = verts[va, 0] - verts[vb, 0]
-                    ey = verts[va, 1] - verts[vb, 1]
-                    ez = verts[va, 2] - verts[vb, 2]
-                    total += ex * ex + ey * ey + ez * ez
-                if total < best_len:
-                    best_len = total
-                    best = o
-        for m in range(1, n - 1):
-            w = best + m
-            tris[nt, 0] = loops[s0 + best]
-            tris[nt, 1] = loops[s0 + (w - n if w >= n else w)]
-            w += 1
-            tris[nt, 2] = loops[s0 + (w - n if w >= n else w)]
-            nt += 1
-    return nv, nt
 
 
 @njit(cache=True)
@@ -583,7 +584,8 @@ def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
     verts = np.empty((nvc, 3), np.float32)
     norms = np.empty((nvc, 3), np.float32)
     cand = np.empty(fa[1].shape[0], np.int32)
-    loops = np.empty(max(1024, 5 * est_cells + 16 * B ** 3), np.int32)
+    tris = np.empty((max(256, 2 * est_cells), 3), np.uint32)
+    centres = np.empty(max(256, est_cells // 8), np.int32)
     N = B + 1
     vals = np.empty(N ** 3)
     ins = np.empty(N ** 3, np.uint8)
@@ -593,44 +595,35 @@ def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
     d2z = np.empty(N)
     ne = 0
     nv = 0
-    nl = 0
+    nt = 0
+    ncen = 0
+    grow_v = 3 * B * N * N + 4 * B ** 3
     while True:
-        top, nb, ne, nv, nl = _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top, nb,
-                                           ekeys, eax, eval_, ne, verts, norms, nv, loops, nl,
-                                           vals, ins, ev, cand, d2x, d2y, d2z, counters)
+        top, nb, ne, nv, nt, ncen = _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top, nb,
+                                                 ekeys, eax, eval_, ne, verts, norms, nv, tris, nt,
+                                                 centres, ncen, vals, ins, ev, cand, d2x, d2y, d2z,
+                                                 counters)
         if top == 0:
             break
         if (nb + 6) * 2 > bkeys.shape[0]:
             bkeys, bax, bval = _rehash(bkeys, bax, bval)
         if (ne + 12 * B * N) * 2 > ekeys.shape[0]:
             ekeys, eax, eval_ = _rehash(ekeys, eax, eval_)
-        if nv + 3 * B * N * N > verts.shape[0]:
-            verts = _grow3(verts, nv, 3 * B * N * N)
-            norms = _grow3(norms, nv, 3 * B * N * N)
-        if nl + 16 * B ** 3 > loops.shape[0]:
-            loops = _grow1(loops, nl, 16 * B ** 3)
+        if nv + grow_v > verts.shape[0]:
+            verts = _grow3(verts, nv, grow_v)
+            norms = _grow3(norms, nv, grow_v)
+        if nt + 12 * B ** 3 > tris.shape[0]:
+            tris = _grow3(tris, nt, 12 * B ** 3)
+        if ncen + 4 * B ** 3 > centres.shape[0]:
+            centres = _grow1(centres, ncen, 4 * B ** 3)
         if top + 6 > queue.shape[0]:
             queue = _grow1(queue, top, 6)
-    # count loops to size the outputs: one centre vertex and n triangles at most per loop
-    n_loops = 0
-    n_tri_max = 0
-    pos = 0
-    while pos < nl:
-        n_loops += 1
-        n_tri_max += loops[pos]
-        pos += loops[pos] + 1
-    if verts.shape[0] < nv + n_loops:
-        verts = _grow3(verts, nv, n_loops)
-        norms = _grow3(norms, nv, n_loops)
-    tris = np.empty((max(1, n_tri_max), 3), np.uint32)
-    n_edge = nv
-    nv, nt = _triangulate(fa, loops, nl, verts, norms, nv, tris)
-    _refine_centres(fa, verts, norms, n_edge, nv, counters)
+    _refine_centres(fa, verts, norms, centres, ncen, counters)
     counters[N_BRICKS] = nb
     counters[N_VERTS] = nv
     counters[N_TRIS] = nt
     work = (bkeys.nbytes + bax.nbytes + bval.nbytes + queue.nbytes + ekeys.nbytes + eax.nbytes
-            + eval_.nbytes + cand.nbytes + loops.nbytes + vals.nbytes + ins.nbytes + ev.nbytes
+            + eval_.nbytes + cand.nbytes + centres.nbytes + vals.nbytes + ins.nbytes + ev.nbytes
             + (verts.shape[0] - nv) * 12 + (norms.shape[0] - nv) * 12 + (tris.shape[0] - nt) * 12)
     counters[WORK_BYTES] = work
     return verts[:nv], norms[:nv], tris[:nt], counters
