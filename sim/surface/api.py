@@ -11,7 +11,9 @@ from sim.mesh import Mesh
 from sim.surface import cells, tables
 from sim.surface.transform import KIND_IDENTITY, PointTransform, bind_kernels
 
-METHODS = ("marching", "octree", "bricks")
+# "marching" is the brick flood (sim.surface.bricks; also "bricks"); "pages" the cell flood with
+# the paged corner hash (sim.surface.cells), kept for the benchmark and the comparison tests
+METHODS = ("marching", "octree", "bricks", "pages")
 # A loop of 4 or more crossings gets a centre vertex on the surface when its estimated sag
 # exceeds this fraction of the cube size (see cells._needs_centre).
 SAG_TOLERANCE = 0.04
@@ -85,13 +87,13 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
         return Mesh.empty(), ExtractStats(0, 0, 0)
     centers, reach = world_reach(balls, transform)
     lo, hi = (centers - reach[:, None]).min(axis=0), (centers + reach[:, None]).max(axis=0)
-    if method == "bricks":
+    if method in ("marching", "bricks"):
         from sim.surface.bricks import extract_bricks
         from sim.surface.marching import check_range
 
         check_range(lo, hi, np.zeros(3), float(cube_size))
         return extract_bricks(balls, float(cube_size), transform, reach)
-    if method == "marching":
+    if method == "pages":
         from sim.surface.marching import check_range, seed_and_flood
 
         h = float(cube_size)

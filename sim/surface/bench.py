@@ -2,7 +2,8 @@
 
 In one process and interleaved (each repetition runs every contender once, in rotating order):
 - ours: sim.surface.extract (surface-following marching cubes, normals from the analytic field),
-  both the brick flood (method="bricks") and the cell flood (method="marching");
+  both the brick flood (method="marching", the default, alias "bricks") and the former cell flood
+  (method="pages");
 - numba full-grid field (each ball added only inside its support, float32) + VTK
   vtkFlyingEdges3D with ComputeNormals on;
 - the same grid + scikit-image marching_cubes (Lewiner), which returns normals too;
@@ -111,7 +112,7 @@ def run_skimage(balls: Balls, h: float):
     return len(faces), grid.nbytes
 
 
-def run_ours(balls: Balls, h: float, method: str = "marching"):
+def run_ours(balls: Balls, h: float, method: str = "pages"):
     mesh, stats = extract_with_stats(balls, h, method=method)
     return len(mesh.triangles), stats.work_bytes
 
@@ -180,7 +181,7 @@ def run(args) -> int:
     depths = QUICK_DEPTHS if quick else DEPTHS
     budget, min_reps, max_reps = (0.2, 3, 10) if quick else (1.0, 5, 60)
     extract(workloads()[0][1], 0.1)  # load the kernels before timing
-    extract(workloads()[0][1], 0.1, method="bricks")
+    extract(workloads()[0][1], 0.1, method="pages")
     rows = []
     lines = ["| workload | h | grid | bricks ms | cells ms | VTK flying edges ms | skimage ms | VTK / bricks | "
              "VTK / cells | triangles bricks / cells / VTK / skimage | extra memory bricks / cells / VTK grid / "
@@ -229,9 +230,9 @@ def run(args) -> int:
         "Field: Wyvill, R = 1, q = 1, T0 = 0.5. Peers: numba full-grid float32 field (each ball only",
         "inside its support) + VTK vtkFlyingEdges3D (normals on) or + scikit-image marching_cubes (Lewiner).",
         "Ours: surface-following marching cubes (sim.surface.extract), vertices refined onto the",
-        "analytic surface, analytic normals; \"bricks\": method=\"bricks\" (sim.surface.bricks, the flood over",
+        "analytic surface, analytic normals; \"bricks\": the default method=\"marching\" (sim.surface.bricks, the flood over",
         f"bricks of {BRICK}^3 cells, dense corner values per brick from the balls reaching it); \"cells\": the",
-        "cell flood with the paged corner hash (sim.surface.cells). Memory: ours by explicit accounting of",
+        "former default, method=\"pages\", the cell flood with the paged corner hash (sim.surface.cells). Memory: ours by explicit accounting of",
         "the work buffers (brick and face-edge tables, loop list, scratch / corner pages, block table,",
         "queue; spare mesh capacity, ball index); VTK: its float32 grid (a lower",
         "bound); skimage: tracemalloc peak. Triangle counts differ: ours adds a centre vertex to strongly",

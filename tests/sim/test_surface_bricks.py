@@ -57,7 +57,7 @@ def test_several_balls_volume_against_fine_grid_and_watertight(make, h):
 def test_same_mesh_as_the_cell_flood(make, h):
     """Same grid, case table and vertex rules: the same crossings and triangles, up to order."""
     balls = make()
-    a, b = extract(balls, h, method="bricks"), extract(balls, h, method="marching")
+    a, b = extract(balls, h, method="bricks"), extract(balls, h, method="pages")
     assert len(a.vertices) == len(b.vertices) and len(a.triangles) == len(b.triangles)
     key = lambda v: np.round(v.astype(np.float64) / 1e-6).astype(np.int64)
     ka, kb = key(a.vertices), key(b.vertices)
@@ -103,7 +103,7 @@ def test_yu_transform_matches_the_cell_flood():
     params = yu_params(np.array([0.3, 0.05, 0.1]), surface_frame([0, 0, 1], [1, 0.5, 0]), 0.6, math.radians(40))
     t = PointTransform(KIND_YU, params)
     a = extract(balls, 0.04, method="bricks", transform=t)
-    b = extract(balls, 0.04, method="marching", transform=t)
+    b = extract(balls, 0.04, method="pages", transform=t)
     checks.assert_closed(a)
     assert len(a.triangles) == len(b.triangles) and len(a.vertices) == len(b.vertices)
     assert a.volume() == pytest.approx(b.volume(), rel=1e-9)
