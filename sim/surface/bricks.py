@@ -30,7 +30,7 @@ from sim.fields.density import BLINN, WYVILL, density, density_ds
 from sim.surface.cells import COORD_LIMIT, EMPTY, NEWTON_TOL, culling_cell, home_slot, pack, unpack
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
-BRICK = 4  # cells per brick edge (measured: 4 beats 8 on every bench workload, see the bench)
+BRICK = 5  # cells per brick edge (measured with 3 to 8 on the bench workloads: 5 is best or near it)
 # counters of the kernel: bricks, corner evaluations, field evaluations, vertices, triangles,
 # work bytes
 N_BRICKS, N_CORNERS, N_EVALS, N_VERTS, N_TRIS, WORK_BYTES = range(6)
