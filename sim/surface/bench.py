@@ -159,7 +159,7 @@ GOALS_MS = {("1 ball", 0.075): 0.15, ("1 ball", 0.02): 1.5, ("20 balls 3x3x1", 0
 def _goal_lines(rows) -> list[str]:
     """The issue's absolute goals against the bricks times of this run (reached or not)."""
     out = []
-    for name, h, res, _ in rows:
+    for name, h, res, _, _ in rows:
         goal = GOALS_MS.get((name, h))
         if goal is not None:
             ms = res["bricks"]["ms"]
@@ -199,7 +199,7 @@ def run(args) -> int:
             grid_bytes = int(np.prod(shape)) * 4
             peak = _skimage_peak(balls, h)
             ratio = res["vtk"]["ms"] / res["bricks"]["ms"]
-            rows.append((name, h, res, ratio))
+            rows.append((name, h, res, ratio, grid_bytes))
             lines.append(
                 f"| {name} | {h} | {'x'.join(map(str, shape))} | {res['bricks']['ms']:.3f} | {res['ours']['ms']:.3f} | "
                 f"{res['vtk']['ms']:.3f} | {res['skimage']['ms']:.3f} | {ratio:.2f}x | "
@@ -221,6 +221,9 @@ def run(args) -> int:
     worst_cells = min(r[2]["vtk"]["ms"] / r[2]["ours"]["ms"] for r in rows)
     speedup = [r[2]["ours"]["ms"] / r[2]["bricks"]["ms"] for r in rows]
     goals = _goal_lines(rows)
+    lean = [f"{r[0]} {r[1]}" for r in rows if r[2]["bricks"]["bytes"] <= 0.25 * r[4]]
+    goals.append(f"Goal extra memory <= 1/4 of the float32 grid: bricks within it on {len(lean)} of {len(rows)} "
+                 f"workloads ({', '.join(lean) or 'none'}).")
     command = "droplet-rig bench surface" + (" --quick" if quick else "")
     doc = "\n".join([
         "## surface: metaball surface extraction (ms per surface, with normals)",
@@ -233,8 +236,8 @@ def run(args) -> int:
         "analytic surface, analytic normals; \"bricks\": the default method=\"marching\" (sim.surface.bricks, the flood over",
         f"bricks of {BRICK}^3 cells, dense corner values per brick from the balls reaching it); \"cells\": the",
         "former default, method=\"pages\", the cell flood with the paged corner hash (sim.surface.cells). Memory: ours by explicit accounting of",
-        "the work buffers (brick and face-edge tables, loop list, scratch / corner pages, block table,",
-        "queue; spare mesh capacity, ball index); VTK: its float32 grid (a lower",
+        "the work buffers (bricks: brick and face-edge tables, queue, centre list, per-brick scratch;",
+        "cells: corner pages, block table, queue; both: spare mesh capacity, ball index); VTK: its float32 grid (a lower",
         "bound); skimage: tracemalloc peak. Triangle counts differ: ours adds a centre vertex to strongly",
         "bent loops at coarse cube sizes.",
         "",
