@@ -163,7 +163,7 @@ def _summary(session, frames: int, files: list[Path]) -> None:
         f"{stats.dropped} dropped, {stats.bytes_skipped} bytes skipped",
         f"events:   {len(world.events)} ({', '.join(sorted({e.kind for e in world.events})) or 'none'})",
         f"droplet:  at {tuple(round(float(v), 3) for v in world.droplet_position)} m, "
-        f"volume {world.droplet.volume * 1e9:.1f} mm^3, {len(world.statics)} static droplets left",
+        f"volume {world.droplet.volume:.4g} m^3, {len(world.statics)} static droplets left",
         f"state:    {world.state_hash()}",
     ]
     lines += [f"wrote:    {p}" for p in files]
