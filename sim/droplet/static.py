@@ -90,6 +90,7 @@ class StaticDroplet:
         self.cap_radius = float(r)
         self.cap_center_height = float(zc)
         self._rho = surface_ratio(density, self.threshold)
+        self._meshes: dict = {}  # cube size (None: default) -> Mesh; a resting droplet never changes
 
     @property
     def ball_center(self) -> np.ndarray:
@@ -111,7 +112,14 @@ class StaticDroplet:
 
     def mesh(self, cube_size=None) -> Mesh:
         """The visible cap (m): an instance of the unit cap at the default resolution, or
-        extracted on its own at the given cube size."""
+        extracted on its own at the given cube size. The same Mesh object each call (the viewer
+        uploads it once)."""
+        key = None if cube_size is None else float(cube_size)
+        if key not in self._meshes:
+            self._meshes[key] = self._make_mesh(key)
+        return self._meshes[key]
+
+    def _make_mesh(self, cube_size: float | None) -> Mesh:
         if cube_size is None:
             unit = _unit_cap_mesh(self.density, self.threshold, round(self.contact_angle, 12))
             rot = rotation_z_to(self.surface_normal)
