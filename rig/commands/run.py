@@ -83,8 +83,14 @@ def run(args: argparse.Namespace) -> int:
         from rig.trace import TraceWriter
 
         writer = TraceWriter(args.record, port=args.port or "", baud=args.baud, source="droplet-rig run")
-    source = sources.open_source(args.port, args.trace, args.emulated, args.route, args.baud, speed,
-                                 raw_sink=writer.write_chunk if writer else None, log=log.echo or (lambda _m: None))
+    try:
+        source = sources.open_source(args.port, args.trace, args.emulated, args.route, args.baud, speed,
+                                     raw_sink=writer.write_chunk if writer else None,
+                                     log=log.echo or (lambda _m: None))
+    except BaseException:
+        if writer is not None:
+            writer.close()
+        raise
     duration = args.duration if args.duration is not None else source.duration_s
     session = Session(source.link, world, source.label, cube_size=args.cube_size,
                       stop_at_us=None if duration is None else int(duration * 1e6), log=log)
@@ -121,11 +127,14 @@ def _render_files(args, session) -> tuple[int, list[Path]]:
     kept: dict = {}
 
     def frames():
-        for i, frame in enumerate(session.frames_by_device_time(args.fps)):
-            if middle is None or i <= middle:
-                kept["snapshot"] = frame
-            kept["count"] = i + 1
-            yield frame
+        try:
+            for i, frame in enumerate(session.frames_by_device_time(args.fps)):
+                if middle is None or i <= middle:
+                    kept["snapshot"] = frame
+                kept["count"] = i + 1
+                yield frame
+        except KeyboardInterrupt:
+            return  # Ctrl-C ends a headless run of a live board: the video so far is kept
 
     render_headless(frames(), video, size=args.size, fps=args.fps)
     snapshot = video.with_suffix(".png")
