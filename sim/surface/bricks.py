@@ -138,7 +138,7 @@ def _seed(fa, B, reach, bkeys, bax, bval, queue):
 @njit(cache=True, error_model="numpy")
 def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
                  ekeys, eax, eval_, ne_in, verts, norms, nv_in, tris, nt_in, centres, ncen_in,
-                 vals, ins, ev, cand, d2x, d2y, d2z, counters):
+                 vals, ins, rowbits, ev, cand, d2x, d2y, d2z, counters):
     """Process queued bricks until the queue is empty or a buffer could overflow in the next
     brick (the caller grows it). Returns (top, n_bricks, n_face_edges, n_verts, n_tris, n_centres).
     Arrays are never reassigned here (numba would count references on every iteration)."""
@@ -164,6 +164,8 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
     max_c = 4 * B * B * B
     max_t = 12 * B * B * B
     max_e = 6 * 2 * B * N
+    full_b = (1 << B) - 1
+    full_n = (1 << N) - 1
     doff = np.empty(8, np.int64)
     for c in range(8):
         doff[c] = (c & 1) + N * ((c >> 1) & 1) + NN * (c >> 2)
@@ -227,17 +229,32 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
         corners += N3
         for c in range(N3):
             ins[c] = 1 if vals[c] > T0 else 0
+        # the inside bits of each corner row along x (bit li), so crossed edges and cell cases
+        # come from a few bit operations per row instead of a load per corner
+        for row_i in range(NN):
+            bits = 0
+            for li in range(N):
+                bits |= np.int64(ins[row_i * N + li]) << li
+            rowbits[row_i] = bits
         # crossings: one pass over the brick's edges (each crossed edge gets its vertex, looked up
         # in the face-edge table when the edge lies on a brick face); no reset of ev is needed,
         # the cells below read only crossed edges
         for ax in range(3):
-            stride = 1 if ax == 0 else (N if ax == 1 else NN)
             for cc in range(B if ax == 2 else N):
                 for bb in range(B if ax == 1 else N):
+                    r0 = rowbits[bb + cc * N]
+                    if ax == 0:
+                        crossed = (r0 ^ (r0 >> 1)) & full_b
+                    elif ax == 1:
+                        crossed = r0 ^ rowbits[bb + 1 + cc * N]
+                    else:
+                        crossed = r0 ^ rowbits[bb + (cc + 1) * N]
+                    if crossed == 0:
+                        continue
                     for a in range(B if ax == 0 else N):
-                        q = a + bb * N + cc * NN
-                        if ins[q] == ins[q + stride]:
+                        if (crossed >> a) & 1 == 0:
                             continue
+                        q = a + bb * N + cc * NN
                         vid = -1
                         gi, gj, gk = i0 + a, j0 + bb, k0 + cc
                         # on a brick face unless both other local indices are inner
@@ -351,11 +368,18 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
         # cells: their loops of crossing vertices
         for lk in range(B):
             for lj in range(B):
+                ra = rowbits[lj + lk * N]
+                rb = rowbits[lj + 1 + lk * N]
+                rc = rowbits[lj + (lk + 1) * N]
+                rd = rowbits[lj + 1 + (lk + 1) * N]
+                if ra == rb and ra == rc and ra == rd and (ra == 0 or ra == full_n):
+                    continue
                 for li in range(B):
                     base = li + lj * N + lk * NN
-                    cube = 0
-                    for c in range(8):
-                        cube |= np.int64(ins[base + doff[c]]) << c
+                    # corner c = (x, y, z) bits: 0, 1 from row (lj, lk), 2, 3 from (lj + 1, lk),
+                    # 4, 5 from (lj, lk + 1), 6, 7 from (lj + 1, lk + 1)
+                    cube = (((ra >> li) & 3) | (((rb >> li) & 3) << 2) | (((rc >> li) & 3) << 4)
+                            | (((rd >> li) & 3) << 6))
                     if cube == 0 or cube == 255:
                         continue
                     nloops = loop_t[cube, 0]
@@ -589,6 +613,7 @@ def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
     N = B + 1
     vals = np.empty(N ** 3)
     ins = np.empty(N ** 3, np.uint8)
+    rowbits = np.empty(N ** 2, np.int64)
     ev = np.empty(3 * N ** 3, np.int32)
     d2x = np.empty(N)
     d2y = np.empty(N)
@@ -601,8 +626,8 @@ def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
     while True:
         top, nb, ne, nv, nt, ncen = _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top, nb,
                                                  ekeys, eax, eval_, ne, verts, norms, nv, tris, nt,
-                                                 centres, ncen, vals, ins, ev, cand, d2x, d2y, d2z,
-                                                 counters)
+                                                 centres, ncen, vals, ins, rowbits, ev, cand, d2x, d2y,
+                                                 d2z, counters)
         if top == 0:
             break
         if (nb + 6) * 2 > bkeys.shape[0]:
@@ -623,7 +648,8 @@ def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
     counters[N_VERTS] = nv
     counters[N_TRIS] = nt
     work = (bkeys.nbytes + bax.nbytes + bval.nbytes + queue.nbytes + ekeys.nbytes + eax.nbytes
-            + eval_.nbytes + cand.nbytes + centres.nbytes + vals.nbytes + ins.nbytes + ev.nbytes
+            + eval_.nbytes + cand.nbytes + centres.nbytes + vals.nbytes + ins.nbytes + rowbits.nbytes
+            + ev.nbytes
             + (verts.shape[0] - nv) * 12 + (norms.shape[0] - nv) * 12 + (tris.shape[0] - nt) * 12)
     counters[WORK_BYTES] = work
     return verts[:nv], norms[:nv], tris[:nt], counters
