@@ -232,6 +232,14 @@ ball_sets = st.integers(1, 6).flatmap(lambda n: st.tuples(
 ))
 
 
+def inside_radius(ball: Balls) -> float:
+    """Radius (m) out to which a lone ball at the origin is inside (field > T0), by the NumPy
+    reference on a fine radial profile (0 when its centre is not inside)."""
+    r = np.linspace(0.0, 3.0 * float(ball.radii[0]), 30001)
+    inside = field_reference(ball, np.stack([r, np.zeros_like(r), np.zeros_like(r)], axis=1)) > ball.threshold
+    return float(r[np.argmin(inside)]) if inside[0] else 0.0
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(ball_sets)
 def test_random_configurations_are_closed_with_outward_normals(config):
@@ -239,7 +247,12 @@ def test_random_configurations_are_closed_with_outward_normals(config):
     balls = Balls(np.array(centers), np.array(radii), np.array(q), density=density, threshold=threshold)
     mesh = extract(balls, h, method=method)
     if len(mesh.triangles) == 0:
-        assert np.all(np.array(q) <= threshold)  # only when no ball exceeds T0 at its centre
+        # Empty only when no ball's own inside region is large enough to hold a grid corner
+        # (densities are non-negative, so the union's inside contains each ball's): a sphere of
+        # radius above h*sqrt(3)/2 always does.
+        for c, R, qi in zip(centers, radii, q):
+            alone = Balls(np.zeros((1, 3)), np.array([R]), np.array([qi]), density=density, threshold=threshold)
+            assert inside_radius(alone) <= h * math.sqrt(3) / 2, (c, R, qi)
         return
     assert_closed(mesh)
     assert mesh.volume() > 0

@@ -177,8 +177,10 @@ def test_random_configurations_are_closed_with_outward_normals(config):
     centers, radii, q, density, threshold, h = config
     balls = Balls(np.array(centers), np.array(radii), np.array(q), density=density, threshold=threshold)
     mesh, stats = extract_with_stats(balls, h, method="bricks")
-    if len(mesh.triangles) == 0:
-        assert np.all(np.array(q) <= threshold)
+    if len(mesh.triangles) == 0:  # a lone ball's inside region smaller than a cell may hold no corner
+        for R, qi in zip(radii, q):
+            alone = Balls(np.zeros((1, 3)), np.array([R]), np.array([qi]), density=density, threshold=threshold)
+            assert checks.inside_radius(alone) <= h * math.sqrt(3) / 2, (R, qi)
         return
     checks.assert_closed(mesh)
     assert mesh.volume() > 0
