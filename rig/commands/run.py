@@ -16,14 +16,13 @@ HELP = "run the rig: board (or trace, emulated board, bundled route) -> droplet 
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """'WxH' -> (w, h) pixels."""
+    """'WxH' -> (w, h) pixels, as an argparse type (viewer.video.parse_size checks it)."""
+    from viewer.video import parse_size as viewer_parse_size
+
     try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"size must be WxH, e.g. 640x480, not {text!r}") from None
-    if not (16 <= w <= 7680 and 16 <= h <= 4320):
-        raise argparse.ArgumentTypeError(f"size {text} out of range (16x16 to 7680x4320)")
-    return w, h
+        return viewer_parse_size(text)
+    except BadInput as exc:
+        raise argparse.ArgumentTypeError(f"size must be WxH: {exc}") from None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
