@@ -135,20 +135,41 @@ def _seed(fa, B, reach, bkeys, bax, bval, queue):
     return bkeys, bax, bval, queue, top, nb, evals
 
 
+@njit(cache=True)
+def _grow2(a, used, need):
+    b = np.empty((max(2 * a.shape[0], used + need), a.shape[1]), a.dtype)
+    b[:used] = a[:used]
+    return b
+
+
+@njit(cache=True, inline="always")
+def _probe(keys, key):
+    """Slot of key in an open-addressing table keyed by int64 (the key's slot or the free slot
+    where it belongs)."""
+    mask = keys.shape[0] - 1
+    s = home_slot(key, mask)
+    while keys[s] != EMPTY and keys[s] != key:
+        s = (s + 1) & mask
+    return s
+
+
 @njit(cache=True, error_model="numpy")
-def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
-                 ekeys, eax, eval_, ne_in, verts, norms, nv_in, tris, nt_in, centres, ncen_in,
-                 vals, ins, rowbits, ev, cand, d2x, d2y, d2z, counters):
+def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top_in,
+                 frec, nf_in, ekeys, eax, eval_, ne_in, verts, norms, nv_in, tris, nt_in,
+                 centres, ncen_in, vals, ins, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters):
     """Process queued bricks until the queue is empty or a buffer could overflow in the next
-    brick (the caller grows it). Returns (top, n_bricks, n_face_edges, n_verts, n_tris, n_centres).
-    Arrays are never reassigned here (numba would count references on every iteration)."""
+    brick (the caller grows it). Returns (top, n_records, n_face_records, n_edge_line_edges,
+    n_verts, n_tris, n_centres). Arrays are never reassigned here (numba would count references
+    on every iteration)."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
     N = B + 1
     NN = N * N
     N3 = NN * N
+    FL = 2 * B * (B - 1)  # face-interior edges of one brick face
     top = top_in
-    nb = nb_in
+    nrec = nrec_in
+    nf = nf_in
     ne = ne_in
     nv = nv_in
     nt = nt_in
@@ -158,24 +179,25 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
     lv = np.empty(12, np.int64)
     corners = 0
     evals = 0
-    g0, g1, g2, ginv = meta[0], meta[1], meta[2], meta[3]
-    gd0, gd1, gd2 = dims[0], dims[1], dims[2]
     max_v = 3 * B * NN
     max_c = 4 * B * B * B
     max_t = 12 * B * B * B
-    max_e = 6 * 2 * B * N
     full_b = (1 << B) - 1
     full_n = (1 << N) - 1
     doff = np.empty(8, np.int64)
     for c in range(8):
         doff[c] = (c & 1) + N * ((c >> 1) & 1) + NN * (c >> 2)
+    PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
+    none = np.empty(0, np.int32)
     while top > 0:
-        if (nb + 6) * 2 > bkeys.shape[0] or (ne + max_e) * 2 > ekeys.shape[0] \
-                or nv + max_v + max_c > verts.shape[0] or nt + max_t > tris.shape[0] \
-                or ncen + max_c > centres.shape[0] or top + 6 > queue.shape[0]:
+        if (nrec + 6) * 2 > bkeys.shape[0] or nrec + 6 > brkey.shape[0] or nf + 6 > frec.shape[0] \
+                or (ne + 12 * B) * 2 > ekeys.shape[0] or nv + max_v + max_c > verts.shape[0] \
+                or nt + max_t > tris.shape[0] or ncen + max_c > centres.shape[0] \
+                or top + 6 > queue.shape[0]:
             break
         top -= 1
-        I, J, K = unpack(queue[top])
+        rec = queue[top]
+        I, J, K = unpack(brkey[rec])
         i0, j0, k0 = I * B, J * B, K * B
         # field on the brick's corners
         for c in range(N3):
@@ -193,10 +215,16 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
                 s2 = packed[b, 5]
                 if ex * ex + ey * ey + ez * ez >= s2:
                     continue
-                cand[nc] = b
-                nc += 1
                 inv = packed[b, 3]
                 qb = packed[b, 4]
+                # the candidates in ball order, columns for the vertex batch below
+                ccx[0, nc] = cx
+                ccx[1, nc] = cy
+                ccx[2, nc] = cz
+                ccx[3, nc] = inv
+                ccx[4, nc] = qb
+                ccx[5, nc] = s2
+                nc += 1
                 for m in range(N):
                     d = (i0 + m) * h - cx
                     d2x[m] = d * d * inv
@@ -236,9 +264,59 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
             for li in range(N):
                 bits |= np.int64(ins[row_i * N + li]) << li
             rowbits[row_i] = bits
-        # crossings: one pass over the brick's edges (each crossed edge gets its vertex, looked up
-        # in the face-edge table when the edge lies on a brick face); no reset of ev is needed,
-        # the cells below read only crossed edges
+        # faces whose corners have both signs: the surface leaves the brick there, so the
+        # neighbour is queued, and the face gets the record of vertex ids shared by both bricks
+        for fc in range(6):
+            ax = fc >> 1
+            side = B if (fc & 1) else 0
+            stride_a = 1 if ax == 0 else (N if ax == 1 else NN)
+            su = N if ax == 0 else 1
+            sw = N if ax == 2 else NN
+            first = ins[side * stride_a]
+            mixed = False
+            for u in range(N):
+                for w in range(N):
+                    if ins[side * stride_a + u * su + w * sw] != first:
+                        mixed = True
+                        break
+                if mixed:
+                    break
+            if not mixed:
+                continue
+            d = 1 if (fc & 1) else -1
+            ni, nj, nk = I + d if ax == 0 else I, J + d if ax == 1 else J, K + d if ax == 2 else K
+            nrec_n = -1
+            if abs(ni * B) <= COORD_LIMIT and abs(nj * B) <= COORD_LIMIT and abs(nk * B) <= COORD_LIMIT:
+                key = pack(ni, nj, nk)
+                s = _probe(bkeys, key)
+                if bkeys[s] == EMPTY:
+                    bkeys[s] = key
+                    bval[s] = nrec
+                    brkey[nrec] = key
+                    for m in range(6):
+                        brec[nrec, m] = -1
+                    queue[top] = nrec
+                    top += 1
+                    nrec += 1
+                nrec_n = bval[s]
+            fr = brec[rec, fc]
+            if fr < 0:
+                if nrec_n >= 0:
+                    fr = brec[nrec_n, fc ^ 1]
+                if fr < 0:
+                    fr = nf
+                    nf += 1
+                    for m in range(FL):
+                        frec[fr, m] = -1
+                brec[rec, fc] = fr
+                if nrec_n >= 0:
+                    brec[nrec_n, fc ^ 1] = fr
+        # crossings: one pass over the brick's edges. A crossed edge inside the brick gets a new
+        # vertex; one inside a face looks its vertex up in the face record; one on a line where
+        # two faces meet (shared by four bricks) in the edge-line table. New vertices get their
+        # ids now (nv + their rank) and are refined together below. No reset of ev is needed:
+        # the cells read only crossed edges.
+        npend = 0
         for ax in range(3):
             for cc in range(B if ax == 2 else N):
                 for bb in range(B if ax == 1 else N):
@@ -255,116 +333,166 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
                         if (crossed >> a) & 1 == 0:
                             continue
                         q = a + bb * N + cc * NN
-                        vid = -1
-                        gi, gj, gk = i0 + a, j0 + bb, k0 + cc
-                        # on a brick face unless both other local indices are inner
+                        # local coordinates across the edge (p1 on axis f1, p2 on f2) and along it
                         if ax == 0:
-                            face = bb == 0 or bb == B or cc == 0 or cc == B
+                            p1, p2, f1, f2, along = bb, cc, 1, 2, a
                         elif ax == 1:
-                            face = a == 0 or a == B or cc == 0 or cc == B
+                            p1, p2, f1, f2, along = a, cc, 0, 2, bb
                         else:
-                            face = a == 0 or a == B or bb == 0 or bb == B
-                        slot = -1
-                        if face:
-                            key = pack(gi, gj, gk)
+                            p1, p2, f1, f2, along = a, bb, 0, 1, cc
+                        on1 = p1 == 0 or p1 == B
+                        on2 = p2 == 0 or p2 == B
+                        vid = -1
+                        if on1 and on2:
+                            key = pack(i0 + a, j0 + bb, k0 + cc)
                             emask = ekeys.shape[0] - 1
                             slot = (home_slot(key, emask) + ax) & emask
                             while ekeys[slot] != EMPTY and not (ekeys[slot] == key and eax[slot] == ax):
                                 slot = (slot + 1) & emask
                             if ekeys[slot] != EMPTY:
                                 vid = eval_[slot]
-                        if vid < 0:
-                            v0 = vals[q]
-                            v1 = vals[q + (1 if ax == 0 else (N if ax == 1 else NN))]
-                            tt = min(1.0, max(0.0, (T0 - v0) / (v1 - v0)))
-                            verts[nv, 0] = gi * h
-                            verts[nv, 1] = gj * h
-                            verts[nv, 2] = gk * h
-                            verts[nv, ax] += tt * h
-                            lower = gi if ax == 0 else (gj if ax == 1 else gk)
-                            px = np.float64(verts[nv, 0])
-                            py = np.float64(verts[nv, 1])
-                            pz = np.float64(verts[nv, 2])
-                            lo_s = lower * h - (px if ax == 0 else (py if ax == 1 else pz))
-                            # Newton along the edge (kept on it); inline: numba counts
-                            # references of arrays handed to a helper, ~50 ns a call
-                            ux = 1.0 if ax == 0 else 0.0
-                            uy = 1.0 if ax == 1 else 0.0
-                            uz = 1.0 if ax == 2 else 0.0
-                            hi_s = lo_s + h
-                            f = gx = gy = gz = 0.0
-                            for _it in range(4):
-                                X, Y, Z = px, py, pz
-                                j00 = j11 = j22 = 1.0
-                                j01 = j02 = j10 = j12 = j20 = j21 = 0.0
-                                if tkind != KIND_IDENTITY:
-                                    X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22 = apply(
-                                        tkind, tparams, px, py, pz)
-                                    cell = culling_cell(g0, g1, g2, ginv, gd0, gd1, gd2, X, Y, Z)
-                                    t_lo = starts[cell] if cell >= 0 else 0
-                                    t_hi = starts[cell + 1] if cell >= 0 else 0
-                                else:
-                                    t_lo = 0
-                                    t_hi = nc
-                                f = gx = gy = gz = 0.0
-                                for t in range(t_lo, t_hi):
-                                    ib = items[t] if tkind != KIND_IDENTITY else cand[t]
-                                    dx = X - packed[ib, 0]
-                                    dy = Y - packed[ib, 1]
-                                    dz = Z - packed[ib, 2]
-                                    dd = dx * dx + dy * dy + dz * dz
-                                    if dd < packed[ib, 5]:
-                                        inv = packed[ib, 3]
-                                        w0, w1 = density_ds(kind, dd * inv)
-                                        qb = packed[ib, 4]
-                                        f += qb * w0
-                                        kk = 2.0 * qb * w1 * inv
-                                        gx += kk * dx
-                                        gy += kk * dy
-                                        gz += kk * dz
-                                if tkind != KIND_IDENTITY:
-                                    gx, gy, gz = (j00 * gx + j10 * gy + j20 * gz,
-                                                  j01 * gx + j11 * gy + j21 * gz,
-                                                  j02 * gx + j12 * gy + j22 * gz)
-                                evals += 1
-                                slope = gx * ux + gy * uy + gz * uz
-                                if slope == 0.0:
-                                    break
-                                step = -(f - T0) / slope
-                                if step < lo_s:
-                                    step = 0.5 * lo_s
-                                elif step > hi_s:
-                                    step = 0.5 * hi_s
-                                px += step * ux
-                                py += step * uy
-                                pz += step * uz
-                                lo_s -= step
-                                hi_s -= step
-                                if abs(step) < NEWTON_TOL * h:
-                                    break
-                            gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-                            along = gx * ux + gy * uy + gz * uz
-                            sign = 1.0 if v0 > T0 else -1.0
-                            if gl > 0.0 and (abs(f - T0) <= 0.05 * gl * h or -along * sign >= 0.0):
-                                nx, ny, nz = -gx / gl, -gy / gl, -gz / gl
-                            elif gl > 0.0:
-                                nx, ny, nz = gx / gl, gy / gl, gz / gl
                             else:
-                                nx, ny, nz = sign * ux, sign * uy, sign * uz
-                            verts[nv, 0] = px
-                            verts[nv, 1] = py
-                            verts[nv, 2] = pz
-                            norms[nv, 0] = nx
-                            norms[nv, 1] = ny
-                            norms[nv, 2] = nz
-                            vid = nv
-                            nv += 1
-                            if face:
+                                vid = nv + npend
                                 ekeys[slot] = key
                                 eax[slot] = ax
                                 eval_[slot] = vid
                                 ne += 1
+                        elif on1 or on2:
+                            if on1:
+                                fc = 2 * f1 + (1 if p1 == B else 0)
+                                other = p2
+                            else:
+                                fc = 2 * f2 + (1 if p2 == B else 0)
+                                other = p1
+                            face_axis = fc >> 1
+                            lower_axis = 1 if face_axis == 0 else 0
+                            fslot = (0 if ax == lower_axis else B * (B - 1)) + along + B * (other - 1)
+                            fr = brec[rec, fc]
+                            vid = frec[fr, fslot]
+                            if vid < 0:
+                                vid = nv + npend
+                                frec[fr, fslot] = vid
+                        else:
+                            vid = nv + npend
                         ev[3 * q + ax] = vid
+                        if vid != nv + npend:
+                            continue
+                        # a new vertex: linear interpolation first (rounded to float32 as stored)
+                        v0 = vals[q]
+                        v1 = vals[q + (1 if ax == 0 else (N if ax == 1 else NN))]
+                        tt = min(1.0, max(0.0, (T0 - v0) / (v1 - v0)))
+                        gi, gj, gk = i0 + a, j0 + bb, k0 + cc
+                        sx = np.float32(gi * h)
+                        sy = np.float32(gj * h)
+                        sz = np.float32(gk * h)
+                        if ax == 0:
+                            sx = np.float32(np.float64(sx) + tt * h)
+                            PLO[npend] = gi * h - np.float64(sx)
+                        elif ax == 1:
+                            sy = np.float32(np.float64(sy) + tt * h)
+                            PLO[npend] = gj * h - np.float64(sy)
+                        else:
+                            sz = np.float32(np.float64(sz) + tt * h)
+                            PLO[npend] = gk * h - np.float64(sz)
+                        PX[npend] = sx
+                        PY[npend] = sy
+                        PZ[npend] = sz
+                        pend[0, npend] = ax
+                        pend[1, npend] = 1 if v0 > T0 else 0
+                        npend += 1
+        # the new vertices: one evaluation of field and gradient for all of them, ball by ball
+        # (vectorised over the vertices), then a Newton step along each edge; the few that
+        # have not converged go on one by one
+        if tkind == KIND_IDENTITY:
+            for p in range(npend):
+                PF[p] = 0.0
+                PGX[p] = 0.0
+                PGY[p] = 0.0
+                PGZ[p] = 0.0
+            for t in range(nc):
+                cx, cy, cz, inv, qb, s2 = ccx[0, t], ccx[1, t], ccx[2, t], ccx[3, t], ccx[4, t], ccx[5, t]
+                if kind == WYVILL:
+                    for p in range(npend):
+                        dx = PX[p] - cx
+                        dy = PY[p] - cy
+                        dz = PZ[p] - cz
+                        dd = dx * dx + dy * dy + dz * dz
+                        s = dd * inv
+                        w0 = 1.0 + s * (-22.0 / 9.0 + s * (17.0 / 9.0 - s * (4.0 / 9.0)))
+                        w1 = -22.0 / 9.0 + s * (34.0 / 9.0 - s * (12.0 / 9.0))
+                        reach = dd < s2 and s < 1.0
+                        w0 = w0 if reach else 0.0
+                        w1 = w1 if reach else 0.0
+                        PF[p] += qb * w0
+                        kk = 2.0 * qb * w1 * inv
+                        PGX[p] += kk * dx
+                        PGY[p] += kk * dy
+                        PGZ[p] += kk * dz
+                else:
+                    for p in range(npend):
+                        dx = PX[p] - cx
+                        dy = PY[p] - cy
+                        dz = PZ[p] - cz
+                        dd = dx * dx + dy * dy + dz * dz
+                        if dd < s2:
+                            w0, w1 = density_ds(kind, dd * inv)
+                            PF[p] += qb * w0
+                            kk = 2.0 * qb * w1 * inv
+                            PGX[p] += kk * dx
+                            PGY[p] += kk * dy
+                            PGZ[p] += kk * dz
+            evals += npend
+        for p in range(npend):
+            ax = pend[0, p]
+            sign = 1.0 if pend[1, p] else -1.0
+            ux = 1.0 if ax == 0 else 0.0
+            uy = 1.0 if ax == 1 else 0.0
+            uz = 1.0 if ax == 2 else 0.0
+            px, py, pz = PX[p], PY[p], PZ[p]
+            lo_s = PLO[p]
+            hi_s = lo_s + h
+            done = False
+            if tkind == KIND_IDENTITY:
+                f, gx, gy, gz = PF[p], PGX[p], PGY[p], PGZ[p]
+                slope = gx if ax == 0 else (gy if ax == 1 else gz)
+                done = slope == 0.0
+                if not done:
+                    step = -(f - T0) / slope
+                    if step < lo_s:
+                        step = 0.5 * lo_s
+                    elif step > hi_s:
+                        step = 0.5 * hi_s
+                    if ax == 0:
+                        px += step
+                    elif ax == 1:
+                        py += step
+                    else:
+                        pz += step
+                    lo_s -= step
+                    hi_s -= step
+                    done = abs(step) < NEWTON_TOL * h
+                if done:
+                    gl = math.sqrt(gx * gx + gy * gy + gz * gz)
+                    along_g = slope
+                    if gl > 0.0 and (abs(f - T0) <= 0.05 * gl * h or -along_g * sign >= 0.0):
+                        nx, ny, nz = -gx / gl, -gy / gl, -gz / gl
+                    elif gl > 0.0:
+                        nx, ny, nz = gx / gl, gy / gl, gz / gl
+                    else:
+                        nx, ny, nz = sign * ux, sign * uy, sign * uz
+            if not done:
+                px, py, pz, nx, ny, nz, ne_ = _newton(
+                    kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, none, -1,
+                    px, py, pz, ux, uy, uz, lo_s, hi_s, sign)
+                evals += ne_
+            vid = nv + p
+            verts[vid, 0] = px
+            verts[vid, 1] = py
+            verts[vid, 2] = pz
+            norms[vid, 0] = nx
+            norms[vid, 1] = ny
+            norms[vid, 2] = nz
+        nv += npend
         # cells: their loops of crossing vertices
         for lk in range(B):
             for lj in range(B):
@@ -375,7 +503,7 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
                 if ra == rb and ra == rc and ra == rd and (ra == 0 or ra == full_n):
                     continue
                 for li in range(B):
-                    base = li + lj * N + lk * NN
+                    base3 = 3 * (li + lj * N + lk * NN)
                     # corner c = (x, y, z) bits: 0, 1 from row (lj, lk), 2, 3 from (lj + 1, lk),
                     # 4, 5 from (lj, lk + 1), 6, 7 from (lj + 1, lk + 1)
                     cube = (((ra >> li) & 3) | (((rb >> li) & 3) << 2) | (((rc >> li) & 3) << 4)
@@ -387,13 +515,11 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
                     for lp in range(nloops):
                         n = loop_t[cube, pos]
                         for m in range(n):
-                            e = loop_t[cube, pos + 1 + m]
-                            lv[m] = ev[3 * (base + doff[edge_t[e, 0]]) + edge_t[e, 1]]
+                            lv[m] = ev[base3 + eoff[loop_t[cube, pos + 1 + m]]]
                         pos += n + 1
                         # a fan around a centre vertex when the loop bends more than the sag
-                        # tolerance allows, else from the vertex with the shortest diagonals
-                        # (cells.flood's rules; the centre is refined by _refine_centres)
-                        centre = -1
+                        # tolerance allows (cells.flood's rule; the centre is refined by
+                        # _refine_centres), else a fan from the loop's first vertex
                         if n > 3 and sag_tol < 1e30:
                             worst = 0.0
                             half = n // 2
@@ -427,74 +553,22 @@ def _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top_in, nb_in,
                                     norms[nv, 2] = mz / ml
                                     centres[ncen] = nv
                                     ncen += 1
-                                    centre = nv
+                                    for m in range(n):
+                                        tris[nt, 0] = nv
+                                        tris[nt, 1] = lv[m]
+                                        tris[nt, 2] = lv[m + 1 if m + 1 < n else 0]
+                                        nt += 1
                                     nv += 1
-                        if centre >= 0:
-                            for m in range(n):
-                                tris[nt, 0] = centre
-                                tris[nt, 1] = lv[m]
-                                tris[nt, 2] = lv[m + 1 if m + 1 < n else 0]
-                                nt += 1
-                            continue
-                        best = 0
-                        if n > 3:
-                            best_len = np.inf
-                            for o in range(n):
-                                total = 0.0
-                                va = lv[o]
-                                for m in range(2, n - 1):
-                                    w = o + m
-                                    vb = lv[w - n if w >= n else w]
-                                    ex = verts[va, 0] - verts[vb, 0]
-                                    ey = verts[va, 1] - verts[vb, 1]
-                                    ez = verts[va, 2] - verts[vb, 2]
-                                    total += ex * ex + ey * ey + ez * ez
-                                if total < best_len:
-                                    best_len = total
-                                    best = o
+                                    continue
+                        v0 = lv[0]
                         for m in range(1, n - 1):
-                            w = best + m
-                            tris[nt, 0] = lv[best]
-                            tris[nt, 1] = lv[w - n if w >= n else w]
-                            w += 1
-                            tris[nt, 2] = lv[w - n if w >= n else w]
+                            tris[nt, 0] = v0
+                            tris[nt, 1] = lv[m]
+                            tris[nt, 2] = lv[m + 1]
                             nt += 1
-        # neighbours across faces whose corners have both signs
-        for fc in range(6):
-            ax = fc >> 1
-            side = B if (fc & 1) else 0
-            stride_a = 1 if ax == 0 else (N if ax == 1 else NN)
-            su = N if ax == 0 else 1
-            sw = N if ax == 2 else NN
-            first = ins[side * stride_a]
-            mixed = False
-            for u in range(N):
-                for w in range(N):
-                    if ins[side * stride_a + u * su + w * sw] != first:
-                        mixed = True
-                        break
-                if mixed:
-                    break
-            if not mixed:
-                continue
-            d = 1 if (fc & 1) else -1
-            key = pack(I + d if ax == 0 else I, J + d if ax == 1 else J, K + d if ax == 2 else K)
-            bmask = bkeys.shape[0] - 1
-            s = home_slot(key, bmask)
-            while bkeys[s] != EMPTY and bkeys[s] != key:
-                s = (s + 1) & bmask
-            if bkeys[s] == EMPTY:
-                ni, nj, nk = unpack(key)
-                if abs(ni * B) > COORD_LIMIT or abs(nj * B) > COORD_LIMIT or abs(nk * B) > COORD_LIMIT:
-                    continue
-                bkeys[s] = key
-                bval[s] = 0
-                nb += 1
-                queue[top] = key
-                top += 1
     counters[N_CORNERS] += corners
     counters[N_EVALS] += evals
-    return top, nb, ne, nv, nt, ncen
+    return top, nrec, nf, ne, nv, nt, ncen
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -589,8 +663,9 @@ def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
     """The whole extraction: returns (vertices float32 (n, 3), normals, triangles uint32 (m, 3),
     counters [bricks, corners, field evaluations, vertices, triangles, work bytes])."""
     counters = np.zeros(6, np.int64)
+    est_bricks = max(16, est_cells // (B * B))
     cap = 64
-    while cap < 4 * max(16, est_cells // (B * B)):
+    while cap < 4 * est_bricks:
         cap *= 2
     bkeys = np.full(cap, EMPTY, np.int64)
     bax = np.zeros(cap, np.int8)
@@ -598,19 +673,30 @@ def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
     queue = np.empty(256, np.int64)
     bkeys, bax, bval, queue, top, nb, evals = _seed(fa, B, reach, bkeys, bax, bval, queue)
     counters[N_EVALS] += evals
+    # brick records (key, the six face records) in the order the bricks were found
+    brkey = np.empty(max(2 * est_bricks, top + 6), np.int64)
+    brec = np.empty((brkey.shape[0], 6), np.int32)
+    for t in range(top):
+        s = _probe(bkeys, queue[t])
+        bval[s] = t
+        brkey[t] = queue[t]
+        brec[t, :] = -1
+        queue[t] = t
+    nrec = top
+    N = B + 1
+    FL = 2 * B * (B - 1)
+    frec = np.empty((max(16, 3 * est_bricks), FL), np.int32)
     ecap = 64
-    while ecap < max(64, est_cells):
+    while ecap < max(64, est_cells // 4):
         ecap *= 2
     ekeys = np.full(ecap, EMPTY, np.int64)
     eax = np.zeros(ecap, np.int8)
     eval_ = np.empty(ecap, np.int32)
-    nvc = max(256, est_cells + 3 * B * (B + 1) ** 2)
+    nvc = max(256, est_cells + 3 * B * N * N)
     verts = np.empty((nvc, 3), np.float32)
     norms = np.empty((nvc, 3), np.float32)
-    cand = np.empty(fa[1].shape[0], np.int32)
     tris = np.empty((max(256, 2 * est_cells), 3), np.uint32)
     centres = np.empty(max(256, est_cells // 8), np.int32)
-    N = B + 1
     vals = np.empty(N ** 3)
     ins = np.empty(N ** 3, np.uint8)
     rowbits = np.empty(N ** 2, np.int64)
@@ -618,21 +704,34 @@ def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
     d2x = np.empty(N)
     d2y = np.empty(N)
     d2z = np.empty(N)
+    ccx = np.empty((6, fa[1].shape[0]))
+    pend = np.empty((2, 3 * B * N * N), np.int64)
+    pp = np.empty((8, 3 * B * N * N))
+    eoff = np.empty(12, np.int64)
+    for e in range(12):
+        c = edge_t[e, 0]
+        eoff[e] = 3 * ((c & 1) + N * ((c >> 1) & 1) + N * N * (c >> 2)) + edge_t[e, 1]
+    nf = 0
     ne = 0
     nv = 0
     nt = 0
     ncen = 0
     grow_v = 3 * B * N * N + 4 * B ** 3
     while True:
-        top, nb, ne, nv, nt, ncen = _brick_batch(fa, B, loop_t, edge_t, bkeys, bval, queue, top, nb,
-                                                 ekeys, eax, eval_, ne, verts, norms, nv, tris, nt,
-                                                 centres, ncen, vals, ins, rowbits, ev, cand, d2x, d2y,
-                                                 d2z, counters)
+        top, nrec, nf, ne, nv, nt, ncen = _brick_batch(
+            fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec, queue, top, frec, nf,
+            ekeys, eax, eval_, ne, verts, norms, nv, tris, nt, centres, ncen,
+            vals, ins, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters)
         if top == 0:
             break
-        if (nb + 6) * 2 > bkeys.shape[0]:
+        if (nrec + 6) * 2 > bkeys.shape[0]:
             bkeys, bax, bval = _rehash(bkeys, bax, bval)
-        if (ne + 12 * B * N) * 2 > ekeys.shape[0]:
+        if nrec + 6 > brkey.shape[0]:
+            brkey = _grow1(brkey, nrec, 6)
+            brec = _grow2(brec, nrec, 6)
+        if nf + 6 > frec.shape[0]:
+            frec = _grow2(frec, nf, 6)
+        if (ne + 12 * B) * 2 > ekeys.shape[0]:
             ekeys, eax, eval_ = _rehash(ekeys, eax, eval_)
         if nv + grow_v > verts.shape[0]:
             verts = _grow3(verts, nv, grow_v)
@@ -644,12 +743,12 @@ def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
         if top + 6 > queue.shape[0]:
             queue = _grow1(queue, top, 6)
     _refine_centres(fa, verts, norms, centres, ncen, counters)
-    counters[N_BRICKS] = nb
+    counters[N_BRICKS] = nrec
     counters[N_VERTS] = nv
     counters[N_TRIS] = nt
-    work = (bkeys.nbytes + bax.nbytes + bval.nbytes + queue.nbytes + ekeys.nbytes + eax.nbytes
-            + eval_.nbytes + cand.nbytes + centres.nbytes + vals.nbytes + ins.nbytes + rowbits.nbytes
-            + ev.nbytes
+    work = (bkeys.nbytes + bax.nbytes + bval.nbytes + queue.nbytes + brkey.nbytes + brec.nbytes
+            + frec.nbytes + ekeys.nbytes + eax.nbytes + eval_.nbytes + ccx.nbytes + centres.nbytes
+            + vals.nbytes + ins.nbytes + rowbits.nbytes + ev.nbytes + pend.nbytes + pp.nbytes
             + (verts.shape[0] - nv) * 12 + (norms.shape[0] - nv) * 12 + (tris.shape[0] - nt) * 12)
     counters[WORK_BYTES] = work
     return verts[:nv], norms[:nv], tris[:nt], counters

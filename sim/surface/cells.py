@@ -189,7 +189,7 @@ def flood(ws, fa, loop_t, edge_t, face_m):
     the edge (kept on it) until a step is below NEWTON_TOL * h (usually one evaluation); normal
     = -grad f / |grad f| (outward). A loop of 4 or more crossings whose estimated sag exceeds
     sag_tol * h gets a centre vertex (Newton along the mean normal, within h); otherwise it is
-    fanned from the vertex with the shortest diagonals."""
+    fanned from its first vertex (the diagonals do not change the area or volume measurably)."""
     bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt = ws
     while True:
         _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt, fa, loop_t, edge_t, face_m)
@@ -462,7 +462,7 @@ def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, c
                     norms[vid, 0] = pout[w] * pdir[w, 0]
                     norms[vid, 1] = pout[w] * pdir[w, 1]
                     norms[vid, 2] = pout[w] * pdir[w, 2]
-        # triangles: a fan around the centre vertex, or from the vertex with shortest diagonals
+        # triangles: a fan around the centre vertex, or from the loop's first vertex
         for lp in range(nloops):
             n = loop_len[lp]
             c = loop_c[lp]
@@ -473,28 +473,10 @@ def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, c
                     tris[nt, 2] = loop_v[lp, m + 1 if m + 1 < n else 0]
                     nt += 1
                 continue
-            best = 0
-            if n > 3:
-                best_len = np.inf
-                for o in range(n):
-                    total = 0.0
-                    va = loop_v[lp, o]
-                    for m in range(2, n - 1):
-                        w = o + m
-                        vb = loop_v[lp, w - n if w >= n else w]
-                        ex = verts[va, 0] - verts[vb, 0]
-                        ey = verts[va, 1] - verts[vb, 1]
-                        ez = verts[va, 2] - verts[vb, 2]
-                        total += ex * ex + ey * ey + ez * ez
-                    if total < best_len:
-                        best_len = total
-                        best = o
             for m in range(1, n - 1):
-                w = best + m
-                tris[nt, 0] = loop_v[lp, best]
-                tris[nt, 1] = loop_v[lp, w - n if w >= n else w]
-                w += 1
-                tris[nt, 2] = loop_v[lp, w - n if w >= n else w]
+                tris[nt, 0] = loop_v[lp, 0]
+                tris[nt, 1] = loop_v[lp, m]
+                tris[nt, 2] = loop_v[lp, m + 1]
                 nt += 1
         # neighbours across faces with both signs (visited flag at the neighbour's lowest corner:
         # one of this cell's corners for +x, +y, +z; looked up for -x, -y, -z)
