@@ -74,7 +74,8 @@ def _mesh(ws) -> Mesh:
 
 def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
                        max_depth: int | None = None,
-                       transform: PointTransform | None = None) -> tuple[Mesh, ExtractStats]:
+                       transform: PointTransform | None = None,
+                       threads: int | None = None) -> tuple[Mesh, ExtractStats]:
     """Like `extract`, also returning what the extraction used (ExtractStats)."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -92,7 +93,8 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
         from sim.surface.marching import check_range
 
         check_range(lo, hi, np.zeros(3), float(cube_size))
-        return extract_bricks(balls, float(cube_size), transform, reach)
+        return extract_bricks(balls, float(cube_size), transform, reach, threads=threads,
+                              centers=centers)
     if method == "pages":
         from sim.surface.marching import check_range, seed_and_flood
 
@@ -119,15 +121,17 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
 
 
 def extract(balls: Balls, cube_size: float, method: str = "marching", max_depth: int | None = None,
-            transform: PointTransform | None = None) -> Mesh:
+            transform: PointTransform | None = None, threads: int | None = None) -> Mesh:
     """Triangle mesh of the surface sum_i q_i f_i = T0 of `balls` (closed, outward normals).
 
     cube_size: marching-cube edge length h in m (marching), or the finest octree cube wanted when
     max_depth is None (octree: depth = smallest with root / 2^depth <= cube_size).
     max_depth: octree depth (the root cube spans the balls' supports). transform: evaluate the
-    field at transform(p) (the droplet deformation), see sim.surface.transform.
+    field at transform(p) (the droplet deformation), see sim.surface.transform. threads
+    (marching only): 1, 2, or None for two threads on big surfaces when the machine has two cores
+    (sim.surface.bricks.PARALLEL_MIN_CELLS); the same surface either way.
     """
-    return extract_with_stats(balls, cube_size, method, max_depth, transform)[0]
+    return extract_with_stats(balls, cube_size, method, max_depth, transform, threads)[0]
 
 
 def warm() -> None:

@@ -21,6 +21,7 @@ field along the edge, analytic normal; cells.flood's rules), then its cells' loo
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 from numba import njit
@@ -30,6 +31,9 @@ from sim.fields.density import BLINN, WYVILL, density, density_ds
 from sim.surface.cells import COORD_LIMIT, EMPTY, NEWTON_TOL, culling_cell, home_slot, pack, unpack
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
+# surfaces of at least this many estimated cells are extracted by two threads (when asked
+# for None and the machine has two cores): below it the hand-over costs more than it saves
+PARALLEL_MIN_CELLS = 6000
 BRICK = 5  # cells per brick edge (measured with 3 to 8 on the bench workloads: 5 is best or near it)
 # counters of the kernel: bricks, corner evaluations, field evaluations, vertices, triangles,
 # work bytes
@@ -156,11 +160,15 @@ def _probe(keys, key):
 @njit(cache=True, error_model="numpy")
 def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top_in,
                  frec, nf_in, ekeys, eax, eval_, ne_in, verts, norms, nv_in, tris, nt_in,
-                 centres, ncen_in, vals, ins, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters):
+                 centres, ncen_in, vals, ins, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
+                 lo_i, hi_i, handoff, nh_in, seam, ns_in):
     """Process queued bricks until the queue is empty or a buffer could overflow in the next
-    brick (the caller grows it). Returns (top, n_records, n_face_records, n_edge_line_edges,
-    n_verts, n_tris, n_centres). Arrays are never reassigned here (numba would count references
-    on every iteration)."""
+    brick (the caller grows it). Only bricks with lo_i <= I < hi_i belong to this region: a
+    neighbour beyond goes to `handoff` (its key), and each new vertex on an edge in the region's
+    bounding planes x = lo_i * B * h or hi_i * B * h goes to `seam` (key, axis, vertex id), so
+    two regions can be joined. Returns (top, n_records, n_face_records, n_edge_line_edges,
+    n_verts, n_tris, n_centres, n_handoff, n_seam). Arrays are never reassigned here (numba
+    would count references on every iteration)."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
     N = B + 1
@@ -168,6 +176,8 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
     N3 = NN * N
     FL = 2 * B * (B - 1)  # face-interior edges of one brick face
     top = top_in
+    nh = nh_in
+    ns = ns_in
     nrec = nrec_in
     nf = nf_in
     ne = ne_in
@@ -193,7 +203,8 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
         if (nrec + 6) * 2 > bkeys.shape[0] or nrec + 6 > brkey.shape[0] or nf + 6 > frec.shape[0] \
                 or (ne + 12 * B) * 2 > ekeys.shape[0] or nv + max_v + max_c > verts.shape[0] \
                 or nt + max_t > tris.shape[0] or ncen + max_c > centres.shape[0] \
-                or top + 6 > queue.shape[0]:
+                or top + 6 > queue.shape[0] or nh + 6 > handoff.shape[0] \
+                or ns + 2 * B * N > seam.shape[0]:
             break
         top -= 1
         rec = queue[top]
@@ -286,7 +297,10 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
             d = 1 if (fc & 1) else -1
             ni, nj, nk = I + d if ax == 0 else I, J + d if ax == 1 else J, K + d if ax == 2 else K
             nrec_n = -1
-            if abs(ni * B) <= COORD_LIMIT and abs(nj * B) <= COORD_LIMIT and abs(nk * B) <= COORD_LIMIT:
+            if ni < lo_i or ni >= hi_i:
+                handoff[nh] = pack(ni, nj, nk)
+                nh += 1
+            elif abs(ni * B) <= COORD_LIMIT and abs(nj * B) <= COORD_LIMIT and abs(nk * B) <= COORD_LIMIT:
                 key = pack(ni, nj, nk)
                 s = _probe(bkeys, key)
                 if bkeys[s] == EMPTY:
@@ -377,6 +391,11 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
                         ev[3 * q + ax] = vid
                         if vid != nv + npend:
                             continue
+                        if ax != 0 and ((a == 0 and I == lo_i) or (a == B and I == hi_i - 1)):
+                            seam[ns, 0] = pack(i0 + a, j0 + bb, k0 + cc)
+                            seam[ns, 1] = ax
+                            seam[ns, 2] = vid
+                            ns += 1
                         # a new vertex: linear interpolation first (rounded to float32 as stored)
                         v0 = vals[q]
                         v1 = vals[q + (1 if ax == 0 else (N if ax == 1 else NN))]
@@ -568,7 +587,7 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
                             nt += 1
     counters[N_CORNERS] += corners
     counters[N_EVALS] += evals
-    return top, nrec, nf, ne, nv, nt, ncen
+    return top, nrec, nf, ne, nv, nt, ncen, nh, ns
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -658,11 +677,16 @@ def _refine_centres(fa, verts, norms, centres, n_centres, counters):
     counters[N_EVALS] += evals
 
 
-@njit(cache=True)
-def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
-    """The whole extraction: returns (vertices float32 (n, 3), normals, triangles uint32 (m, 3),
-    counters [bricks, corners, field evaluations, vertices, triangles, work bytes])."""
-    counters = np.zeros(6, np.int64)
+FAR = 1 << 40  # region bound meaning "no bound"
+
+
+@njit(cache=True, nogil=True)
+def new_region(fa, B, est_cells, mesh_cells):
+    """Empty state of one region's brick flood: tables sized for est_cells surface cells, mesh
+    buffers for mesh_cells (both grow when short). A tuple of arrays (numba keeps no objects
+    between calls); the last, `cnt`, holds top, records, face records, edge-line edges,
+    vertices, triangles, centres, handoffs, seam entries, then the six counters."""
+    N = B + 1
     est_bricks = max(16, est_cells // (B * B))
     cap = 64
     while cap < 4 * est_bricks:
@@ -670,33 +694,59 @@ def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
     bkeys = np.full(cap, EMPTY, np.int64)
     bax = np.zeros(cap, np.int8)
     bval = np.zeros(cap, np.int32)
-    queue = np.empty(256, np.int64)
-    bkeys, bax, bval, queue, top, nb, evals = _seed(fa, B, reach, bkeys, bax, bval, queue)
-    counters[N_EVALS] += evals
-    # brick records (key, the six face records) in the order the bricks were found
-    brkey = np.empty(max(2 * est_bricks, top + 6), np.int64)
-    brec = np.empty((brkey.shape[0], 6), np.int32)
-    for t in range(top):
-        s = _probe(bkeys, queue[t])
-        bval[s] = t
-        brkey[t] = queue[t]
-        brec[t, :] = -1
-        queue[t] = t
-    nrec = top
-    N = B + 1
-    FL = 2 * B * (B - 1)
-    frec = np.empty((max(16, 3 * est_bricks), FL), np.int32)
+    brkey = np.empty(2 * est_bricks, np.int64)
+    brec = np.empty((2 * est_bricks, 6), np.int32)
+    frec = np.empty((3 * est_bricks, 2 * B * (B - 1)), np.int32)
     ecap = 64
-    while ecap < max(64, est_cells // 4):
+    while ecap < est_cells // 4:
         ecap *= 2
     ekeys = np.full(ecap, EMPTY, np.int64)
     eax = np.zeros(ecap, np.int8)
     eval_ = np.empty(ecap, np.int32)
-    nvc = max(256, est_cells + 3 * B * N * N)
+    nvc = max(256, mesh_cells + 3 * B * N * N)
     verts = np.empty((nvc, 3), np.float32)
     norms = np.empty((nvc, 3), np.float32)
-    tris = np.empty((max(256, 2 * est_cells), 3), np.uint32)
-    centres = np.empty(max(256, est_cells // 8), np.int32)
+    tris = np.empty((max(256, 2 * mesh_cells), 3), np.uint32)
+    centres = np.empty(max(256, mesh_cells // 8), np.int32)
+    queue = np.empty(256, np.int64)
+    handoff = np.empty(64, np.int64)
+    seam = np.empty((max(64, 4 * B * N), 3), np.int64)
+    cnt = np.zeros(9 + 6, np.int64)
+    return (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
+            queue, handoff, seam, cnt)
+
+
+@njit(cache=True, nogil=True)
+def flood_region(fa, B, loop_t, edge_t, st, seeds, lo_i, hi_i):
+    """Run the brick flood of region lo_i <= I < hi_i from the seed bricks (keys) it does not
+    know yet, until its queue is empty. Returns the updated state; its handoff list holds the
+    neighbour bricks beyond the region that the surface enters (this call's only)."""
+    (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
+     queue, handoff, seam, cnt) = st
+    top, nrec, nf, ne, nv, nt, ncen = cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6]
+    nh = 0
+    ns = cnt[8]
+    for t in range(seeds.shape[0]):
+        key = seeds[t]
+        if unpack(key)[0] < lo_i or unpack(key)[0] >= hi_i:
+            continue
+        if (nrec + 1) * 2 > bkeys.shape[0]:
+            bkeys, bax, bval = _rehash(bkeys, bax, bval)
+        if nrec + 1 > brkey.shape[0]:
+            brkey = _grow1(brkey, nrec, 1)
+            brec = _grow2(brec, nrec, 1)
+        if top + 1 > queue.shape[0]:
+            queue = _grow1(queue, top, 1)
+        s = _probe(bkeys, key)
+        if bkeys[s] == EMPTY:
+            bkeys[s] = key
+            bval[s] = nrec
+            brkey[nrec] = key
+            brec[nrec, :] = -1
+            queue[top] = nrec
+            top += 1
+            nrec += 1
+    N = B + 1
     vals = np.empty(N ** 3)
     ins = np.empty(N ** 3, np.uint8)
     rowbits = np.empty(N ** 2, np.int64)
@@ -711,17 +761,14 @@ def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
     for e in range(12):
         c = edge_t[e, 0]
         eoff[e] = 3 * ((c & 1) + N * ((c >> 1) & 1) + N * N * (c >> 2)) + edge_t[e, 1]
-    nf = 0
-    ne = 0
-    nv = 0
-    nt = 0
-    ncen = 0
+    counters = np.zeros(6, np.int64)
     grow_v = 3 * B * N * N + 4 * B ** 3
-    while True:
-        top, nrec, nf, ne, nv, nt, ncen = _brick_batch(
+    while top > 0:
+        top, nrec, nf, ne, nv, nt, ncen, nh, ns = _brick_batch(
             fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec, queue, top, frec, nf,
             ekeys, eax, eval_, ne, verts, norms, nv, tris, nt, centres, ncen,
-            vals, ins, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters)
+            vals, ins, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
+            lo_i, hi_i, handoff, nh, seam, ns)
         if top == 0:
             break
         if (nrec + 6) * 2 > bkeys.shape[0]:
@@ -742,32 +789,229 @@ def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
             centres = _grow1(centres, ncen, 4 * B ** 3)
         if top + 6 > queue.shape[0]:
             queue = _grow1(queue, top, 6)
-    _refine_centres(fa, verts, norms, centres, ncen, counters)
-    counters[N_BRICKS] = nrec
-    counters[N_VERTS] = nv
-    counters[N_TRIS] = nt
-    work = (bkeys.nbytes + bax.nbytes + bval.nbytes + queue.nbytes + brkey.nbytes + brec.nbytes
-            + frec.nbytes + ekeys.nbytes + eax.nbytes + eval_.nbytes + ccx.nbytes + centres.nbytes
-            + vals.nbytes + ins.nbytes + rowbits.nbytes + ev.nbytes + pend.nbytes + pp.nbytes
-            + (verts.shape[0] - nv) * 12 + (norms.shape[0] - nv) * 12 + (tris.shape[0] - nt) * 12)
-    counters[WORK_BYTES] = work
-    return verts[:nv], norms[:nv], tris[:nt], counters
+        if nh + 6 > handoff.shape[0]:
+            handoff = _grow1(handoff, nh, 6)
+        if ns + 2 * B * N > seam.shape[0]:
+            seam = _grow3(seam, ns, 2 * B * N)
+    cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6], cnt[7], cnt[8] = (
+        top, nrec, nf, ne, nv, nt, ncen, nh, ns)
+    for c in range(6):
+        cnt[9 + c] += counters[c]
+    return (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
+            queue, handoff, seam, cnt)
+
+
+@njit(cache=True, nogil=True)
+def unknown_bricks(st, keys, n):
+    """The keys among keys[:n] that region state st has not met (in order, no repeats)."""
+    bkeys = st[0]
+    out = np.empty(n, np.int64)
+    m = 0
+    for t in range(n):
+        key = keys[t]
+        if bkeys[_probe(bkeys, key)] == EMPTY:
+            fresh = True
+            for u in range(m):
+                if out[u] == key:
+                    fresh = False
+                    break
+            if fresh:
+                out[m] = key
+                m += 1
+    return out[:m]
+
+
+@njit(cache=True, nogil=True)
+def finish_region(fa, st):
+    """Refine the region's centre vertices; counters of the region (bricks, corners, field
+    evaluations, vertices, triangles, work bytes)."""
+    cnt = st[16]
+    verts, norms, centres = st[9], st[10], st[12]
+    counters = np.zeros(6, np.int64)
+    _refine_centres(fa, verts, norms, centres, cnt[6], counters)
+    out = cnt[9:15].copy()
+    out[N_EVALS] += counters[N_EVALS]
+    out[N_BRICKS] = cnt[1]
+    out[N_VERTS] = cnt[4]
+    out[N_TRIS] = cnt[5]
+    work = st[0].nbytes + st[3].nbytes + st[6].nbytes + st[13].nbytes + st[14].nbytes + st[15].nbytes
+    work += st[1].nbytes + st[2].nbytes + st[4].nbytes + st[5].nbytes + st[7].nbytes + st[8].nbytes
+    work += st[12].nbytes + (verts.shape[0] - cnt[4]) * 24 + (st[11].shape[0] - cnt[5]) * 12
+    out[WORK_BYTES] = work
+    return out
+
+
+@njit(cache=True, nogil=True)
+def region_mesh(st):
+    """The mesh arrays of one region (views of its buffers)."""
+    cnt = st[16]
+    return st[9][:cnt[4]], st[10][:cnt[4]], st[11][:cnt[5]]
+
+
+@njit(cache=True, nogil=True)
+def join_regions(st0, st1, B, split_i):
+    """One mesh from region 0 (I < split_i) and region 1 (I >= split_i): region 1's vertices on
+    the plane between them are the ones region 0 made for the same edges (both computed them
+    from the same corner values and balls, bit for bit), so its triangles take region 0's ids
+    there. Region 0's buffers receive region 1's part (grown if short). Returns (vertices,
+    normals, triangles, extra bytes used by the join)."""
+    c0, c1 = st0[16], st1[16]
+    nv0, nt0, nv1, nt1 = c0[4], c0[5], c1[4], c1[5]
+    seam0, seam1 = st0[15], st1[15]
+    plane = split_i * B
+    cap = 64
+    while cap < 2 * c0[8] + 2:
+        cap *= 2
+    keys = np.full(cap, EMPTY, np.int64)
+    axes = np.zeros(cap, np.int8)
+    ids = np.empty(cap, np.int64)
+    mask = cap - 1
+    for t in range(c0[8]):
+        key = seam0[t, 0]
+        if unpack(key)[0] != plane:
+            continue
+        s = (home_slot(key, mask) + seam0[t, 1]) & mask
+        while keys[s] != EMPTY:
+            s = (s + 1) & mask
+        keys[s] = key
+        axes[s] = seam0[t, 1]
+        ids[s] = seam0[t, 2]
+    remap = np.full(nv1, -1, np.int64)
+    for t in range(c1[8]):
+        key = seam1[t, 0]
+        if unpack(key)[0] != plane:
+            continue
+        ax = seam1[t, 1]
+        s = (home_slot(key, mask) + ax) & mask
+        while keys[s] != EMPTY and not (keys[s] == key and axes[s] == ax):
+            s = (s + 1) & mask
+        if keys[s] != EMPTY:
+            remap[seam1[t, 2]] = ids[s]
+    nv = nv0
+    for v in range(nv1):
+        if remap[v] < 0:
+            remap[v] = nv
+            nv += 1
+    verts, norms, tris = st0[9], st0[10], st0[11]
+    if nv > verts.shape[0]:
+        verts = _grow3(verts, nv0, nv - nv0)
+        norms = _grow3(norms, nv0, nv - nv0)
+    if nt0 + nt1 > tris.shape[0]:
+        tris = _grow3(tris, nt0, nt1)
+    v1, n1, t1 = st1[9], st1[10], st1[11]
+    for v in range(nv1):
+        w = remap[v]
+        if w >= nv0:
+            verts[w, 0] = v1[v, 0]
+            verts[w, 1] = v1[v, 1]
+            verts[w, 2] = v1[v, 2]
+            norms[w, 0] = n1[v, 0]
+            norms[w, 1] = n1[v, 1]
+            norms[w, 2] = n1[v, 2]
+    for t in range(nt1):
+        tris[nt0 + t, 0] = remap[t1[t, 0]]
+        tris[nt0 + t, 1] = remap[t1[t, 1]]
+        tris[nt0 + t, 2] = remap[t1[t, 2]]
+    extra = keys.nbytes + axes.nbytes + ids.nbytes + remap.nbytes
+    return verts[:nv], norms[:nv], tris[:nt0 + nt1], extra
+
+
+@njit(cache=True)
+def seed_keys(fa, B, reach, est_cells):
+    """The seed bricks (keys, each once) of sim.surface.marching's axis scans."""
+    est_bricks = max(16, est_cells // (B * B))
+    cap = 64
+    while cap < 4 * est_bricks:
+        cap *= 2
+    bkeys = np.full(cap, EMPTY, np.int64)
+    bax = np.zeros(cap, np.int8)
+    bval = np.zeros(cap, np.int32)
+    queue = np.empty(256, np.int64)
+    bkeys, bax, bval, queue, top, nb, evals = _seed(fa, B, reach, bkeys, bax, bval, queue)
+    return queue[:top].copy(), evals
+
+
+_POOL = []
+
+
+def _worker():
+    """The one extra thread that floods the second region (created on first use)."""
+    if not _POOL:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="surface"))
+    return _POOL[0]
+
+
+def _auto_threads(est_cells: int) -> int:
+    """Two threads for surfaces big enough to repay the hand-over (about 0.1 ms), on machines
+    with at least two cores; else one."""
+    return 2 if est_cells >= PARALLEL_MIN_CELLS and (os.cpu_count() or 1) >= 2 else 1
+
+
+def _flood_two(fa, B, centers, seeds, est, h, split=None):
+    """Both regions (bricks I < split and I >= split; split from the balls' median x unless
+    given) flooded at once, the second on the worker thread (the kernels release the GIL), then
+    bricks handed over until neither region has one the other sent it. Returns the two states
+    and the split brick index."""
+    from sim.surface import tables
+
+    lt, et = tables.LOOP_TABLE, tables.EDGE_TABLE
+    if split is None:
+        split = int(math.floor(float(np.median(centers[:, 0])) / (B * h) + 0.5))
+    st0 = new_region(fa, B, est // 2, est)
+    st1 = new_region(fa, B, est // 2, est // 2)
+    s0, s1 = seeds, seeds
+    while len(s0) or len(s1):
+        ran0, ran1 = len(s0) > 0, len(s1) > 0
+        if ran0 and ran1:
+            job = _worker().submit(flood_region, fa, B, lt, et, st1, s1, split, FAR)
+            st0 = flood_region(fa, B, lt, et, st0, s0, -FAR, split)
+            st1 = job.result()
+        elif ran0:
+            st0 = flood_region(fa, B, lt, et, st0, s0, -FAR, split)
+        else:
+            st1 = flood_region(fa, B, lt, et, st1, s1, split, FAR)
+        s0 = unknown_bricks(st0, st1[14], st1[16][7]) if ran1 else seeds[:0]
+        s1 = unknown_bricks(st1, st0[14], st0[16][7]) if ran0 else seeds[:0]
+    return st0, st1, split
 
 
 def extract_bricks(balls, h: float, transform, reach: np.ndarray, brick: int = BRICK,
-                   sag_tolerance: float | None = None):
-    """Mesh and ExtractStats of the surface of `balls` at cube size h (m) by the brick flood;
-    reach: the balls' world-space support radii (m), from sim.surface.api.world_reach."""
+                   sag_tolerance: float | None = None, threads: int | None = None,
+                   centers: np.ndarray | None = None):
+    """Mesh and ExtractStats of the surface of `balls` at cube size h (m) by the brick flood.
+
+    reach, centers: the balls' world-space support radii (m) and centres, from
+    sim.surface.api.world_reach (centers only matter for two threads). threads: 1, 2, or None
+    for two on big surfaces (PARALLEL_MIN_CELLS) when the machine has two cores; the mesh is
+    the same surface either way (vertex order differs), and the same for the same threads."""
     from sim.mesh import Mesh
     from sim.surface import api, tables
 
+    B = int(brick)
     fa = api.field_args(balls, transform, (0.0, 0.0, 0.0), h,
                         api.SAG_TOLERANCE if sag_tolerance is None else sag_tolerance)
     # the summed sphere areas over h^2: an estimate of the surface cells (buffers grow if short)
     est = int(np.sum(4.0 * math.pi * (0.6 * reach) ** 2) / (h * h))
-    verts, norms, tris, cnt = brick_extract_kernel(fa, int(brick), reach, tables.LOOP_TABLE,
-                                                   tables.EDGE_TABLE, est)
+    seeds, seed_evals = seed_keys(fa, B, reach, est)
+    n_threads = _auto_threads(est) if threads is None else int(threads)
+    if n_threads not in (1, 2):
+        raise ValueError(f"threads must be 1 or 2, got {threads!r}")
+    if n_threads == 1:
+        st = new_region(fa, B, est, est)
+        st = flood_region(fa, B, tables.LOOP_TABLE, tables.EDGE_TABLE, st, seeds, -FAR, FAR)
+        cnt = finish_region(fa, st)
+        verts, norms, tris = region_mesh(st)
+    else:
+        if centers is None:
+            centers = balls.centers
+        st0, st1, split = _flood_two(fa, B, np.asarray(centers), seeds, est, h)
+        cnt = finish_region(fa, st0) + finish_region(fa, st1)
+        verts, norms, tris, extra = join_regions(st0, st1, B, split)
+        # region 1's mesh is a temporary copy too
+        cnt[WORK_BYTES] += extra + st1[16][4] * 24 + st1[16][5] * 12
     idx = balls.index()
-    stats = api.ExtractStats(int(cnt[N_EVALS] + cnt[N_CORNERS]), int(cnt[N_CORNERS]),
+    stats = api.ExtractStats(int(cnt[N_EVALS] + seed_evals + cnt[N_CORNERS]), int(cnt[N_CORNERS]),
                              int(cnt[WORK_BYTES]) + idx.starts.nbytes + idx.items.nbytes)
     return Mesh(verts, norms, tris), stats

@@ -191,3 +191,59 @@ def test_random_configurations_are_closed_with_outward_normals(config):
     f = field_reference(balls, mesh.vertices.astype(np.float64))
     if density != "nishimura":
         assert np.abs(f - threshold).max() < 0.05
+
+
+def _triangle_keys(mesh):
+    """Each triangle as the float32 bit patterns of its corners, rotated so the smallest comes
+    first (orientation kept): meshes equal up to vertex order give equal sorted lists."""
+    bits = mesh.vertices.view(np.uint32).astype(np.int64)
+    key = (bits[:, 0] << 42) ^ (bits[:, 1] << 21) ^ bits[:, 2]
+    t = key[mesh.triangles.astype(np.int64)]
+    first = np.argmin(t, axis=1)
+    rows = np.arange(len(t))[:, None]
+    rolled = t[rows, (first[:, None] + np.arange(3)[None, :]) % 3]
+    return sorted(map(tuple, rolled.tolist()))
+
+
+@pytest.mark.parametrize("make, h, transform", [
+    (checks.one_ball, 0.03, None), (checks.two_balls, 0.05, None), (checks.twenty_balls, 0.05, None),
+    (checks.twenty_balls, 0.1, PointTransform.affine(np.diag([1.3, 0.8, 1.1]), (0.2, -0.1, 0.0)))])
+def test_two_threads_give_the_same_mesh_as_one(make, h, transform):
+    """Two regions flooded by two threads and joined at the plane between them: the same
+    vertices (bit for bit), normals and triangles as one thread, and closed across the join."""
+    balls = make()
+    one = extract(balls, h, transform=transform, threads=1)
+    two = extract(balls, h, transform=transform, threads=2)
+    checks.assert_closed(two)
+    assert len(two.vertices) == len(one.vertices) and len(two.triangles) == len(one.triangles)
+    assert _triangle_keys(two) == _triangle_keys(one)
+    order_one = np.lexsort(one.vertices.T)
+    order_two = np.lexsort(two.vertices.T)
+    assert np.array_equal(one.normals[order_one], two.normals[order_two])
+    with pytest.raises(ValueError, match="threads"):
+        extract(balls, h, threads=3)
+
+
+def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
+    """With seeds on one side only, the other region is reached through the bricks handed over
+    at the plane between them (rounds until neither has one left), and the mesh is complete."""
+    from sim.mesh import Mesh
+    from sim.surface import api, bricks
+
+    balls, h, B = checks.twenty_balls(), 0.05, bricks.BRICK
+    reach = balls.support_radii()
+    reference = extract(balls, h, threads=1)
+    fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
+    est = int(np.sum(4.0 * math.pi * (0.6 * reach) ** 2) / (h * h))
+    seeds, _ = bricks.seed_keys(fa, B, reach, est)
+    split = int(np.floor(np.median(balls.centers[:, 0]) / (B * h) + 0.5))
+    brick_i = (seeds >> 42) - (1 << 20)
+    for kept in (seeds[brick_i < split], seeds[brick_i >= split]):
+        st0, st1, _ = bricks._flood_two(fa, B, balls.centers, kept, est, h, split=split)
+        assert st0[16][1] > 0 and st1[16][1] > 0  # both regions found bricks
+        bricks.finish_region(fa, st0)
+        bricks.finish_region(fa, st1)
+        verts, norms, tris, _ = bricks.join_regions(st0, st1, B, split)
+        mesh = Mesh(verts, norms, tris)
+        checks.assert_closed(mesh)
+        assert _triangle_keys(mesh) == _triangle_keys(reference)
