@@ -9,6 +9,7 @@ import numpy as np
 from sim.fields import Balls
 from sim.mesh import Mesh
 from sim.surface import cells, tables
+from sim.surface.marching import check_range
 from sim.surface.transform import KIND_IDENTITY, PointTransform, bind_kernels
 
 # "marching" is the brick flood (sim.surface.bricks; also "bricks"); "pages" the cell flood with
@@ -56,6 +57,23 @@ def world_reach(balls: Balls, transform: PointTransform | None) -> tuple[np.ndar
     return centers, support * inv_norm
 
 
+def _extent(balls: Balls, transform: PointTransform | None):
+    """World-space centres, support radii, the supports' box (lo, hi) and its largest absolute
+    coordinate (m); cached on the balls when there is no transform (per-frame calls then cost
+    no NumPy reductions)."""
+    if transform is None or transform.kind == KIND_IDENTITY:
+        got = balls._cache.get("extent")
+        if got is not None:
+            return got
+    centers, reach = world_reach(balls, transform)
+    lo, hi = (centers - reach[:, None]).min(axis=0), (centers + reach[:, None]).max(axis=0)
+    top = float(max(np.abs(lo).max(), np.abs(hi).max()))
+    got = (centers, reach, lo, hi, top)
+    if transform is None or transform.kind == KIND_IDENTITY:
+        balls._cache["extent"] = got
+    return got
+
+
 def new_workspace_for(balls: Balls, h: float, reach: np.ndarray):
     """A workspace sized from the balls' surfaces (an estimate; it grows if short)."""
     # The summed sphere areas (overlapping balls share surface, so this is on the high side:
@@ -86,17 +104,17 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
     bind_kernels()
     if len(balls) == 0:
         return Mesh.empty(), ExtractStats(0, 0, 0)
-    centers, reach = world_reach(balls, transform)
-    lo, hi = (centers - reach[:, None]).min(axis=0), (centers + reach[:, None]).max(axis=0)
+    centers, reach, lo, hi, top = _extent(balls, transform)
     if method in ("marching", "bricks"):
         from sim.surface.bricks import extract_bricks
-        from sim.surface.marching import check_range
+        from sim.surface.marching import COORD_LIMIT
 
-        check_range(lo, hi, np.zeros(3), float(cube_size))
-        return extract_bricks(balls, float(cube_size), transform, reach, threads=threads,
-                              centers=centers)
+        h = float(cube_size)
+        if not top / h <= COORD_LIMIT - 8:  # check_range's test, on the cached extent
+            check_range(lo, hi, np.zeros(3), h)
+        return extract_bricks(balls, h, transform, reach, threads=threads, centers=centers)
     if method == "pages":
-        from sim.surface.marching import check_range, seed_and_flood
+        from sim.surface.marching import seed_and_flood
 
         h = float(cube_size)
         origin = np.zeros(3)

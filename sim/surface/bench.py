@@ -26,7 +26,7 @@ from numba import njit
 from sim.fields import Balls
 from sim.fields.density import density
 from sim.surface import extract, extract_with_stats
-from sim.surface.bricks import BRICK
+from sim.surface.bricks import BRICK, PARALLEL_MIN_CELLS
 
 CUBE_SIZES = (0.2, 0.1, 0.075, 0.05, 0.03, 0.02)
 QUICK_CUBE_SIZES = (0.1, 0.05)
@@ -112,8 +112,8 @@ def run_skimage(balls: Balls, h: float):
     return len(faces), grid.nbytes
 
 
-def run_ours(balls: Balls, h: float, method: str = "pages"):
-    mesh, stats = extract_with_stats(balls, h, method=method)
+def run_ours(balls: Balls, h: float, method: str = "pages", threads: int | None = None):
+    mesh, stats = extract_with_stats(balls, h, method=method, threads=threads)
     return len(mesh.triangles), stats.work_bytes
 
 
@@ -162,9 +162,10 @@ def _goal_lines(rows) -> list[str]:
     for name, h, res, _, _ in rows:
         goal = GOALS_MS.get((name, h))
         if goal is not None:
-            ms = res["bricks"]["ms"]
+            ms, ms1 = res["bricks"]["ms"], res["bricks1"]["ms"]
             out.append(f"Goal {name} h = {h}: <= {goal} ms; bricks {ms:.3f} ms: "
-                       f"{'reached' if ms <= goal else 'not reached'}.")
+                       f"{'reached' if ms <= goal else 'not reached'} (one thread {ms1:.3f} ms: "
+                       f"{'reached' if ms1 <= goal else 'not reached'}).")
     return out
 
 
@@ -183,14 +184,15 @@ def run(args) -> int:
     extract(workloads()[0][1], 0.1)  # load the kernels before timing
     extract(workloads()[0][1], 0.1, method="pages")
     rows = []
-    lines = ["| workload | h | grid | bricks ms | cells ms | VTK flying edges ms | skimage ms | VTK / bricks | "
-             "VTK / cells | triangles bricks / cells / VTK / skimage | extra memory bricks / cells / VTK grid / "
-             "skimage peak | bricks / grid |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| workload | h | grid | bricks ms | bricks 1 thread ms | cells ms | VTK flying edges ms | skimage ms | "
+             "VTK / bricks | VTK / bricks 1 thread | VTK / cells | triangles bricks / cells / VTK / skimage | "
+             "extra memory bricks / cells / VTK grid / skimage peak | bricks / grid |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, balls in workloads():
         for h in sizes:
             res = _measure({
                 "bricks": lambda b=balls, h=h: run_ours(b, h, "bricks"),
+                "bricks1": lambda b=balls, h=h: run_ours(b, h, "bricks", threads=1),
                 "ours": lambda b=balls, h=h: run_ours(b, h),
                 "vtk": lambda b=balls, h=h: run_vtk(b, h),
                 "skimage": lambda b=balls, h=h: run_skimage(b, h),
@@ -201,8 +203,10 @@ def run(args) -> int:
             ratio = res["vtk"]["ms"] / res["bricks"]["ms"]
             rows.append((name, h, res, ratio, grid_bytes))
             lines.append(
-                f"| {name} | {h} | {'x'.join(map(str, shape))} | {res['bricks']['ms']:.3f} | {res['ours']['ms']:.3f} | "
+                f"| {name} | {h} | {'x'.join(map(str, shape))} | {res['bricks']['ms']:.3f} | "
+                f"{res['bricks1']['ms']:.3f} | {res['ours']['ms']:.3f} | "
                 f"{res['vtk']['ms']:.3f} | {res['skimage']['ms']:.3f} | {ratio:.2f}x | "
+                f"{res['vtk']['ms'] / res['bricks1']['ms']:.2f}x | "
                 f"{res['vtk']['ms'] / res['ours']['ms']:.2f}x | {res['bricks']['tris']} / {res['ours']['tris']} / "
                 f"{res['vtk']['tris']} / {res['skimage']['tris']} | {_kib(res['bricks']['bytes'])} / "
                 f"{_kib(res['ours']['bytes'])} / {_kib(grid_bytes)} / {_kib(peak)} | "
@@ -218,6 +222,8 @@ def run(args) -> int:
                         f"{_kib(res['bytes'])} |")
             print(tree[-1], flush=True)
     worst = min(r[3] for r in rows)
+    worst1 = min(r[2]["vtk"]["ms"] / r[2]["bricks1"]["ms"] for r in rows)
+    reached3 = [f"{r[0]} {r[1]}" for r in rows if r[3] >= 3.0]
     worst_cells = min(r[2]["vtk"]["ms"] / r[2]["ours"]["ms"] for r in rows)
     speedup = [r[2]["ours"]["ms"] / r[2]["bricks"]["ms"] for r in rows]
     goals = _goal_lines(rows)
@@ -234,16 +240,23 @@ def run(args) -> int:
         "inside its support) + VTK vtkFlyingEdges3D (normals on) or + scikit-image marching_cubes (Lewiner).",
         "Ours: surface-following marching cubes (sim.surface.extract), vertices refined onto the",
         "analytic surface, analytic normals; \"bricks\": the default method=\"marching\" (sim.surface.bricks, the flood over",
-        f"bricks of {BRICK}^3 cells, dense corner values per brick from the balls reaching it); \"cells\": the",
-        "former default, method=\"pages\", the cell flood with the paged corner hash (sim.surface.cells). Memory: ours by explicit accounting of",
-        "the work buffers (bricks: brick and face-edge tables, queue, centre list, per-brick scratch;",
+        f"bricks of {BRICK}^3 cells, dense corner values per brick from the balls reaching it, vertex ids shared",
+        "through per-face records; two threads, each flooding one half of space, on surfaces of at least",
+        f"{PARALLEL_MIN_CELLS} estimated cells, as extract() does by default on a machine with two cores;",
+        "\"bricks 1 thread\": the same with threads=1); \"cells\": the",
+        "former default, method=\"pages\", the cell flood with the paged corner hash (sim.surface.cells).",
+        "VTK runs on one thread (the wheel's default Sequential backend, as in the anchors note). Memory: ours by explicit accounting of",
+        "the work buffers (bricks: brick, face and edge-line tables, queue, centre list, per-brick scratch,",
+        "with two threads also the second region's whole mesh, copied into the first's at the end;",
         "cells: corner pages, block table, queue; both: spare mesh capacity, ball index); VTK: its float32 grid (a lower",
         "bound); skimage: tracemalloc peak. Triangle counts differ: ours adds a centre vertex to strongly",
         "bent loops at coarse cube sizes.",
         "",
         *lines,
         "",
-        f"Slowest ratio VTK / ours in this run: bricks {worst:.2f}x, cells {worst_cells:.2f}x (goal: 3x).",
+        f"Slowest ratio VTK / ours in this run: bricks {worst:.2f}x, bricks on one thread {worst1:.2f}x, "
+        f"cells {worst_cells:.2f}x (goal: 3x on every workload; reached on {len(reached3)} of {len(rows)}: "
+        f"{', '.join(reached3) or 'none'}).",
         f"bricks / cells speed-up: {min(speedup):.2f}x to {max(speedup):.2f}x.",
         *goals,
         "",

@@ -9,14 +9,28 @@ neighbour across a face whose corners have both signs (the surface can only leav
 through such a face). Seeds: the axis scans through every ball centre of sim.surface.marching.
 
 Shared corners get bit-identical values in both bricks (coordinates are global index * h, the
-candidates are summed in ball order), so the signs agree. Each edge crossing becomes one vertex:
-edges inside a brick through a dense per-brick scratch array, edges on brick faces through a
-small hash table keyed by (global corner, axis). Memory is the brick table, the face-edge table,
-the centre-vertex list and the mesh buffers: it follows the surface, there is no grid.
+candidates are summed in ball order, a ball out of reach adds exactly 0), so the signs agree.
+Each edge crossing becomes one vertex: edges inside a brick through a dense per-brick scratch
+array; edges inside a brick face through the face's record (the vertex ids of its 2B(B-1)
+inner edges, shared by the two bricks, found through the brick records); edges on a line where
+four bricks meet through a small hash table keyed by (global corner, axis). Memory is the brick
+table and records, the face records, the edge-line table, the centre-vertex list and the mesh
+buffers: it follows the surface, there is no grid.
 
-One pass per brick: its crossed edges (linear interpolation, then Newton steps on the analytic
-field along the edge, analytic normal; cells.flood's rules), then its cells' loops become triangles
-(a centre vertex for strongly bent loops, refined at the end, as cells.flood does).
+One pass per brick: its crossed edges (linear interpolation; then one evaluation of field and
+gradient for all of the brick's new vertices, ball by ball and vectorised over the vertices, a
+Newton step along each edge, and further steps one by one where that step was not below
+NEWTON_TOL * h; analytic normal; cells.flood's rules), then its cells' loops become triangles
+(a centre vertex for strongly bent loops, refined at the end, as cells.flood does; other loops
+are fanned from their first vertex).
+
+Two threads (extract_bricks(threads=2), the default for big surfaces on two cores): space is
+cut at a brick plane x = split * B * h near the balls' median; each thread floods its half from
+the seeds there (the kernels release the GIL). A neighbour across the plane is handed over
+instead of queued, and handed-over bricks the other half has not met are flooded in further
+rounds, so a surface reaching a half only through the plane is found too. Both halves compute
+the vertices on the plane from the same corner values and balls, bit for bit; join_regions
+gives region 1's copies region 0's ids, so the mesh is closed across the plane.
 """
 from __future__ import annotations
 
@@ -917,6 +931,77 @@ def join_regions(st0, st1, B, split_i):
 
 
 @njit(cache=True)
+def _seed_identity(fa, B, reach, bkeys, queue):
+    """_seed without a transform: the field along each scan line summed ball by ball with the
+    corner formula of _brick_batch (same terms in the same order, so a seed brick's own corners
+    show the same signs). Returns (bkeys, queue, queued, evaluations)."""
+    kind, packed = fa[0], fa[1]
+    T0 = fa[6]
+    h = fa[12]
+    nb = packed.shape[0]
+    top = 0
+    evals = 0
+    line = np.empty(16, np.float64)
+    for b in range(nb):
+        cx, cy, cz = packed[b, 0], packed[b, 1], packed[b, 2]
+        ci = int(math.floor(cx / h))
+        cj = int(math.floor(cy / h))
+        ck = int(math.floor(cz / h))
+        n = int(reach[b] / h) + 2
+        steps = 2 * n + 1
+        if line.shape[0] < steps:
+            line = np.empty(2 * steps, np.float64)
+        for axis in range(3):
+            # corners (i, j, k) = c + (s - n) * e_axis, s = 0 .. 2n
+            i_lo = ci - n if axis == 0 else ci
+            j_lo = cj - n if axis == 1 else cj
+            k_lo = ck - n if axis == 2 else ck
+            for s in range(steps):
+                line[s] = 0.0
+            for ob in range(nb):
+                ox, oy, oz = packed[ob, 0], packed[ob, 1], packed[ob, 2]
+                inv = packed[ob, 3]
+                qb = packed[ob, 4]
+                # distance from the line (the fixed coordinates) against the support
+                fx = 0.0 if axis == 0 else i_lo * h - ox
+                fy = 0.0 if axis == 1 else j_lo * h - oy
+                fz = 0.0 if axis == 2 else k_lo * h - oz
+                if (fx * fx + fy * fy + fz * fz) >= packed[ob, 5]:
+                    continue
+                for s in range(steps):
+                    dx = (i_lo + (s if axis == 0 else 0)) * h - ox
+                    dy = (j_lo + (s if axis == 1 else 0)) * h - oy
+                    dz = (k_lo + (s if axis == 2 else 0)) * h - oz
+                    syz = dy * dy * inv + dz * dz * inv
+                    t = syz + dx * dx * inv
+                    if kind == WYVILL:
+                        t = min(t, 1.0)
+                        line[s] += qb * ((1.0 - t) * (1.0 - t) * (1.0 - (4.0 / 9.0) * t))
+                    elif syz < 1.0 or kind == BLINN:
+                        line[s] += qb * density(kind, t)
+            evals += steps
+            for s in range(1, steps):
+                if (line[s] > T0) == (line[s - 1] > T0):
+                    continue
+                # the brick holding the crossed edge's lower corner
+                i = i_lo + (s - 1 if axis == 0 else 0)
+                j = j_lo + (s - 1 if axis == 1 else 0)
+                k = k_lo + (s - 1 if axis == 2 else 0)
+                key = pack(i // B, j // B, k // B)
+                if (top + 1) * 2 > bkeys.shape[0]:
+                    bkeys, _a, _v = _rehash(bkeys, np.zeros(bkeys.shape[0], np.int8),
+                                            np.zeros(bkeys.shape[0], np.int32))
+                slot = _probe(bkeys, key)
+                if bkeys[slot] == EMPTY:
+                    bkeys[slot] = key
+                    if top + 1 > queue.shape[0]:
+                        queue = _grow1(queue, top, 1)
+                    queue[top] = key
+                    top += 1
+    return bkeys, queue, top, evals
+
+
+@njit(cache=True)
 def seed_keys(fa, B, reach, est_cells):
     """The seed bricks (keys, each once) of sim.surface.marching's axis scans."""
     est_bricks = max(16, est_cells // (B * B))
@@ -927,8 +1012,24 @@ def seed_keys(fa, B, reach, est_cells):
     bax = np.zeros(cap, np.int8)
     bval = np.zeros(cap, np.int32)
     queue = np.empty(256, np.int64)
-    bkeys, bax, bval, queue, top, nb, evals = _seed(fa, B, reach, bkeys, bax, bval, queue)
+    if fa[7] == KIND_IDENTITY:
+        bkeys, queue, top, evals = _seed_identity(fa, B, reach, bkeys, queue)
+    else:
+        bkeys, bax, bval, queue, top, nb, evals = _seed(fa, B, reach, bkeys, bax, bval, queue)
     return queue[:top].copy(), evals
+
+
+@njit(cache=True, nogil=True)
+def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
+    """The whole one-thread extraction in one call (a call with the region tuple costs ~10 us
+    of boxing): (vertices, normals, triangles, counters)."""
+    seeds, seed_evals = seed_keys(fa, B, reach, est_cells)
+    st = new_region(fa, B, est_cells, est_cells)
+    st = flood_region(fa, B, loop_t, edge_t, st, seeds, -FAR, FAR)
+    cnt = finish_region(fa, st)
+    cnt[N_EVALS] += seed_evals
+    verts, norms, tris = region_mesh(st)
+    return verts, norms, tris, cnt
 
 
 _POOL = []
@@ -993,17 +1094,15 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray, brick: int = B
     fa = api.field_args(balls, transform, (0.0, 0.0, 0.0), h,
                         api.SAG_TOLERANCE if sag_tolerance is None else sag_tolerance)
     # the summed sphere areas over h^2: an estimate of the surface cells (buffers grow if short)
-    est = int(np.sum(4.0 * math.pi * (0.6 * reach) ** 2) / (h * h))
-    seeds, seed_evals = seed_keys(fa, B, reach, est)
-    n_threads = _auto_threads(est) if threads is None else int(threads)
+    est = int(4.0 * math.pi * 0.36 * float(np.dot(reach, reach)) / (h * h))
+    n_threads = _auto_threads(est) if threads is None else threads
     if n_threads not in (1, 2):
         raise ValueError(f"threads must be 1 or 2, got {threads!r}")
     if n_threads == 1:
-        st = new_region(fa, B, est, est)
-        st = flood_region(fa, B, tables.LOOP_TABLE, tables.EDGE_TABLE, st, seeds, -FAR, FAR)
-        cnt = finish_region(fa, st)
-        verts, norms, tris = region_mesh(st)
+        verts, norms, tris, cnt = brick_extract_kernel(fa, B, reach, tables.LOOP_TABLE,
+                                                       tables.EDGE_TABLE, est)
     else:
+        seeds, seed_evals = seed_keys(fa, B, reach, est)
         if centers is None:
             centers = balls.centers
         st0, st1, split = _flood_two(fa, B, np.asarray(centers), seeds, est, h)
@@ -1011,7 +1110,8 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray, brick: int = B
         verts, norms, tris, extra = join_regions(st0, st1, B, split)
         # region 1's mesh is a temporary copy too
         cnt[WORK_BYTES] += extra + st1[16][4] * 24 + st1[16][5] * 12
+        cnt[N_EVALS] += seed_evals
     idx = balls.index()
-    stats = api.ExtractStats(int(cnt[N_EVALS] + seed_evals + cnt[N_CORNERS]), int(cnt[N_CORNERS]),
+    stats = api.ExtractStats(int(cnt[N_EVALS] + cnt[N_CORNERS]), int(cnt[N_CORNERS]),
                              int(cnt[WORK_BYTES]) + idx.starts.nbytes + idx.items.nbytes)
     return Mesh(verts, norms, tris), stats
