@@ -47,7 +47,7 @@ from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
 # surfaces of at least this many estimated cells are extracted by two threads (when asked
 # for None and the machine has two cores): below it the hand-over costs more than it saves
-PARALLEL_MIN_CELLS = 6000
+PARALLEL_MIN_CELLS = 12000
 BRICK = 5  # cells per brick edge (measured with 3 to 8 on the bench workloads: 5 is best or near it)
 # counters of the kernel: bricks, corner evaluations, field evaluations, vertices, triangles,
 # work bytes
@@ -816,9 +816,17 @@ def flood_region(fa, B, loop_t, edge_t, st, seeds, lo_i, hi_i):
 
 
 @njit(cache=True, nogil=True)
-def unknown_bricks(st, keys, n):
-    """The keys among keys[:n] that region state st has not met (in order, no repeats)."""
-    bkeys = st[0]
+def flood_new_region(fa, B, loop_t, edge_t, est_cells, mesh_cells, seeds, lo_i, hi_i):
+    """new_region and its first flood_region in one call (each call with the state tuple costs
+    ~10 us of boxing)."""
+    return flood_region(fa, B, loop_t, edge_t, new_region(fa, B, est_cells, mesh_cells), seeds,
+                        lo_i, hi_i)
+
+
+@njit(cache=True, nogil=True)
+def unknown_bricks(bkeys, keys, n):
+    """The keys among keys[:n] that a region whose brick table is bkeys has not met (in order,
+    no repeats)."""
     out = np.empty(n, np.int64)
     m = 0
     for t in range(n):
@@ -1001,6 +1009,17 @@ def _seed_identity(fa, B, reach, bkeys, queue):
     return bkeys, queue, top, evals
 
 
+@njit(cache=True, nogil=True)
+def finish_two(fa, st0, st1, B, split_i):
+    """finish_region of both regions and join_regions in one call: (vertices, normals,
+    triangles, counters of both; work bytes with region 1's mesh, a temporary copy)."""
+    cnt = finish_region(fa, st0) + finish_region(fa, st1)
+    verts, norms, tris, extra = join_regions(st0, st1, B, split_i)
+    cnt[WORK_BYTES] += extra + st1[16][4] * 24 + st1[16][5] * 12
+    cnt[N_BRICKS] = st0[16][1] + st1[16][1]
+    return verts, norms, tris, cnt
+
+
 @njit(cache=True)
 def seed_keys(fa, B, reach, est_cells):
     """The seed bricks (keys, each once) of sim.surface.marching's axis scans."""
@@ -1060,9 +1079,11 @@ def _flood_two(fa, B, centers, seeds, est, h, split=None):
     lt, et = tables.LOOP_TABLE, tables.EDGE_TABLE
     if split is None:
         split = int(math.floor(float(np.median(centers[:, 0])) / (B * h) + 0.5))
-    st0 = new_region(fa, B, est // 2, est)
-    st1 = new_region(fa, B, est // 2, est // 2)
-    s0, s1 = seeds, seeds
+    job = _worker().submit(flood_new_region, fa, B, lt, et, est // 2, est // 2, seeds, split, FAR)
+    st0 = flood_new_region(fa, B, lt, et, est // 2, est, seeds, -FAR, split)
+    st1 = job.result()
+    s0 = unknown_bricks(st0[0], st1[14], st1[16][7])
+    s1 = unknown_bricks(st1[0], st0[14], st0[16][7])
     while len(s0) or len(s1):
         ran0, ran1 = len(s0) > 0, len(s1) > 0
         if ran0 and ran1:
@@ -1073,8 +1094,8 @@ def _flood_two(fa, B, centers, seeds, est, h, split=None):
             st0 = flood_region(fa, B, lt, et, st0, s0, -FAR, split)
         else:
             st1 = flood_region(fa, B, lt, et, st1, s1, split, FAR)
-        s0 = unknown_bricks(st0, st1[14], st1[16][7]) if ran1 else seeds[:0]
-        s1 = unknown_bricks(st1, st0[14], st0[16][7]) if ran0 else seeds[:0]
+        s0 = unknown_bricks(st0[0], st1[14], st1[16][7]) if ran1 else seeds[:0]
+        s1 = unknown_bricks(st1[0], st0[14], st0[16][7]) if ran0 else seeds[:0]
     return st0, st1, split
 
 
@@ -1106,10 +1127,7 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray, brick: int = B
         if centers is None:
             centers = balls.centers
         st0, st1, split = _flood_two(fa, B, np.asarray(centers), seeds, est, h)
-        cnt = finish_region(fa, st0) + finish_region(fa, st1)
-        verts, norms, tris, extra = join_regions(st0, st1, B, split)
-        # region 1's mesh is a temporary copy too
-        cnt[WORK_BYTES] += extra + st1[16][4] * 24 + st1[16][5] * 12
+        verts, norms, tris, cnt = finish_two(fa, st0, st1, B, split)
         cnt[N_EVALS] += seed_evals
     idx = balls.index()
     stats = api.ExtractStats(int(cnt[N_EVALS] + cnt[N_CORNERS]), int(cnt[N_CORNERS]),
