@@ -1,6 +1,6 @@
 """`droplet-rig bench surface`: our extraction against full-grid peers on the same field.
 
-In one process and interleaved (each repetition runs every contender once, in rotating order):
+In one process and interleaved (each repetition runs every contender once, in a new seeded random order):
 - ours: sim.surface.extract (surface-following marching cubes, normals from the analytic field),
   both the brick flood (method="marching", the default, alias "bricks") and the former cell flood
   (method="pages");
@@ -123,7 +123,7 @@ def run_octree(balls: Balls, depth: int):
 
 
 def _measure(contenders: dict, reps_budget_s: float, min_reps: int, max_reps: int) -> dict:
-    """Median ms of each contender, interleaved in rotating order; plus triangles and bytes."""
+    """Median ms of each contender, interleaved in a seeded random order; plus triangles and bytes."""
     names = list(contenders)
     first = {}
     for name in names:  # warm-up run (also sizes the repetitions)
@@ -133,8 +133,11 @@ def _measure(contenders: dict, reps_budget_s: float, min_reps: int, max_reps: in
     slowest = max(v[2] for v in first.values())
     reps = int(min(max_reps, max(min_reps, reps_budget_s / max(slowest, 1e-6))))
     times = {name: [] for name in names}
+    # a new seeded order each repetition: with a fixed rotation each contender would always run
+    # after the same one (and inherit its cache state: skimage's big arrays cost the next ~20%)
+    rng = np.random.default_rng(2012)
     for rep in range(reps):
-        order = names[rep % len(names):] + names[:rep % len(names)]
+        order = [names[i] for i in rng.permutation(len(names))]
         for name in order:
             t = time.perf_counter()
             contenders[name]()

@@ -212,6 +212,7 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
     for c in range(8):
         doff[c] = (c & 1) + N * ((c >> 1) & 1) + NN * (c >> 2)
     PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
+    todo = np.empty(pp.shape[1], np.int64)
     none = np.empty(0, np.int32)
     while top > 0:
         if (nrec + 6) * 2 > bkeys.shape[0] or nrec + 6 > brkey.shape[0] or nf + 6 > frec.shape[0] \
@@ -433,90 +434,104 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
                         pend[0, npend] = ax
                         pend[1, npend] = 1 if v0 > T0 else 0
                         npend += 1
-        # the new vertices: one evaluation of field and gradient for all of them, ball by ball
-        # (vectorised over the vertices), then a Newton step along each edge; the few that
-        # have not converged go on one by one
+        # the new vertices: field and gradient for all of them at once, ball by ball (vectorised
+        # over the vertices), then a Newton step along each edge; those whose step was not below
+        # NEWTON_TOL * h are evaluated again (at most 4 evaluations, as _newton). The normal is
+        # from the last evaluation (cells.flood's rules)
         if tkind == KIND_IDENTITY:
             for p in range(npend):
-                PF[p] = 0.0
-                PGX[p] = 0.0
-                PGY[p] = 0.0
-                PGZ[p] = 0.0
-            for t in range(nc):
-                cx, cy, cz, inv, qb, s2 = ccx[0, t], ccx[1, t], ccx[2, t], ccx[3, t], ccx[4, t], ccx[5, t]
-                if kind == WYVILL:
-                    for p in range(npend):
-                        dx = PX[p] - cx
-                        dy = PY[p] - cy
-                        dz = PZ[p] - cz
-                        dd = dx * dx + dy * dy + dz * dz
-                        s = dd * inv
-                        w0 = 1.0 + s * (-22.0 / 9.0 + s * (17.0 / 9.0 - s * (4.0 / 9.0)))
-                        w1 = -22.0 / 9.0 + s * (34.0 / 9.0 - s * (12.0 / 9.0))
-                        reach = dd < s2 and s < 1.0
-                        w0 = w0 if reach else 0.0
-                        w1 = w1 if reach else 0.0
-                        PF[p] += qb * w0
-                        kk = 2.0 * qb * w1 * inv
-                        PGX[p] += kk * dx
-                        PGY[p] += kk * dy
-                        PGZ[p] += kk * dz
-                else:
-                    for p in range(npend):
-                        dx = PX[p] - cx
-                        dy = PY[p] - cy
-                        dz = PZ[p] - cz
-                        dd = dx * dx + dy * dy + dz * dz
-                        if dd < s2:
-                            w0, w1 = density_ds(kind, dd * inv)
+                todo[p] = p
+            nleft = npend
+            for it in range(4):
+                if nleft == 0:
+                    break
+                for u in range(nleft):
+                    p = todo[u]
+                    PF[p] = 0.0
+                    PGX[p] = 0.0
+                    PGY[p] = 0.0
+                    PGZ[p] = 0.0
+                for t in range(nc):
+                    cx, cy, cz, inv, qb, s2 = ccx[0, t], ccx[1, t], ccx[2, t], ccx[3, t], ccx[4, t], ccx[5, t]
+                    if kind == WYVILL:
+                        for u in range(nleft):
+                            p = todo[u] if it > 0 else u
+                            dx = PX[p] - cx
+                            dy = PY[p] - cy
+                            dz = PZ[p] - cz
+                            dd = dx * dx + dy * dy + dz * dz
+                            s = dd * inv
+                            w0 = 1.0 + s * (-22.0 / 9.0 + s * (17.0 / 9.0 - s * (4.0 / 9.0)))
+                            w1 = -22.0 / 9.0 + s * (34.0 / 9.0 - s * (12.0 / 9.0))
+                            reach = dd < s2 and s < 1.0
+                            w0 = w0 if reach else 0.0
+                            w1 = w1 if reach else 0.0
                             PF[p] += qb * w0
                             kk = 2.0 * qb * w1 * inv
                             PGX[p] += kk * dx
                             PGY[p] += kk * dy
                             PGZ[p] += kk * dz
-            evals += npend
+                    else:
+                        for u in range(nleft):
+                            p = todo[u]
+                            dx = PX[p] - cx
+                            dy = PY[p] - cy
+                            dz = PZ[p] - cz
+                            dd = dx * dx + dy * dy + dz * dz
+                            if dd < s2:
+                                w0, w1 = density_ds(kind, dd * inv)
+                                PF[p] += qb * w0
+                                kk = 2.0 * qb * w1 * inv
+                                PGX[p] += kk * dx
+                                PGY[p] += kk * dy
+                                PGZ[p] += kk * dz
+                evals += nleft
+                m = 0
+                for u in range(nleft):
+                    p = todo[u]
+                    ax = pend[0, p]
+                    slope = PGX[p] if ax == 0 else (PGY[p] if ax == 1 else PGZ[p])
+                    if slope == 0.0:
+                        continue
+                    lo_s = PLO[p]
+                    hi_s = lo_s + h
+                    step = -(PF[p] - T0) / slope
+                    if step < lo_s:
+                        step = 0.5 * lo_s
+                    elif step > hi_s:
+                        step = 0.5 * hi_s
+                    if ax == 0:
+                        PX[p] += step
+                    elif ax == 1:
+                        PY[p] += step
+                    else:
+                        PZ[p] += step
+                    PLO[p] = lo_s - step
+                    if abs(step) >= NEWTON_TOL * h:
+                        todo[m] = p
+                        m += 1
+                nleft = m
         for p in range(npend):
             ax = pend[0, p]
             sign = 1.0 if pend[1, p] else -1.0
             ux = 1.0 if ax == 0 else 0.0
             uy = 1.0 if ax == 1 else 0.0
             uz = 1.0 if ax == 2 else 0.0
-            px, py, pz = PX[p], PY[p], PZ[p]
-            lo_s = PLO[p]
-            hi_s = lo_s + h
-            done = False
             if tkind == KIND_IDENTITY:
+                px, py, pz = PX[p], PY[p], PZ[p]
                 f, gx, gy, gz = PF[p], PGX[p], PGY[p], PGZ[p]
-                slope = gx if ax == 0 else (gy if ax == 1 else gz)
-                done = slope == 0.0
-                if not done:
-                    step = -(f - T0) / slope
-                    if step < lo_s:
-                        step = 0.5 * lo_s
-                    elif step > hi_s:
-                        step = 0.5 * hi_s
-                    if ax == 0:
-                        px += step
-                    elif ax == 1:
-                        py += step
-                    else:
-                        pz += step
-                    lo_s -= step
-                    hi_s -= step
-                    done = abs(step) < NEWTON_TOL * h
-                if done:
-                    gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-                    along_g = slope
-                    if gl > 0.0 and (abs(f - T0) <= 0.05 * gl * h or -along_g * sign >= 0.0):
-                        nx, ny, nz = -gx / gl, -gy / gl, -gz / gl
-                    elif gl > 0.0:
-                        nx, ny, nz = gx / gl, gy / gl, gz / gl
-                    else:
-                        nx, ny, nz = sign * ux, sign * uy, sign * uz
-            if not done:
+                gl = math.sqrt(gx * gx + gy * gy + gz * gz)
+                along_g = gx if ax == 0 else (gy if ax == 1 else gz)
+                if gl > 0.0 and (abs(f - T0) <= 0.05 * gl * h or -along_g * sign >= 0.0):
+                    nx, ny, nz = -gx / gl, -gy / gl, -gz / gl
+                elif gl > 0.0:
+                    nx, ny, nz = gx / gl, gy / gl, gz / gl
+                else:
+                    nx, ny, nz = sign * ux, sign * uy, sign * uz
+            else:
                 px, py, pz, nx, ny, nz, ne_ = _newton(
                     kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, none, -1,
-                    px, py, pz, ux, uy, uz, lo_s, hi_s, sign)
+                    PX[p], PY[p], PZ[p], ux, uy, uz, PLO[p], PLO[p] + h, sign)
                 evals += ne_
             vid = nv + p
             verts[vid, 0] = px
