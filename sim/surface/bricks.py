@@ -716,18 +716,20 @@ def new_region(fa, B, est_cells, mesh_cells):
     between calls); the last, `cnt`, holds top, records, face records, edge-line edges,
     vertices, triangles, centres, handoffs, seam entries, then the six counters."""
     N = B + 1
+    # measured on the bench workloads: bricks 0.5 to 0.9 of est_cells / B^2, face records about
+    # twice the bricks, edge-line edges about as many as bricks (all grow when short)
     est_bricks = max(16, est_cells // (B * B))
     cap = 64
-    while cap < 4 * est_bricks:
+    while cap < 2 * est_bricks:
         cap *= 2
     bkeys = np.full(cap, EMPTY, np.int64)
     bax = np.zeros(cap, np.int8)
     bval = np.zeros(cap, np.int32)
-    brkey = np.empty(2 * est_bricks, np.int64)
-    brec = np.empty((2 * est_bricks, 6), np.int32)
-    frec = np.empty((3 * est_bricks, 2 * B * (B - 1)), np.int32)
+    brkey = np.empty(est_bricks + 16, np.int64)
+    brec = np.empty((est_bricks + 16, 6), np.int32)
+    frec = np.empty((2 * est_bricks + 16, 2 * B * (B - 1)), np.int32)
     ecap = 64
-    while ecap < est_cells // 4:
+    while ecap < 2 * est_bricks:
         ecap *= 2
     ekeys = np.full(ecap, EMPTY, np.int64)
     eax = np.zeros(ecap, np.int8)
