@@ -47,7 +47,9 @@ from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
 # surfaces of at least this many estimated cells are extracted by two threads (when asked
 # for None and the machine has two cores): below it the hand-over costs more than it saves
-PARALLEL_MIN_CELLS = 10000
+# (two bench runs: 2 balls at h = 0.02, 20 balls at h <= 0.05 gain; 1 ball at 0.02, 20 balls at
+# 0.075, 2 balls at 0.03 lose or break even)
+PARALLEL_MIN_CELLS = 20000
 BRICK = 5  # cells per brick edge (measured with 3 to 8 on the bench workloads: 5 is best or near it)
 # counters of the kernel: bricks, corner evaluations, field evaluations, vertices, triangles,
 # work bytes
