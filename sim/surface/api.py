@@ -106,7 +106,7 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
         return Mesh.empty(), ExtractStats(0, 0, 0)
     centers, reach, lo, hi, top = _extent(balls, transform)
     if method in ("marching", "bricks"):
-        from sim.surface.bricks import extract_bricks
+        from sim.surface.regions import extract_bricks
         from sim.surface.marching import COORD_LIMIT
 
         h = float(cube_size)
@@ -147,7 +147,7 @@ def extract(balls: Balls, cube_size: float, method: str = "marching", max_depth:
     max_depth: octree depth (the root cube spans the balls' supports). transform: evaluate the
     field at transform(p) (the droplet deformation), see sim.surface.transform. threads
     (marching only): 1, 2, or None for two threads on big surfaces when the machine has two cores
-    (sim.surface.bricks.PARALLEL_MIN_CELLS); the same surface either way.
+    (sim.surface.regions.PARALLEL_MIN_CELLS); the same surface either way.
     """
     return extract_with_stats(balls, cube_size, method, max_depth, transform, threads)[0]
 
@@ -156,6 +156,10 @@ def warm() -> None:
     """Compile (or load from the numba cache) every kernel used by extract."""
     bind_kernels()
     b = Balls(np.array([[0.0, 0.0, 0.0], [0.7, 0.0, 0.0]]), np.ones(2), np.ones(2))
+    affine = PointTransform.affine(np.eye(3) * 1.1, (0.1, 0.0, 0.0))
     for method in METHODS:
         extract(b, 0.25, method=method)
-        extract(b, 0.25, method=method, transform=PointTransform.affine(np.eye(3) * 1.1, (0.1, 0.0, 0.0)))
+        extract(b, 0.25, method=method, transform=affine)
+    for threads in (1, 2):  # the two-region kernels too (big surfaces use them by default)
+        extract(b, 0.25, threads=threads)
+        extract(b, 0.25, transform=affine, threads=threads)

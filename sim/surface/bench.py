@@ -26,7 +26,8 @@ from numba import njit
 from sim.fields import Balls
 from sim.fields.density import density
 from sim.surface import extract, extract_with_stats
-from sim.surface.bricks import BRICK, PARALLEL_MIN_CELLS
+from sim.surface.bricks import BRICK
+from sim.surface.regions import PARALLEL_MIN_CELLS
 
 CUBE_SIZES = (0.2, 0.1, 0.075, 0.05, 0.03, 0.02)
 QUICK_CUBE_SIZES = (0.1, 0.05)

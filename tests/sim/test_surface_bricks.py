@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from sim.fields import Balls
 from sim.fields.reference import field_reference
 from sim.surface import KIND_YU, PointTransform, extract, extract_with_stats, tables
-from sim.surface.bricks import extract_bricks
+from sim.surface.regions import extract_bricks
 
 # the marching tests' helpers (test files are not a package under --import-mode=importlib)
 _spec = importlib.util.spec_from_file_location("surface_checks", Path(__file__).with_name("test_surface.py"))
@@ -228,7 +228,7 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
     """With seeds on one side only, the other region is reached through the bricks handed over
     at the plane between them (rounds until neither has one left), and the mesh is complete."""
     from sim.mesh import Mesh
-    from sim.surface import api, bricks
+    from sim.surface import api, bricks, regions
 
     balls, h, B = checks.twenty_balls(), 0.05, bricks.BRICK
     reach = balls.support_radii()
@@ -239,11 +239,11 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
     split = int(np.floor(np.median(balls.centers[:, 0]) / (B * h) + 0.5))
     brick_i = (seeds >> 42) - (1 << 20)
     for kept in (seeds[brick_i < split], seeds[brick_i >= split]):
-        st0, st1, _ = bricks._flood_two(fa, B, balls.centers, kept, est, h, split=split)
+        st0, st1, _ = regions._flood_two(fa, B, balls.centers, kept, est, h, split=split)
         assert st0[16][1] > 0 and st1[16][1] > 0  # both regions found bricks
-        bricks.finish_region(fa, st0)
-        bricks.finish_region(fa, st1)
-        verts, norms, tris, _ = bricks.join_regions(st0, st1, B, split)
+        regions.finish_region(fa, st0)
+        regions.finish_region(fa, st1)
+        verts, norms, tris, _ = regions.join_regions(st0, st1, B, split)
         mesh = Mesh(verts, norms, tris)
         checks.assert_closed(mesh)
         assert _triangle_keys(mesh) == _triangle_keys(reference)

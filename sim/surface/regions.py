@@ -1,0 +1,384 @@
+"""The brick flood of sim.surface.bricks run by regions: one thread, or two (method "marching").
+
+Two threads (extract_bricks(threads=2), the default for big surfaces on two cores): space is
+cut at a brick plane x = split * B * h near the balls' median; each thread floods its half from
+the seeds there (the kernels release the GIL). A neighbour across the plane is handed over
+instead of queued, and handed-over bricks the other half has not met are flooded in further
+rounds, so a surface reaching a half only through the plane is found too. Both halves compute
+the vertices on the plane from the same corner values and balls, bit for bit; join_regions
+gives region 1's copies region 0's ids, so the mesh is closed across the plane.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+from numba import njit
+
+from sim.surface.bricks import (BRICK, N_BRICKS, N_CORNERS, N_EVALS, N_TRIS, N_VERTS, WORK_BYTES,
+                                _brick_batch, _grow1, _grow2, _grow3, _probe, _refine_centres, _rehash,
+                                seed_keys)
+from sim.surface.cells import EMPTY, home_slot, unpack
+
+# surfaces of at least this many estimated cells are extracted by two threads (when asked
+# for None and the machine has two cores): below it the hand-over costs more than it saves
+# (two bench runs: 2 balls at h = 0.02, 20 balls at h <= 0.05 gain; 1 ball at 0.02, 20 balls at
+# 0.075, 2 balls at 0.03 lose or break even)
+PARALLEL_MIN_CELLS = 20000
+
+FAR = 1 << 40  # region bound meaning "no bound"
+
+
+@njit(cache=True, nogil=True)
+def new_region(fa, B, est_cells, mesh_cells):
+    """Empty state of one region's brick flood: tables sized for est_cells surface cells, mesh
+    buffers for mesh_cells (both grow when short). A tuple of arrays (numba keeps no objects
+    between calls); the last, `cnt`, holds top, records, face records, edge-line edges,
+    vertices, triangles, centres, handoffs, seam entries, then the six counters."""
+    N = B + 1
+    # measured on the bench workloads: bricks 0.5 to 0.9 of est_cells / B^2, face records about
+    # twice the bricks, edge-line edges about as many as bricks (all grow when short)
+    est_bricks = max(16, est_cells // (B * B))
+    cap = 64
+    while cap < 2 * est_bricks:
+        cap *= 2
+    bkeys = np.full(cap, EMPTY, np.int64)
+    bax = np.zeros(cap, np.int8)
+    bval = np.zeros(cap, np.int32)
+    brkey = np.empty(est_bricks + 16, np.int64)
+    brec = np.empty((est_bricks + 16, 6), np.int32)
+    frec = np.empty((2 * est_bricks + 16, 2 * B * (B - 1)), np.int32)
+    ecap = 64
+    while ecap < 2 * est_bricks:
+        ecap *= 2
+    ekeys = np.full(ecap, EMPTY, np.int64)
+    eax = np.zeros(ecap, np.int8)
+    eval_ = np.empty(ecap, np.int32)
+    nvc = max(256, mesh_cells + 3 * B * N * N)
+    verts = np.empty((nvc, 3), np.float32)
+    norms = np.empty((nvc, 3), np.float32)
+    tris = np.empty((max(256, 2 * mesh_cells), 3), np.uint32)
+    centres = np.empty(max(256, mesh_cells // 8), np.int32)
+    queue = np.empty(256, np.int64)
+    handoff = np.empty(64, np.int64)
+    seam = np.empty((max(64, 4 * B * N), 3), np.int64)
+    cnt = np.zeros(9 + 6, np.int64)
+    return (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
+            queue, handoff, seam, cnt)
+
+
+@njit(cache=True, nogil=True)
+def flood_region(fa, B, loop_t, edge_t, st, seeds, lo_i, hi_i):
+    """Run the brick flood of region lo_i <= I < hi_i from the seed bricks (keys) it does not
+    know yet, until its queue is empty. Returns the updated state; its handoff list holds the
+    neighbour bricks beyond the region that the surface enters (this call's only)."""
+    (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
+     queue, handoff, seam, cnt) = st
+    top, nrec, nf, ne, nv, nt, ncen = cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6]
+    nh = 0
+    ns = cnt[8]
+    for t in range(seeds.shape[0]):
+        key = seeds[t]
+        if unpack(key)[0] < lo_i or unpack(key)[0] >= hi_i:
+            continue
+        if (nrec + 1) * 2 > bkeys.shape[0]:
+            bkeys, bax, bval = _rehash(bkeys, bax, bval)
+        if nrec + 1 > brkey.shape[0]:
+            brkey = _grow1(brkey, nrec, 1)
+            brec = _grow2(brec, nrec, 1)
+        if top + 1 > queue.shape[0]:
+            queue = _grow1(queue, top, 1)
+        s = _probe(bkeys, key)
+        if bkeys[s] == EMPTY:
+            bkeys[s] = key
+            bval[s] = nrec
+            brkey[nrec] = key
+            brec[nrec, :] = -1
+            queue[top] = nrec
+            top += 1
+            nrec += 1
+    N = B + 1
+    vals = np.empty(N ** 3)
+    ins = np.empty(N ** 3, np.uint8)
+    rowbits = np.empty(N ** 2, np.int64)
+    ev = np.empty(3 * N ** 3, np.int32)
+    d2x = np.empty(N)
+    d2y = np.empty(N)
+    d2z = np.empty(N)
+    ccx = np.empty((6, fa[1].shape[0]))
+    pend = np.empty((2, 3 * B * N * N), np.int64)
+    pp = np.empty((8, 3 * B * N * N))
+    eoff = np.empty(12, np.int64)
+    for e in range(12):
+        c = edge_t[e, 0]
+        eoff[e] = 3 * ((c & 1) + N * ((c >> 1) & 1) + N * N * (c >> 2)) + edge_t[e, 1]
+    counters = np.zeros(6, np.int64)
+    grow_v = 3 * B * N * N + 4 * B ** 3
+    while top > 0:
+        top, nrec, nf, ne, nv, nt, ncen, nh, ns = _brick_batch(
+            fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec, queue, top, frec, nf,
+            ekeys, eax, eval_, ne, verts, norms, nv, tris, nt, centres, ncen,
+            vals, ins, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
+            lo_i, hi_i, handoff, nh, seam, ns)
+        if top == 0:
+            break
+        if (nrec + 6) * 2 > bkeys.shape[0]:
+            bkeys, bax, bval = _rehash(bkeys, bax, bval)
+        if nrec + 6 > brkey.shape[0]:
+            brkey = _grow1(brkey, nrec, 6)
+            brec = _grow2(brec, nrec, 6)
+        if nf + 6 > frec.shape[0]:
+            frec = _grow2(frec, nf, 6)
+        if (ne + 12 * B) * 2 > ekeys.shape[0]:
+            ekeys, eax, eval_ = _rehash(ekeys, eax, eval_)
+        if nv + grow_v > verts.shape[0]:
+            verts = _grow3(verts, nv, grow_v)
+            norms = _grow3(norms, nv, grow_v)
+        if nt + 12 * B ** 3 > tris.shape[0]:
+            tris = _grow3(tris, nt, 12 * B ** 3)
+        if ncen + 4 * B ** 3 > centres.shape[0]:
+            centres = _grow1(centres, ncen, 4 * B ** 3)
+        if top + 6 > queue.shape[0]:
+            queue = _grow1(queue, top, 6)
+        if nh + 6 > handoff.shape[0]:
+            handoff = _grow1(handoff, nh, 6)
+        if ns + 2 * B * N > seam.shape[0]:
+            seam = _grow3(seam, ns, 2 * B * N)
+    cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6], cnt[7], cnt[8] = (
+        top, nrec, nf, ne, nv, nt, ncen, nh, ns)
+    for c in range(6):
+        cnt[9 + c] += counters[c]
+    return (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
+            queue, handoff, seam, cnt)
+
+
+@njit(cache=True, nogil=True)
+def flood_new_region(fa, B, loop_t, edge_t, est_cells, mesh_cells, seeds, lo_i, hi_i):
+    """new_region and its first flood_region in one call (each call with the state tuple costs
+    ~10 us of boxing)."""
+    return flood_region(fa, B, loop_t, edge_t, new_region(fa, B, est_cells, mesh_cells), seeds,
+                        lo_i, hi_i)
+
+
+@njit(cache=True, nogil=True)
+def unknown_bricks(bkeys, keys, n):
+    """The keys among keys[:n] that a region whose brick table is bkeys has not met (in order,
+    no repeats)."""
+    out = np.empty(n, np.int64)
+    m = 0
+    for t in range(n):
+        key = keys[t]
+        if bkeys[_probe(bkeys, key)] == EMPTY:
+            fresh = True
+            for u in range(m):
+                if out[u] == key:
+                    fresh = False
+                    break
+            if fresh:
+                out[m] = key
+                m += 1
+    return out[:m]
+
+
+@njit(cache=True, nogil=True)
+def finish_region(fa, st):
+    """Refine the region's centre vertices; counters of the region (bricks, corners, field
+    evaluations, vertices, triangles, work bytes)."""
+    cnt = st[16]
+    verts, norms, centres = st[9], st[10], st[12]
+    counters = np.zeros(6, np.int64)
+    _refine_centres(fa, verts, norms, centres, cnt[6], counters)
+    out = cnt[9:15].copy()
+    out[N_EVALS] += counters[N_EVALS]
+    out[N_BRICKS] = cnt[1]
+    out[N_VERTS] = cnt[4]
+    out[N_TRIS] = cnt[5]
+    work = st[0].nbytes + st[3].nbytes + st[6].nbytes + st[13].nbytes + st[14].nbytes + st[15].nbytes
+    work += st[1].nbytes + st[2].nbytes + st[4].nbytes + st[5].nbytes + st[7].nbytes + st[8].nbytes
+    work += st[12].nbytes + (verts.shape[0] - cnt[4]) * 24 + (st[11].shape[0] - cnt[5]) * 12
+    out[WORK_BYTES] = work
+    return out
+
+
+@njit(cache=True, nogil=True)
+def region_mesh(st):
+    """The mesh arrays of one region (views of its buffers)."""
+    cnt = st[16]
+    return st[9][:cnt[4]], st[10][:cnt[4]], st[11][:cnt[5]]
+
+
+@njit(cache=True, nogil=True)
+def join_regions(st0, st1, B, split_i):
+    """One mesh from region 0 (I < split_i) and region 1 (I >= split_i): region 1's vertices on
+    the plane between them are the ones region 0 made for the same edges (both computed them
+    from the same corner values and balls, bit for bit), so its triangles take region 0's ids
+    there. Region 0's buffers receive region 1's part (grown if short). Returns (vertices,
+    normals, triangles, extra bytes used by the join)."""
+    c0, c1 = st0[16], st1[16]
+    nv0, nt0, nv1, nt1 = c0[4], c0[5], c1[4], c1[5]
+    seam0, seam1 = st0[15], st1[15]
+    plane = split_i * B
+    cap = 64
+    while cap < 2 * c0[8] + 2:
+        cap *= 2
+    keys = np.full(cap, EMPTY, np.int64)
+    axes = np.zeros(cap, np.int8)
+    ids = np.empty(cap, np.int64)
+    mask = cap - 1
+    for t in range(c0[8]):
+        key = seam0[t, 0]
+        if unpack(key)[0] != plane:
+            continue
+        s = (home_slot(key, mask) + seam0[t, 1]) & mask
+        while keys[s] != EMPTY:
+            s = (s + 1) & mask
+        keys[s] = key
+        axes[s] = seam0[t, 1]
+        ids[s] = seam0[t, 2]
+    remap = np.full(nv1, -1, np.int64)
+    for t in range(c1[8]):
+        key = seam1[t, 0]
+        if unpack(key)[0] != plane:
+            continue
+        ax = seam1[t, 1]
+        s = (home_slot(key, mask) + ax) & mask
+        while keys[s] != EMPTY and not (keys[s] == key and axes[s] == ax):
+            s = (s + 1) & mask
+        if keys[s] != EMPTY:
+            remap[seam1[t, 2]] = ids[s]
+    nv = nv0
+    for v in range(nv1):
+        if remap[v] < 0:
+            remap[v] = nv
+            nv += 1
+    verts, norms, tris = st0[9], st0[10], st0[11]
+    if nv > verts.shape[0]:
+        verts = _grow3(verts, nv0, nv - nv0)
+        norms = _grow3(norms, nv0, nv - nv0)
+    if nt0 + nt1 > tris.shape[0]:
+        tris = _grow3(tris, nt0, nt1)
+    v1, n1, t1 = st1[9], st1[10], st1[11]
+    for v in range(nv1):
+        w = remap[v]
+        if w >= nv0:
+            verts[w, 0] = v1[v, 0]
+            verts[w, 1] = v1[v, 1]
+            verts[w, 2] = v1[v, 2]
+            norms[w, 0] = n1[v, 0]
+            norms[w, 1] = n1[v, 1]
+            norms[w, 2] = n1[v, 2]
+    for t in range(nt1):
+        tris[nt0 + t, 0] = remap[t1[t, 0]]
+        tris[nt0 + t, 1] = remap[t1[t, 1]]
+        tris[nt0 + t, 2] = remap[t1[t, 2]]
+    extra = keys.nbytes + axes.nbytes + ids.nbytes + remap.nbytes
+    return verts[:nv], norms[:nv], tris[:nt0 + nt1], extra
+
+
+@njit(cache=True, nogil=True)
+def finish_two(fa, st0, st1, B, split_i):
+    """finish_region of both regions and join_regions in one call: (vertices, normals,
+    triangles, counters of both; work bytes with region 1's mesh, a temporary copy)."""
+    cnt = finish_region(fa, st0) + finish_region(fa, st1)
+    verts, norms, tris, extra = join_regions(st0, st1, B, split_i)
+    cnt[WORK_BYTES] += extra + st1[16][4] * 24 + st1[16][5] * 12
+    cnt[N_BRICKS] = st0[16][1] + st1[16][1]
+    return verts, norms, tris, cnt
+
+
+@njit(cache=True, nogil=True)
+def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
+    """The whole one-thread extraction in one call (a call with the region tuple costs ~10 us
+    of boxing): (vertices, normals, triangles, counters)."""
+    seeds, seed_evals = seed_keys(fa, B, reach, est_cells)
+    st = new_region(fa, B, est_cells, est_cells)
+    st = flood_region(fa, B, loop_t, edge_t, st, seeds, -FAR, FAR)
+    cnt = finish_region(fa, st)
+    cnt[N_EVALS] += seed_evals
+    verts, norms, tris = region_mesh(st)
+    return verts, norms, tris, cnt
+
+
+_POOL = []
+
+
+def _worker():
+    """The one extra thread that floods the second region (created on first use)."""
+    if not _POOL:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="surface"))
+    return _POOL[0]
+
+
+def _auto_threads(est_cells: int) -> int:
+    """Two threads for surfaces big enough to repay the hand-over (about 0.1 ms), on machines
+    with at least two cores; else one."""
+    return 2 if est_cells >= PARALLEL_MIN_CELLS and (os.cpu_count() or 1) >= 2 else 1
+
+
+def _flood_two(fa, B, centers, seeds, est, h, split=None):
+    """Both regions (bricks I < split and I >= split; split from the balls' median x unless
+    given) flooded at once, the second on the worker thread (the kernels release the GIL), then
+    bricks handed over until neither region has one the other sent it. Returns the two states
+    and the split brick index."""
+    from sim.surface import tables
+
+    lt, et = tables.LOOP_TABLE, tables.EDGE_TABLE
+    if split is None:
+        split = int(math.floor(float(np.median(centers[:, 0])) / (B * h) + 0.5))
+    job = _worker().submit(flood_new_region, fa, B, lt, et, est // 2, est // 2, seeds, split, FAR)
+    st0 = flood_new_region(fa, B, lt, et, est // 2, est, seeds, -FAR, split)
+    st1 = job.result()
+    s0 = unknown_bricks(st0[0], st1[14], st1[16][7])
+    s1 = unknown_bricks(st1[0], st0[14], st0[16][7])
+    while len(s0) or len(s1):
+        ran0, ran1 = len(s0) > 0, len(s1) > 0
+        if ran0 and ran1:
+            job = _worker().submit(flood_region, fa, B, lt, et, st1, s1, split, FAR)
+            st0 = flood_region(fa, B, lt, et, st0, s0, -FAR, split)
+            st1 = job.result()
+        elif ran0:
+            st0 = flood_region(fa, B, lt, et, st0, s0, -FAR, split)
+        else:
+            st1 = flood_region(fa, B, lt, et, st1, s1, split, FAR)
+        s0 = unknown_bricks(st0[0], st1[14], st1[16][7]) if ran1 else seeds[:0]
+        s1 = unknown_bricks(st1[0], st0[14], st0[16][7]) if ran0 else seeds[:0]
+    return st0, st1, split
+
+
+def extract_bricks(balls, h: float, transform, reach: np.ndarray, brick: int = BRICK,
+                   sag_tolerance: float | None = None, threads: int | None = None,
+                   centers: np.ndarray | None = None):
+    """Mesh and ExtractStats of the surface of `balls` at cube size h (m) by the brick flood.
+
+    reach, centers: the balls' world-space support radii (m) and centres, from
+    sim.surface.api.world_reach (centers only matter for two threads). threads: 1, 2, or None
+    for two on big surfaces (PARALLEL_MIN_CELLS) when the machine has two cores; the mesh is
+    the same surface either way (vertex order differs), and the same for the same threads."""
+    from sim.mesh import Mesh
+    from sim.surface import api, tables
+
+    B = int(brick)
+    fa = api.field_args(balls, transform, (0.0, 0.0, 0.0), h,
+                        api.SAG_TOLERANCE if sag_tolerance is None else sag_tolerance)
+    # the summed sphere areas over h^2: an estimate of the surface cells (buffers grow if short)
+    est = int(4.0 * math.pi * 0.36 * float(np.dot(reach, reach)) / (h * h))
+    n_threads = _auto_threads(est) if threads is None else threads
+    if n_threads not in (1, 2):
+        raise ValueError(f"threads must be 1 or 2, got {threads!r}")
+    if n_threads == 1:
+        verts, norms, tris, cnt = brick_extract_kernel(fa, B, reach, tables.LOOP_TABLE,
+                                                       tables.EDGE_TABLE, est)
+    else:
+        seeds, seed_evals = seed_keys(fa, B, reach, est)
+        if centers is None:
+            centers = balls.centers
+        st0, st1, split = _flood_two(fa, B, np.asarray(centers), seeds, est, h)
+        verts, norms, tris, cnt = finish_two(fa, st0, st1, B, split)
+        cnt[N_EVALS] += seed_evals
+    idx = balls.index()
+    stats = api.ExtractStats(int(cnt[N_EVALS] + cnt[N_CORNERS]), int(cnt[N_CORNERS]),
+                             int(cnt[WORK_BYTES]) + idx.starts.nbytes + idx.items.nbytes)
+    return Mesh(verts, norms, tris), stats
