@@ -58,17 +58,15 @@ def world_reach(balls: Balls, transform: PointTransform | None) -> tuple[np.ndar
 
 
 def _extent(balls: Balls, transform: PointTransform | None):
-    """World-space centres, support radii, the supports' box (lo, hi) and its largest absolute
-    coordinate (m); cached on the balls when there is no transform (per-frame calls then cost
-    no NumPy reductions)."""
+    """World-space centres, support radii and the supports' box (lo, hi) in m; cached on the
+    balls when there is no transform (per-frame calls then cost no NumPy reductions)."""
     if transform is None or transform.kind == KIND_IDENTITY:
         got = balls._cache.get("extent")
         if got is not None:
             return got
     centers, reach = world_reach(balls, transform)
     lo, hi = (centers - reach[:, None]).min(axis=0), (centers + reach[:, None]).max(axis=0)
-    top = float(max(np.abs(lo).max(), np.abs(hi).max()))
-    got = (centers, reach, lo, hi, top)
+    got = (centers, reach, lo, hi)
     if transform is None or transform.kind == KIND_IDENTITY:
         balls._cache["extent"] = got
     return got
@@ -104,14 +102,12 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
     bind_kernels()
     if len(balls) == 0:
         return Mesh.empty(), ExtractStats(0, 0, 0)
-    centers, reach, lo, hi, top = _extent(balls, transform)
+    centers, reach, lo, hi = _extent(balls, transform)
     if method in ("marching", "bricks"):
         from sim.surface.regions import extract_bricks
-        from sim.surface.marching import COORD_LIMIT
 
         h = float(cube_size)
-        if not top / h <= COORD_LIMIT - 8:  # check_range's test, on the cached extent
-            check_range(lo, hi, np.zeros(3), h)
+        check_range(lo, hi, (0.0, 0.0, 0.0), h)
         return extract_bricks(balls, h, transform, reach, threads=threads, centers=centers)
     if method == "pages":
         from sim.surface.marching import seed_and_flood

@@ -35,7 +35,7 @@ from numba import njit
 
 from sim.fields.cull import field_at, field_grad_at
 from sim.fields.density import BLINN, WYVILL, density, density_ds
-from sim.surface.cells import COORD_LIMIT, EMPTY, NEWTON_TOL, culling_cell, home_slot, pack, unpack
+from sim.surface.cells import COORD_LIMIT, EMPTY, NEWTON_TOL, home_slot, pack, unpack
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
 BRICK = 5  # cells per brick edge (measured with 3 to 8 on the bench workloads: 5 is best or near it)
@@ -78,18 +78,36 @@ def _rehash(keys, axes, vals):
 
 
 @njit(cache=True)
-def _seed(fa, B, reach, bkeys, bax, bval, queue):
-    """Bricks holding a sign change on the axis lines through each ball centre: queued and marked
-    in the brick table (value 0). Returns (bkeys, bax, bval, queue, queued, n_bricks, evals)."""
+def _add_key(keys, queue, top, key):
+    """Append key to queue[:top] unless the key set `keys` (open addressing, EMPTY = free) has
+    it. Returns (keys, queue, top), grown when needed."""
+    if (top + 1) * 2 > keys.shape[0]:
+        grown = np.full(2 * keys.shape[0], EMPTY, np.int64)
+        for t in range(top):
+            grown[_probe(grown, queue[t])] = queue[t]
+        keys = grown
+    slot = _probe(keys, key)
+    if keys[slot] == EMPTY:
+        keys[slot] = key
+        if top + 1 > queue.shape[0]:
+            queue = _grow1(queue, top, 1)
+        queue[top] = key
+        top += 1
+    return keys, queue, top
+
+
+@njit(cache=True)
+def _seed(fa, B, reach):
+    """Bricks holding a sign change on the axis lines through each ball centre, through the
+    transform (the field by sim.fields.cull.field_at). Returns (keys, evaluations)."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
-    g0, g1, g2, ginv = meta[0], meta[1], meta[2], meta[3]
-    gd0, gd1, gd2 = dims[0], dims[1], dims[2]
+    keys = np.full(64, EMPTY, np.int64)
+    queue = np.empty(64, np.int64)
     top = 0
-    nb = 0
     evals = 0
     for b in range(packed.shape[0]):
-        cx, cy, cz = inverse_point(fa[7], fa[8], packed[b, 0], packed[b, 1], packed[b, 2])
+        cx, cy, cz = inverse_point(tkind, tparams, packed[b, 0], packed[b, 1], packed[b, 2])
         ci = int(math.floor(cx / h))
         cj = int(math.floor(cy / h))
         ck = int(math.floor(cz / h))
@@ -104,43 +122,14 @@ def _seed(fa, B, reach, bkeys, bax, bval, queue):
                 i += di
                 j += dj
                 k += dk
-                # the field at corner (i, j, k), written out: numba counts references of the
-                # arrays handed to a helper on every call (cells.py's performance note)
-                x, y, z = i * h, j * h, k * h
-                if tkind != KIND_IDENTITY:
-                    r = apply(tkind, tparams, x, y, z)
-                    x, y, z = r[0], r[1], r[2]
-                f = 0.0
-                cell = culling_cell(g0, g1, g2, ginv, gd0, gd1, gd2, x, y, z)
-                if cell >= 0:
-                    for t in range(starts[cell], starts[cell + 1]):
-                        ib = items[t]
-                        dx = x - packed[ib, 0]
-                        dy = y - packed[ib, 1]
-                        dz = z - packed[ib, 2]
-                        dd = dx * dx + dy * dy + dz * dz
-                        if dd < packed[ib, 5]:
-                            f += packed[ib, 4] * density(kind, dd * packed[ib, 3])
-                cur = f > T0
+                r = apply(tkind, tparams, i * h, j * h, k * h)
+                cur = field_at(kind, packed, meta, dims, starts, items, r[0], r[1], r[2]) > T0
                 if step > 0 and cur != prev:
-                    if (nb + 1) * 2 > bkeys.shape[0]:
-                        bkeys, bax, bval = _rehash(bkeys, bax, bval)
-                    key = pack((i - di) // B, (j - dj) // B, (k - dk) // B)
-                    mask = bkeys.shape[0] - 1
-                    s = home_slot(key, mask)
-                    while bkeys[s] != EMPTY and bkeys[s] != key:
-                        s = (s + 1) & mask
-                    if bkeys[s] == EMPTY:
-                        bkeys[s] = key
-                        bval[s] = 0
-                        nb += 1
-                        if top + 1 > queue.shape[0]:
-                            queue = _grow1(queue, top, 1)
-                        queue[top] = key
-                        top += 1
+                    keys, queue, top = _add_key(keys, queue, top,
+                                                pack((i - di) // B, (j - dj) // B, (k - dk) // B))
                 prev = cur
             evals += 2 * n + 1
-    return bkeys, bax, bval, queue, top, nb, evals
+    return queue[:top].copy(), evals
 
 
 @njit(cache=True)
@@ -203,7 +192,6 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
         doff[c] = (c & 1) + N * ((c >> 1) & 1) + NN * (c >> 2)
     PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
     todo = np.empty(pp.shape[1], np.int64)
-    none = np.empty(0, np.int32)
     while top > 0:
         if (nrec + 6) * 2 > bkeys.shape[0] or nrec + 6 > brkey.shape[0] or nf + 6 > frec.shape[0] \
                 or (ne + 12 * B) * 2 > ekeys.shape[0] or nv + max_v + max_c > verts.shape[0] \
@@ -520,7 +508,7 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
                     nx, ny, nz = sign * ux, sign * uy, sign * uz
             else:
                 px, py, pz, nx, ny, nz, ne_ = _newton(
-                    kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, none, -1,
+                    kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
                     PX[p], PY[p], PZ[p], ux, uy, uz, PLO[p], PLO[p] + h, sign)
                 evals += ne_
             vid = nv + p
@@ -610,35 +598,17 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, cand, nc,
+def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
             px, py, pz, ux, uy, uz, lo_s, hi_s, sign):
     """Newton steps on f = T0 from p along the unit direction u, kept within [lo_s, hi_s] (m)
-    of p, until a step is below NEWTON_TOL * h (at most 4 evaluations). The field sums the
-    candidate balls cand[:nc] (nc >= 0, no transform) or goes through the culling index.
-    Returns (x, y, z, nx, ny, nz, evaluations): the normal is -grad f / |grad f| where Newton
-    converged, else oriented towards the outside (sign: +1 when u points from inside to out),
-    as in cells.flood."""
+    of p, until a step is below NEWTON_TOL * h (at most 4 evaluations), the field through the
+    culling index (and the transform). Returns (x, y, z, nx, ny, nz, evaluations): the normal
+    is -grad f / |grad f| where Newton converged, else oriented towards the outside (sign: +1
+    when u points from inside to out), as in cells.flood."""
     f = gx = gy = gz = 0.0
     evals = 0
     for _it in range(4):
-        if nc >= 0:
-            f = gx = gy = gz = 0.0
-            for t in range(nc):
-                b = cand[t]
-                dx = px - packed[b, 0]
-                dy = py - packed[b, 1]
-                dz = pz - packed[b, 2]
-                dd = dx * dx + dy * dy + dz * dz
-                if dd < packed[b, 5]:
-                    inv = packed[b, 3]
-                    v0, v1 = density_ds(kind, dd * inv)
-                    qb = packed[b, 4]
-                    f += qb * v0
-                    kk = 2.0 * qb * v1 * inv
-                    gx += kk * dx
-                    gy += kk * dy
-                    gz += kk * dz
-        elif tkind == KIND_IDENTITY:
+        if tkind == KIND_IDENTITY:
             f, gx, gy, gz = field_grad_at(kind, packed, meta, dims, starts, items, px, py, pz)
         else:
             X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22 = apply(tkind, tparams, px, py, pz)
@@ -678,12 +648,11 @@ def _refine_centres(fa, verts, norms, centres, n_centres, counters):
     their normal rows (within h), with their analytic normals."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
-    none = np.empty(0, np.int32)
     evals = 0
     for c in range(n_centres):
         v = centres[c]
         px, py, pz, nx, ny, nz, ne = _newton(
-            kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, none, -1,
+            kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
             np.float64(verts[v, 0]), np.float64(verts[v, 1]), np.float64(verts[v, 2]),
             np.float64(norms[v, 0]), np.float64(norms[v, 1]), np.float64(norms[v, 2]), -h, h, 1.0)
         evals += ne
@@ -697,14 +666,16 @@ def _refine_centres(fa, verts, norms, centres, n_centres, counters):
 
 
 @njit(cache=True)
-def _seed_identity(fa, B, reach, bkeys, queue):
+def _seed_identity(fa, B, reach):
     """_seed without a transform: the field along each scan line summed ball by ball with the
     corner formula of _brick_batch (same terms in the same order, so a seed brick's own corners
-    show the same signs). Returns (bkeys, queue, queued, evaluations)."""
+    show the same signs). Returns (keys, evaluations)."""
     kind, packed = fa[0], fa[1]
     T0 = fa[6]
     h = fa[12]
     nb = packed.shape[0]
+    keys = np.full(64, EMPTY, np.int64)
+    queue = np.empty(64, np.int64)
     top = 0
     evals = 0
     line = np.empty(16, np.float64)
@@ -753,33 +724,14 @@ def _seed_identity(fa, B, reach, bkeys, queue):
                 i = i_lo + (s - 1 if axis == 0 else 0)
                 j = j_lo + (s - 1 if axis == 1 else 0)
                 k = k_lo + (s - 1 if axis == 2 else 0)
-                key = pack(i // B, j // B, k // B)
-                if (top + 1) * 2 > bkeys.shape[0]:
-                    bkeys, _a, _v = _rehash(bkeys, np.zeros(bkeys.shape[0], np.int8),
-                                            np.zeros(bkeys.shape[0], np.int32))
-                slot = _probe(bkeys, key)
-                if bkeys[slot] == EMPTY:
-                    bkeys[slot] = key
-                    if top + 1 > queue.shape[0]:
-                        queue = _grow1(queue, top, 1)
-                    queue[top] = key
-                    top += 1
-    return bkeys, queue, top, evals
+                keys, queue, top = _add_key(keys, queue, top, pack(i // B, j // B, k // B))
+    return queue[:top].copy(), evals
 
 
 @njit(cache=True)
-def seed_keys(fa, B, reach, est_cells):
-    """The seed bricks (keys, each once) of sim.surface.marching's axis scans."""
-    est_bricks = max(16, est_cells // (B * B))
-    cap = 64
-    while cap < 4 * est_bricks:
-        cap *= 2
-    bkeys = np.full(cap, EMPTY, np.int64)
-    bax = np.zeros(cap, np.int8)
-    bval = np.zeros(cap, np.int32)
-    queue = np.empty(256, np.int64)
+def seed_keys(fa, B, reach):
+    """The seed bricks (keys, each once) of sim.surface.marching's axis scans, and the field
+    evaluations they took."""
     if fa[7] == KIND_IDENTITY:
-        bkeys, queue, top, evals = _seed_identity(fa, B, reach, bkeys, queue)
-    else:
-        bkeys, bax, bval, queue, top, nb, evals = _seed(fa, B, reach, bkeys, bax, bval, queue)
-    return queue[:top].copy(), evals
+        return _seed_identity(fa, B, reach)
+    return _seed(fa, B, reach)

@@ -50,7 +50,9 @@ def seed_and_flood(ws, fa, loop_t, edge_t, face_m, reach):
 
 def check_range(lo: np.ndarray, hi: np.ndarray, origin: np.ndarray, h: float) -> None:
     """Refuse extents whose corner indices would not fit the 21-bit keys."""
-    top = max(np.abs((lo - origin) / h).max(), np.abs((hi - origin) / h).max())
-    if not np.isfinite(top) or top > COORD_LIMIT - 8:
+    # six Python floats: this runs on every extraction, where NumPy reductions cost microseconds;
+    # "not <=" also refuses NaN
+    far = [abs(float(end[a]) - float(origin[a])) / h for end in (lo, hi) for a in range(3)]
+    if not all(d <= COORD_LIMIT - 8 for d in far):
         raise ValueError(f"cube size {h} is too small for balls spanning {lo} .. {hi} "
                          f"(more than {COORD_LIMIT} cells from the origin)")

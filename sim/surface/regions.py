@@ -69,6 +69,19 @@ def new_region(fa, B, est_cells, mesh_cells):
 
 
 @njit(cache=True, nogil=True)
+def _room_for_bricks(bkeys, bax, bval, brkey, brec, queue, nrec, top, need):
+    """The brick table, records and queue grown so that `need` more bricks fit."""
+    while (nrec + need) * 2 > bkeys.shape[0]:
+        bkeys, bax, bval = _rehash(bkeys, bax, bval)
+    if nrec + need > brkey.shape[0]:
+        brkey = _grow1(brkey, nrec, need)
+        brec = _grow2(brec, nrec, need)
+    if top + need > queue.shape[0]:
+        queue = _grow1(queue, top, need)
+    return bkeys, bax, bval, brkey, brec, queue
+
+
+@njit(cache=True, nogil=True)
 def flood_region(fa, B, loop_t, edge_t, st, seeds, lo_i, hi_i):
     """Run the brick flood of region lo_i <= I < hi_i from the seed bricks (keys) it does not
     know yet, until its queue is empty. Returns the updated state; its handoff list holds the
@@ -78,17 +91,12 @@ def flood_region(fa, B, loop_t, edge_t, st, seeds, lo_i, hi_i):
     top, nrec, nf, ne, nv, nt, ncen = cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6]
     nh = 0
     ns = cnt[8]
+    bkeys, bax, bval, brkey, brec, queue = _room_for_bricks(bkeys, bax, bval, brkey, brec, queue,
+                                                            nrec, top, seeds.shape[0])
     for t in range(seeds.shape[0]):
         key = seeds[t]
         if unpack(key)[0] < lo_i or unpack(key)[0] >= hi_i:
             continue
-        if (nrec + 1) * 2 > bkeys.shape[0]:
-            bkeys, bax, bval = _rehash(bkeys, bax, bval)
-        if nrec + 1 > brkey.shape[0]:
-            brkey = _grow1(brkey, nrec, 1)
-            brec = _grow2(brec, nrec, 1)
-        if top + 1 > queue.shape[0]:
-            queue = _grow1(queue, top, 1)
         s = _probe(bkeys, key)
         if bkeys[s] == EMPTY:
             bkeys[s] = key
@@ -123,11 +131,8 @@ def flood_region(fa, B, loop_t, edge_t, st, seeds, lo_i, hi_i):
             lo_i, hi_i, handoff, nh, seam, ns)
         if top == 0:
             break
-        if (nrec + 6) * 2 > bkeys.shape[0]:
-            bkeys, bax, bval = _rehash(bkeys, bax, bval)
-        if nrec + 6 > brkey.shape[0]:
-            brkey = _grow1(brkey, nrec, 6)
-            brec = _grow2(brec, nrec, 6)
+        bkeys, bax, bval, brkey, brec, queue = _room_for_bricks(bkeys, bax, bval, brkey, brec, queue,
+                                                                nrec, top, 6)
         if nf + 6 > frec.shape[0]:
             frec = _grow2(frec, nf, 6)
         if (ne + 12 * B) * 2 > ekeys.shape[0]:
@@ -139,8 +144,6 @@ def flood_region(fa, B, loop_t, edge_t, st, seeds, lo_i, hi_i):
             tris = _grow3(tris, nt, 12 * B ** 3)
         if ncen + 4 * B ** 3 > centres.shape[0]:
             centres = _grow1(centres, ncen, 4 * B ** 3)
-        if top + 6 > queue.shape[0]:
-            queue = _grow1(queue, top, 6)
         if nh + 6 > handoff.shape[0]:
             handoff = _grow1(handoff, nh, 6)
         if ns + 2 * B * N > seam.shape[0]:
@@ -291,7 +294,7 @@ def finish_two(fa, st0, st1, B, split_i):
 def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
     """The whole one-thread extraction in one call (a call with the region tuple costs ~10 us
     of boxing): (vertices, normals, triangles, counters)."""
-    seeds, seed_evals = seed_keys(fa, B, reach, est_cells)
+    seeds, seed_evals = seed_keys(fa, B, reach)
     st = new_region(fa, B, est_cells, est_cells)
     st = flood_region(fa, B, loop_t, edge_t, st, seeds, -FAR, FAR)
     cnt = finish_region(fa, st)
@@ -372,7 +375,7 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray, brick: int = B
         verts, norms, tris, cnt = brick_extract_kernel(fa, B, reach, tables.LOOP_TABLE,
                                                        tables.EDGE_TABLE, est)
     else:
-        seeds, seed_evals = seed_keys(fa, B, reach, est)
+        seeds, seed_evals = seed_keys(fa, B, reach)
         if centers is None:
             centers = balls.centers
         st0, st1, split = _flood_two(fa, B, np.asarray(centers), seeds, est, h)

@@ -235,7 +235,7 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
     reference = extract(balls, h, threads=1)
     fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
     est = int(np.sum(4.0 * math.pi * (0.6 * reach) ** 2) / (h * h))
-    seeds, _ = bricks.seed_keys(fa, B, reach, est)
+    seeds, _ = bricks.seed_keys(fa, B, reach)
     split = int(np.floor(np.median(balls.centers[:, 0]) / (B * h) + 0.5))
     brick_i = (seeds >> 42) - (1 << 20)
     for kept in (seeds[brick_i < split], seeds[brick_i >= split]):
