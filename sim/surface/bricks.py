@@ -35,10 +35,14 @@ from numba import njit
 
 from sim.fields.cull import field_at, field_grad_at
 from sim.fields.density import BLINN, WYVILL, density, density_ds
+from sim.surface.bits import trailing_zeros
 from sim.surface.cells import COORD_LIMIT, EMPTY, NEWTON_TOL, home_slot, pack, unpack
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
-BRICK = 5  # cells per brick edge (measured with 3 to 8 on the bench workloads: 5 is best or near it)
+# cells per brick edge, a compile-time constant of the kernels (their loops over a brick's
+# corners then unroll: ~10% faster than a run-time size). Measured with 3 to 8 on the bench
+# workloads: 5 is best or near it
+BRICK = 5
 # counters of the kernel: bricks, corner evaluations, field evaluations, vertices, triangles,
 # work bytes
 N_BRICKS, N_CORNERS, N_EVALS, N_VERTS, N_TRIS, WORK_BYTES = range(6)
@@ -97,11 +101,12 @@ def _add_key(keys, queue, top, key):
 
 
 @njit(cache=True)
-def _seed(fa, B, reach):
+def _seed(fa, reach):
     """Bricks holding a sign change on the axis lines through each ball centre, through the
     transform (the field by sim.fields.cull.field_at). Returns (keys, evaluations)."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
+    B = BRICK
     keys = np.full(64, EMPTY, np.int64)
     queue = np.empty(64, np.int64)
     top = 0
@@ -151,9 +156,9 @@ def _probe(keys, key):
 
 
 @njit(cache=True, error_model="numpy")
-def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top_in,
+def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top_in,
                  frec, nf_in, ekeys, eax, eval_, ne_in, verts, norms, nv_in, tris, nt_in,
-                 centres, ncen_in, vals, ins, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
+                 centres, ncen_in, vals, xy, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
                  lo_i, hi_i, handoff, nh_in, seam, ns_in):
     """Process queued bricks until the queue is empty or a buffer could overflow in the next
     brick (the caller grows it). Only bricks with lo_i <= I < hi_i belong to this region: a
@@ -164,6 +169,7 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
     would count references on every iteration)."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
+    B = BRICK  # a compile-time constant: the loops over a brick's corners unroll
     N = B + 1
     NN = N * N
     N3 = NN * N
@@ -179,6 +185,7 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
     ncen = ncen_in
     sag_tol = fa[13]
     sag_limit = (8.0 * sag_tol * h) ** 2
+    sag_screen = 4.0 * h * h
     lv = np.empty(12, np.int64)
     corners = 0
     evals = 0
@@ -236,21 +243,31 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
                     d2y[m] = d * d * inv
                     d = (k0 + m) * h - cz
                     d2z[m] = d * d * inv
+                if kind == WYVILL:
+                    # plane by plane (NN corners a loop, long enough to vectorise), the terms
+                    # summed as in the rows below: (d2y + d2z) + d2x. (1 - s)^2 (1 - 4 s / 9) is
+                    # exactly 0 from s = 1 on, so the loop needs no branch
+                    for lj in range(N):
+                        for li in range(N):
+                            xy[0, li + lj * N] = d2x[li]
+                            xy[1, li + lj * N] = d2y[lj]
+                    for lk in range(N):
+                        dz = d2z[lk]
+                        if dz >= 1.0:
+                            continue
+                        plane = lk * NN
+                        for r in range(NN):
+                            t = min((xy[1, r] + dz) + xy[0, r], 1.0)
+                            vals[plane + r] += qb * ((1.0 - t) * (1.0 - t) * (1.0 - (4.0 / 9.0) * t))
+                    continue
                 for lk in range(N):
                     for lj in range(N):
                         syz = d2y[lj] + d2z[lk]
                         if syz >= 1.0 and kind != BLINN:
                             continue
                         row = lj * N + lk * NN
-                        if kind == WYVILL:
-                            # (1 - s)^2 (1 - 4 s / 9), exactly 0 from s = 1 on: no branch, so
-                            # the row vectorises
-                            for li in range(N):
-                                t = min(syz + d2x[li], 1.0)
-                                vals[row + li] += qb * ((1.0 - t) * (1.0 - t) * (1.0 - (4.0 / 9.0) * t))
-                        else:
-                            for li in range(N):
-                                vals[row + li] += qb * density(kind, syz + d2x[li])
+                        for li in range(N):
+                            vals[row + li] += qb * density(kind, syz + d2x[li])
         else:
             for lk in range(N):
                 for lj in range(N):
@@ -259,34 +276,42 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
                         vals[li + lj * N + lk * NN] = field_at(kind, packed, meta, dims, starts, items,
                                                                r[0], r[1], r[2])
         corners += N3
-        for c in range(N3):
-            ins[c] = 1 if vals[c] > T0 else 0
-        # the inside bits of each corner row along x (bit li), so crossed edges and cell cases
-        # come from a few bit operations per row instead of a load per corner
+        # the inside bits of each corner row along x (bit li), so crossed edges, faces and cell
+        # cases come from a few bit operations per row instead of a load per corner
         for row_i in range(NN):
             bits = 0
             for li in range(N):
-                bits |= np.int64(ins[row_i * N + li]) << li
+                bits |= (1 if vals[row_i * N + li] > T0 else 0) << li
             rowbits[row_i] = bits
+        # a face has both signs when its rows' OR is not all 0 and their AND not all 1: faces
+        # x = 0, B are bits 0, B of every row; y = 0, B rows lj = 0, B; z = 0, B rows lk = 0, B
+        or_x, and_x = 0, full_n
+        for row_i in range(NN):
+            or_x |= rowbits[row_i]
+            and_x &= rowbits[row_i]
+        or_y0, and_y0, or_y1, and_y1 = 0, full_n, 0, full_n
+        or_z0, and_z0, or_z1, and_z1 = 0, full_n, 0, full_n
+        for u in range(N):
+            or_y0 |= rowbits[u * N]
+            and_y0 &= rowbits[u * N]
+            or_y1 |= rowbits[B + u * N]
+            and_y1 &= rowbits[B + u * N]
+            or_z0 |= rowbits[u]
+            and_z0 &= rowbits[u]
+            or_z1 |= rowbits[u + B * N]
+            and_z1 &= rowbits[u + B * N]
+        mixed_faces = ((1 if (or_x & 1) != 0 and (and_x & 1) == 0 else 0)
+                       | (2 if (or_x >> B) & 1 != 0 and (and_x >> B) & 1 == 0 else 0)
+                       | (4 if or_y0 != 0 and and_y0 != full_n else 0)
+                       | (8 if or_y1 != 0 and and_y1 != full_n else 0)
+                       | (16 if or_z0 != 0 and and_z0 != full_n else 0)
+                       | (32 if or_z1 != 0 and and_z1 != full_n else 0))
         # faces whose corners have both signs: the surface leaves the brick there, so the
         # neighbour is queued, and the face gets the record of vertex ids shared by both bricks
         for fc in range(6):
-            ax = fc >> 1
-            side = B if (fc & 1) else 0
-            stride_a = 1 if ax == 0 else (N if ax == 1 else NN)
-            su = N if ax == 0 else 1
-            sw = N if ax == 2 else NN
-            first = ins[side * stride_a]
-            mixed = False
-            for u in range(N):
-                for w in range(N):
-                    if ins[side * stride_a + u * su + w * sw] != first:
-                        mixed = True
-                        break
-                if mixed:
-                    break
-            if not mixed:
+            if (mixed_faces >> fc) & 1 == 0:
                 continue
+            ax = fc >> 1
             d = 1 if (fc & 1) else -1
             ni, nj, nk = I + d if ax == 0 else I, J + d if ax == 1 else J, K + d if ax == 2 else K
             nrec_n = -1
@@ -334,12 +359,12 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
                         crossed = r0 ^ rowbits[bb + 1 + cc * N]
                     else:
                         crossed = r0 ^ rowbits[bb + (cc + 1) * N]
-                    if crossed == 0:
-                        continue
-                    for a in range(B if ax == 0 else N):
-                        if (crossed >> a) & 1 == 0:
-                            continue
-                        q = a + bb * N + cc * NN
+                    row_q = bb * N + cc * NN
+                    # the crossed edges of the row, lowest first (no test per bit)
+                    while crossed != 0:
+                        a = trailing_zeros(crossed)
+                        crossed &= crossed - 1
+                        q = a + row_q
                         # local coordinates across the edge (p1 on axis f1, p2 on f2) and along it
                         if ax == 0:
                             p1, p2, f1, f2, along = bb, cc, 1, 2, a
@@ -526,16 +551,19 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
                 rb = rowbits[lj + 1 + lk * N]
                 rc = rowbits[lj + (lk + 1) * N]
                 rd = rowbits[lj + 1 + (lk + 1) * N]
-                if ra == rb and ra == rc and ra == rd and (ra == 0 or ra == full_n):
-                    continue
-                for li in range(B):
+                # cell li has both signs unless its 8 corners (bits li, li + 1 of the 4 rows) are
+                # all in or all out
+                all_in = ra & rb & rc & rd
+                any_in = ra | rb | rc | rd
+                mixed = ~(all_in & (all_in >> 1)) & (any_in | (any_in >> 1)) & full_b
+                while mixed != 0:
+                    li = trailing_zeros(mixed)
+                    mixed &= mixed - 1
                     base3 = 3 * (li + lj * N + lk * NN)
                     # corner c = (x, y, z) bits: 0, 1 from row (lj, lk), 2, 3 from (lj + 1, lk),
                     # 4, 5 from (lj, lk + 1), 6, 7 from (lj + 1, lk + 1)
                     cube = (((ra >> li) & 3) | (((rb >> li) & 3) << 2) | (((rc >> li) & 3) << 4)
                             | (((rd >> li) & 3) << 6))
-                    if cube == 0 or cube == 255:
-                        continue
                     nloops = loop_t[cube, 0]
                     pos = 1
                     for lp in range(nloops):
@@ -552,13 +580,18 @@ def _brick_batch(fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, 
                             for m in range(n - half):
                                 va = lv[m]
                                 vb = lv[m + half]
-                                ex = verts[va, 0] - verts[vb, 0]
-                                ey = verts[va, 1] - verts[vb, 1]
-                                ez = verts[va, 2] - verts[vb, 2]
                                 mx = norms[va, 0] - norms[vb, 0]
                                 my = norms[va, 1] - norms[vb, 1]
                                 mz = norms[va, 2] - norms[vb, 2]
-                                worst = max(worst, (ex * ex + ey * ey + ez * ez) * (mx * mx + my * my + mz * mz))
+                                dn = mx * mx + my * my + mz * mz
+                                # two vertices of one cell are at most sqrt(3) h apart: below
+                                # this the pair cannot exceed the limit (4 h^2 leaves a margin)
+                                if dn * sag_screen <= sag_limit:
+                                    continue
+                                ex = verts[va, 0] - verts[vb, 0]
+                                ey = verts[va, 1] - verts[vb, 1]
+                                ez = verts[va, 2] - verts[vb, 2]
+                                worst = max(worst, (ex * ex + ey * ey + ez * ez) * dn)
                             if worst > sag_limit:
                                 cx = cy = cz = mx = my = mz = 0.0
                                 for m in range(n):
@@ -666,13 +699,14 @@ def _refine_centres(fa, verts, norms, centres, n_centres, counters):
 
 
 @njit(cache=True)
-def _seed_identity(fa, B, reach):
+def _seed_identity(fa, reach):
     """_seed without a transform: the field along each scan line summed ball by ball with the
     corner formula of _brick_batch (same terms in the same order, so a seed brick's own corners
     show the same signs). Returns (keys, evaluations)."""
     kind, packed = fa[0], fa[1]
     T0 = fa[6]
     h = fa[12]
+    B = BRICK
     nb = packed.shape[0]
     keys = np.full(64, EMPTY, np.int64)
     queue = np.empty(64, np.int64)
@@ -729,9 +763,9 @@ def _seed_identity(fa, B, reach):
 
 
 @njit(cache=True)
-def seed_keys(fa, B, reach):
+def seed_keys(fa, reach):
     """The seed bricks (keys, each once) of sim.surface.marching's axis scans, and the field
     evaluations they took."""
     if fa[7] == KIND_IDENTITY:
-        return _seed_identity(fa, B, reach)
-    return _seed(fa, B, reach)
+        return _seed_identity(fa, reach)
+    return _seed(fa, reach)

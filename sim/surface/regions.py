@@ -31,11 +31,12 @@ FAR = 1 << 40  # region bound meaning "no bound"
 
 
 @njit(cache=True, nogil=True)
-def new_region(fa, B, est_cells, mesh_cells):
+def new_region(fa, est_cells, mesh_cells):
     """Empty state of one region's brick flood: tables sized for est_cells surface cells, mesh
     buffers for mesh_cells (both grow when short). A tuple of arrays (numba keeps no objects
     between calls); the last, `cnt`, holds top, records, face records, edge-line edges,
     vertices, triangles, centres, handoffs, seam entries, then the six counters."""
+    B = BRICK
     N = B + 1
     # measured on the bench workloads: bricks 0.5 to 0.9 of est_cells / B^2, face records about
     # twice the bricks, edge-line edges about as many as bricks (all grow when short)
@@ -82,13 +83,14 @@ def _room_for_bricks(bkeys, bax, bval, brkey, brec, queue, nrec, top, need):
 
 
 @njit(cache=True, nogil=True)
-def flood_region(fa, B, loop_t, edge_t, st, seeds, lo_i, hi_i):
+def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
     """Run the brick flood of region lo_i <= I < hi_i from the seed bricks (keys) it does not
     know yet, until its queue is empty. Returns the updated state; its handoff list holds the
     neighbour bricks beyond the region that the surface enters (this call's only)."""
     (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
      queue, handoff, seam, cnt) = st
     top, nrec, nf, ne, nv, nt, ncen = cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6]
+    B = BRICK
     nh = 0
     ns = cnt[8]
     bkeys, bax, bval, brkey, brec, queue = _room_for_bricks(bkeys, bax, bval, brkey, brec, queue,
@@ -108,7 +110,7 @@ def flood_region(fa, B, loop_t, edge_t, st, seeds, lo_i, hi_i):
             nrec += 1
     N = B + 1
     vals = np.empty(N ** 3)
-    ins = np.empty(N ** 3, np.uint8)
+    xy = np.empty((2, N * N))
     rowbits = np.empty(N ** 2, np.int64)
     ev = np.empty(3 * N ** 3, np.int32)
     d2x = np.empty(N)
@@ -125,9 +127,9 @@ def flood_region(fa, B, loop_t, edge_t, st, seeds, lo_i, hi_i):
     grow_v = 3 * B * N * N + 4 * B ** 3
     while top > 0:
         top, nrec, nf, ne, nv, nt, ncen, nh, ns = _brick_batch(
-            fa, B, loop_t, eoff, bkeys, bval, brkey, brec, nrec, queue, top, frec, nf,
+            fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec, queue, top, frec, nf,
             ekeys, eax, eval_, ne, verts, norms, nv, tris, nt, centres, ncen,
-            vals, ins, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
+            vals, xy, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
             lo_i, hi_i, handoff, nh, seam, ns)
         if top == 0:
             break
@@ -157,10 +159,10 @@ def flood_region(fa, B, loop_t, edge_t, st, seeds, lo_i, hi_i):
 
 
 @njit(cache=True, nogil=True)
-def flood_new_region(fa, B, loop_t, edge_t, est_cells, mesh_cells, seeds, lo_i, hi_i):
+def flood_new_region(fa, loop_t, edge_t, est_cells, mesh_cells, seeds, lo_i, hi_i):
     """new_region and its first flood_region in one call (each call with the state tuple costs
     ~10 us of boxing)."""
-    return flood_region(fa, B, loop_t, edge_t, new_region(fa, B, est_cells, mesh_cells), seeds,
+    return flood_region(fa, loop_t, edge_t, new_region(fa, est_cells, mesh_cells), seeds,
                         lo_i, hi_i)
 
 
@@ -212,7 +214,7 @@ def region_mesh(st):
 
 
 @njit(cache=True, nogil=True)
-def join_regions(st0, st1, B, split_i):
+def join_regions(st0, st1, split_i):
     """One mesh from region 0 (I < split_i) and region 1 (I >= split_i): region 1's vertices on
     the plane between them are the ones region 0 made for the same edges (both computed them
     from the same corner values and balls, bit for bit), so its triangles take region 0's ids
@@ -221,7 +223,7 @@ def join_regions(st0, st1, B, split_i):
     c0, c1 = st0[16], st1[16]
     nv0, nt0, nv1, nt1 = c0[4], c0[5], c1[4], c1[5]
     seam0, seam1 = st0[15], st1[15]
-    plane = split_i * B
+    plane = split_i * BRICK
     cap = 64
     while cap < 2 * c0[8] + 2:
         cap *= 2
@@ -280,23 +282,23 @@ def join_regions(st0, st1, B, split_i):
 
 
 @njit(cache=True, nogil=True)
-def finish_two(fa, st0, st1, B, split_i):
+def finish_two(fa, st0, st1, split_i):
     """finish_region of both regions and join_regions in one call: (vertices, normals,
     triangles, counters of both; work bytes with region 1's mesh, a temporary copy)."""
     cnt = finish_region(fa, st0) + finish_region(fa, st1)
-    verts, norms, tris, extra = join_regions(st0, st1, B, split_i)
+    verts, norms, tris, extra = join_regions(st0, st1, split_i)
     cnt[WORK_BYTES] += extra + st1[16][4] * 24 + st1[16][5] * 12
     cnt[N_BRICKS] = st0[16][1] + st1[16][1]
     return verts, norms, tris, cnt
 
 
 @njit(cache=True, nogil=True)
-def brick_extract_kernel(fa, B, reach, loop_t, edge_t, est_cells):
+def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells):
     """The whole one-thread extraction in one call (a call with the region tuple costs ~10 us
     of boxing): (vertices, normals, triangles, counters)."""
-    seeds, seed_evals = seed_keys(fa, B, reach)
-    st = new_region(fa, B, est_cells, est_cells)
-    st = flood_region(fa, B, loop_t, edge_t, st, seeds, -FAR, FAR)
+    seeds, seed_evals = seed_keys(fa, reach)
+    st = new_region(fa, est_cells, est_cells)
+    st = flood_region(fa, loop_t, edge_t, st, seeds, -FAR, FAR)
     cnt = finish_region(fa, st)
     cnt[N_EVALS] += seed_evals
     verts, norms, tris = region_mesh(st)
@@ -321,7 +323,7 @@ def _auto_threads(est_cells: int) -> int:
     return 2 if est_cells >= PARALLEL_MIN_CELLS and (os.cpu_count() or 1) >= 2 else 1
 
 
-def _flood_two(fa, B, centers, seeds, est, h, split=None):
+def _flood_two(fa, centers, seeds, est, h, split=None):
     """Both regions (bricks I < split and I >= split; split from the balls' median x unless
     given) flooded at once, the second on the worker thread (the kernels release the GIL), then
     bricks handed over until neither region has one the other sent it. Returns the two states
@@ -330,28 +332,28 @@ def _flood_two(fa, B, centers, seeds, est, h, split=None):
 
     lt, et = tables.LOOP_TABLE, tables.EDGE_TABLE
     if split is None:
-        split = int(math.floor(float(np.median(centers[:, 0])) / (B * h) + 0.5))
-    job = _worker().submit(flood_new_region, fa, B, lt, et, est // 2, est // 2, seeds, split, FAR)
-    st0 = flood_new_region(fa, B, lt, et, est // 2, est, seeds, -FAR, split)
+        split = int(math.floor(float(np.median(centers[:, 0])) / (BRICK * h) + 0.5))
+    job = _worker().submit(flood_new_region, fa, lt, et, est // 2, est // 2, seeds, split, FAR)
+    st0 = flood_new_region(fa, lt, et, est // 2, est, seeds, -FAR, split)
     st1 = job.result()
     s0 = unknown_bricks(st0[0], st1[14], st1[16][7])
     s1 = unknown_bricks(st1[0], st0[14], st0[16][7])
     while len(s0) or len(s1):
         ran0, ran1 = len(s0) > 0, len(s1) > 0
         if ran0 and ran1:
-            job = _worker().submit(flood_region, fa, B, lt, et, st1, s1, split, FAR)
-            st0 = flood_region(fa, B, lt, et, st0, s0, -FAR, split)
+            job = _worker().submit(flood_region, fa, lt, et, st1, s1, split, FAR)
+            st0 = flood_region(fa, lt, et, st0, s0, -FAR, split)
             st1 = job.result()
         elif ran0:
-            st0 = flood_region(fa, B, lt, et, st0, s0, -FAR, split)
+            st0 = flood_region(fa, lt, et, st0, s0, -FAR, split)
         else:
-            st1 = flood_region(fa, B, lt, et, st1, s1, split, FAR)
+            st1 = flood_region(fa, lt, et, st1, s1, split, FAR)
         s0 = unknown_bricks(st0[0], st1[14], st1[16][7]) if ran1 else seeds[:0]
         s1 = unknown_bricks(st1[0], st0[14], st0[16][7]) if ran0 else seeds[:0]
     return st0, st1, split
 
 
-def extract_bricks(balls, h: float, transform, reach: np.ndarray, brick: int = BRICK,
+def extract_bricks(balls, h: float, transform, reach: np.ndarray,
                    sag_tolerance: float | None = None, threads: int | None = None,
                    centers: np.ndarray | None = None):
     """Mesh and ExtractStats of the surface of `balls` at cube size h (m) by the brick flood.
@@ -363,7 +365,6 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray, brick: int = B
     from sim.mesh import Mesh
     from sim.surface import api, tables
 
-    B = int(brick)
     fa = api.field_args(balls, transform, (0.0, 0.0, 0.0), h,
                         api.SAG_TOLERANCE if sag_tolerance is None else sag_tolerance)
     # the summed sphere areas over h^2: an estimate of the surface cells (buffers grow if short)
@@ -372,14 +373,14 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray, brick: int = B
     if n_threads not in (1, 2):
         raise ValueError(f"threads must be 1 or 2, got {threads!r}")
     if n_threads == 1:
-        verts, norms, tris, cnt = brick_extract_kernel(fa, B, reach, tables.LOOP_TABLE,
+        verts, norms, tris, cnt = brick_extract_kernel(fa, reach, tables.LOOP_TABLE,
                                                        tables.EDGE_TABLE, est)
     else:
-        seeds, seed_evals = seed_keys(fa, B, reach)
+        seeds, seed_evals = seed_keys(fa, reach)
         if centers is None:
             centers = balls.centers
-        st0, st1, split = _flood_two(fa, B, np.asarray(centers), seeds, est, h)
-        verts, norms, tris, cnt = finish_two(fa, st0, st1, B, split)
+        st0, st1, split = _flood_two(fa, np.asarray(centers), seeds, est, h)
+        verts, norms, tris, cnt = finish_two(fa, st0, st1, split)
         cnt[N_EVALS] += seed_evals
     idx = balls.index()
     stats = api.ExtractStats(int(cnt[N_EVALS] + cnt[N_CORNERS]), int(cnt[N_CORNERS]),

@@ -141,17 +141,6 @@ def test_kernel_matches_numpy_full_grid_marching_cubes():
     assert np.abs(f - balls.threshold).max() < 1e-5
 
 
-@pytest.mark.parametrize("brick", [2, 3, 4, 8])
-def test_brick_size_does_not_change_the_mesh(brick):
-    balls = checks.twenty_balls()
-    ref, _ = extract_bricks(balls, 0.1, None, balls.support_radii(), brick=4)
-    mesh, stats = extract_bricks(balls, 0.1, None, balls.support_radii(), brick=brick)
-    checks.assert_closed(mesh)
-    assert len(mesh.triangles) == len(ref.triangles)
-    assert mesh.volume() == pytest.approx(ref.volume(), rel=1e-9)
-    assert stats.corners > 0 and stats.work_bytes > 0
-
-
 def test_empty_inputs():
     empty = Balls(np.zeros((0, 3)), np.zeros(0), np.zeros(0))
     assert len(extract(empty, 0.1, method="bricks").triangles) == 0
@@ -235,15 +224,15 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
     reference = extract(balls, h, threads=1)
     fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
     est = int(np.sum(4.0 * math.pi * (0.6 * reach) ** 2) / (h * h))
-    seeds, _ = bricks.seed_keys(fa, B, reach)
+    seeds, _ = bricks.seed_keys(fa, reach)
     split = int(np.floor(np.median(balls.centers[:, 0]) / (B * h) + 0.5))
     brick_i = (seeds >> 42) - (1 << 20)
     for kept in (seeds[brick_i < split], seeds[brick_i >= split]):
-        st0, st1, _ = regions._flood_two(fa, B, balls.centers, kept, est, h, split=split)
+        st0, st1, _ = regions._flood_two(fa, balls.centers, kept, est, h, split=split)
         assert st0[16][1] > 0 and st1[16][1] > 0  # both regions found bricks
         regions.finish_region(fa, st0)
         regions.finish_region(fa, st1)
-        verts, norms, tris, _ = regions.join_regions(st0, st1, B, split)
+        verts, norms, tris, _ = regions.join_regions(st0, st1, split)
         mesh = Mesh(verts, norms, tris)
         checks.assert_closed(mesh)
         assert _triangle_keys(mesh) == _triangle_keys(reference)
