@@ -43,6 +43,8 @@ from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 # corners then unroll: ~10% faster than a run-time size). Measured with 3 to 8 on the bench
 # workloads: 5 is best or near it
 BRICK = 5
+# new vertices refined together (the scratch rows of _refine_new_vertices hold this many)
+CHUNK = 128
 # counters of the kernel: bricks, corner evaluations, field evaluations, vertices, triangles,
 # work bytes
 N_BRICKS, N_CORNERS, N_EVALS, N_VERTS, N_TRIS, WORK_BYTES = range(6)
@@ -155,6 +157,143 @@ def _probe(keys, key):
     return s
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _field_batch(kind, ccx, nc, X, Y, Z, F, GX, GY, GZ, n):
+    """Field F and gradient G at the points (X, Y, Z)[:n] (m), summed over the candidate balls
+    ccx[:, :nc] (columns cx, cy, cz, 1/R^2, q, support^2) in order, vectorised over the
+    points."""
+    for u in range(n):
+        F[u] = 0.0
+        GX[u] = 0.0
+        GY[u] = 0.0
+        GZ[u] = 0.0
+    for t in range(nc):
+        cx, cy, cz, inv, qb, s2 = ccx[0, t], ccx[1, t], ccx[2, t], ccx[3, t], ccx[4, t], ccx[5, t]
+        if kind == WYVILL:
+            for u in range(n):
+                dx = X[u] - cx
+                dy = Y[u] - cy
+                dz = Z[u] - cz
+                dd = dx * dx + dy * dy + dz * dz
+                s = dd * inv
+                w0 = 1.0 + s * (-22.0 / 9.0 + s * (17.0 / 9.0 - s * (4.0 / 9.0)))
+                w1 = -22.0 / 9.0 + s * (34.0 / 9.0 - s * (12.0 / 9.0))
+                reach = dd < s2 and s < 1.0
+                w0 = w0 if reach else 0.0
+                w1 = w1 if reach else 0.0
+                F[u] += qb * w0
+                kk = 2.0 * qb * w1 * inv
+                GX[u] += kk * dx
+                GY[u] += kk * dy
+                GZ[u] += kk * dz
+        else:
+            for u in range(n):
+                dx = X[u] - cx
+                dy = Y[u] - cy
+                dz = Z[u] - cz
+                dd = dx * dx + dy * dy + dz * dz
+                if dd < s2:
+                    w0, w1 = density_ds(kind, dd * inv)
+                    F[u] += qb * w0
+                    kk = 2.0 * qb * w1 * inv
+                    GX[u] += kk * dx
+                    GY[u] += kk * dy
+                    GZ[u] += kk * dz
+
+
+@njit(cache=True, error_model="numpy")
+def _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv):
+    """Put the npend new vertices of a brick (start points pp[0:3], edge axis and inside bit in
+    pend, lower step bound pp[7]) on the surface and write them with their normals as vertices
+    nv, nv + 1, ... Without a transform: field and gradient for all of them at once
+    (_field_batch over the brick's candidates ccx[:, :nc]), then a Newton step along each edge;
+    those whose step was not below NEWTON_TOL * h are gathered and evaluated again (at most 4
+    evaluations, as _newton). The normal is from the last evaluation (cells.flood's rules).
+    With a transform: _newton for each. Returns the field evaluations."""
+    kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
+    h = fa[12]
+    PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
+    QX, QY, QZ, QF, QGX, QGY, QGZ = pp[8], pp[9], pp[10], pp[11], pp[12], pp[13], pp[14]
+    evals = 0
+    if tkind == KIND_IDENTITY:
+        nleft = npend
+        for it in range(4):
+            if nleft == 0:
+                break
+            if it == 0:
+                _field_batch(kind, ccx, nc, PX, PY, PZ, PF, PGX, PGY, PGZ, npend)
+            else:
+                # the vertices still moving, gathered so that the batch stays contiguous
+                for u in range(nleft):
+                    p = todo[u]
+                    QX[u] = PX[p]
+                    QY[u] = PY[p]
+                    QZ[u] = PZ[p]
+                _field_batch(kind, ccx, nc, QX, QY, QZ, QF, QGX, QGY, QGZ, nleft)
+                for u in range(nleft):
+                    p = todo[u]
+                    PF[p] = QF[u]
+                    PGX[p] = QGX[u]
+                    PGY[p] = QGY[u]
+                    PGZ[p] = QGZ[u]
+            evals += nleft
+            m = 0
+            for u in range(nleft):
+                p = todo[u] if it > 0 else u
+                ax = pend[0, p]
+                slope = PGX[p] if ax == 0 else (PGY[p] if ax == 1 else PGZ[p])
+                if slope == 0.0:
+                    continue
+                lo_s = PLO[p]
+                hi_s = lo_s + h
+                step = -(PF[p] - T0) / slope
+                if step < lo_s:
+                    step = 0.5 * lo_s
+                elif step > hi_s:
+                    step = 0.5 * hi_s
+                if ax == 0:
+                    PX[p] += step
+                elif ax == 1:
+                    PY[p] += step
+                else:
+                    PZ[p] += step
+                PLO[p] = lo_s - step
+                if abs(step) >= NEWTON_TOL * h:
+                    todo[m] = p
+                    m += 1
+            nleft = m
+    for p in range(npend):
+        ax = pend[0, p]
+        sign = 1.0 if pend[1, p] else -1.0
+        ux = 1.0 if ax == 0 else 0.0
+        uy = 1.0 if ax == 1 else 0.0
+        uz = 1.0 if ax == 2 else 0.0
+        if tkind == KIND_IDENTITY:
+            px, py, pz = PX[p], PY[p], PZ[p]
+            f, gx, gy, gz = PF[p], PGX[p], PGY[p], PGZ[p]
+            gl = math.sqrt(gx * gx + gy * gy + gz * gz)
+            along_g = gx if ax == 0 else (gy if ax == 1 else gz)
+            if gl > 0.0 and (abs(f - T0) <= 0.05 * gl * h or -along_g * sign >= 0.0):
+                nx, ny, nz = -gx / gl, -gy / gl, -gz / gl
+            elif gl > 0.0:
+                nx, ny, nz = gx / gl, gy / gl, gz / gl
+            else:
+                nx, ny, nz = sign * ux, sign * uy, sign * uz
+        else:
+            px, py, pz, nx, ny, nz, ne_ = _newton(
+                kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
+                PX[p], PY[p], PZ[p], ux, uy, uz, PLO[p], PLO[p] + h, sign)
+            evals += ne_
+        vid = nv + p
+        verts[vid, 0] = px
+        verts[vid, 1] = py
+        verts[vid, 2] = pz
+        norms[vid, 0] = nx
+        norms[vid, 1] = ny
+        norms[vid, 2] = nz
+    return evals
+
+
 @njit(cache=True, error_model="numpy")
 def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top_in,
                  frec, nf_in, ekeys, eax, eval_, ne_in, verts, norms, nv_in, tris, nt_in,
@@ -197,8 +336,8 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
     doff = np.empty(8, np.int64)
     for c in range(8):
         doff[c] = (c & 1) + N * ((c >> 1) & 1) + NN * (c >> 2)
-    PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
-    todo = np.empty(pp.shape[1], np.int64)
+    PX, PY, PZ, PLO = pp[0], pp[1], pp[2], pp[7]
+    todo = np.empty(CHUNK, np.int64)
     while top > 0:
         if (nrec + 6) * 2 > bkeys.shape[0] or nrec + 6 > brkey.shape[0] or nf + 6 > frec.shape[0] \
                 or (ne + 12 * B) * 2 > ekeys.shape[0] or nv + max_v + max_c > verts.shape[0] \
@@ -437,112 +576,13 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
                         pend[0, npend] = ax
                         pend[1, npend] = 1 if v0 > T0 else 0
                         npend += 1
-        # the new vertices: field and gradient for all of them at once, ball by ball (vectorised
-        # over the vertices), then a Newton step along each edge; those whose step was not below
-        # NEWTON_TOL * h are evaluated again (at most 4 evaluations, as _newton). The normal is
-        # from the last evaluation (cells.flood's rules)
-        if tkind == KIND_IDENTITY:
-            for p in range(npend):
-                todo[p] = p
-            nleft = npend
-            for it in range(4):
-                if nleft == 0:
-                    break
-                for u in range(nleft):
-                    p = todo[u]
-                    PF[p] = 0.0
-                    PGX[p] = 0.0
-                    PGY[p] = 0.0
-                    PGZ[p] = 0.0
-                for t in range(nc):
-                    cx, cy, cz, inv, qb, s2 = ccx[0, t], ccx[1, t], ccx[2, t], ccx[3, t], ccx[4, t], ccx[5, t]
-                    if kind == WYVILL:
-                        for u in range(nleft):
-                            p = todo[u] if it > 0 else u
-                            dx = PX[p] - cx
-                            dy = PY[p] - cy
-                            dz = PZ[p] - cz
-                            dd = dx * dx + dy * dy + dz * dz
-                            s = dd * inv
-                            w0 = 1.0 + s * (-22.0 / 9.0 + s * (17.0 / 9.0 - s * (4.0 / 9.0)))
-                            w1 = -22.0 / 9.0 + s * (34.0 / 9.0 - s * (12.0 / 9.0))
-                            reach = dd < s2 and s < 1.0
-                            w0 = w0 if reach else 0.0
-                            w1 = w1 if reach else 0.0
-                            PF[p] += qb * w0
-                            kk = 2.0 * qb * w1 * inv
-                            PGX[p] += kk * dx
-                            PGY[p] += kk * dy
-                            PGZ[p] += kk * dz
-                    else:
-                        for u in range(nleft):
-                            p = todo[u]
-                            dx = PX[p] - cx
-                            dy = PY[p] - cy
-                            dz = PZ[p] - cz
-                            dd = dx * dx + dy * dy + dz * dz
-                            if dd < s2:
-                                w0, w1 = density_ds(kind, dd * inv)
-                                PF[p] += qb * w0
-                                kk = 2.0 * qb * w1 * inv
-                                PGX[p] += kk * dx
-                                PGY[p] += kk * dy
-                                PGZ[p] += kk * dz
-                evals += nleft
-                m = 0
-                for u in range(nleft):
-                    p = todo[u]
-                    ax = pend[0, p]
-                    slope = PGX[p] if ax == 0 else (PGY[p] if ax == 1 else PGZ[p])
-                    if slope == 0.0:
-                        continue
-                    lo_s = PLO[p]
-                    hi_s = lo_s + h
-                    step = -(PF[p] - T0) / slope
-                    if step < lo_s:
-                        step = 0.5 * lo_s
-                    elif step > hi_s:
-                        step = 0.5 * hi_s
-                    if ax == 0:
-                        PX[p] += step
-                    elif ax == 1:
-                        PY[p] += step
-                    else:
-                        PZ[p] += step
-                    PLO[p] = lo_s - step
-                    if abs(step) >= NEWTON_TOL * h:
-                        todo[m] = p
-                        m += 1
-                nleft = m
-        for p in range(npend):
-            ax = pend[0, p]
-            sign = 1.0 if pend[1, p] else -1.0
-            ux = 1.0 if ax == 0 else 0.0
-            uy = 1.0 if ax == 1 else 0.0
-            uz = 1.0 if ax == 2 else 0.0
-            if tkind == KIND_IDENTITY:
-                px, py, pz = PX[p], PY[p], PZ[p]
-                f, gx, gy, gz = PF[p], PGX[p], PGY[p], PGZ[p]
-                gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-                along_g = gx if ax == 0 else (gy if ax == 1 else gz)
-                if gl > 0.0 and (abs(f - T0) <= 0.05 * gl * h or -along_g * sign >= 0.0):
-                    nx, ny, nz = -gx / gl, -gy / gl, -gz / gl
-                elif gl > 0.0:
-                    nx, ny, nz = gx / gl, gy / gl, gz / gl
-                else:
-                    nx, ny, nz = sign * ux, sign * uy, sign * uz
-            else:
-                px, py, pz, nx, ny, nz, ne_ = _newton(
-                    kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
-                    PX[p], PY[p], PZ[p], ux, uy, uz, PLO[p], PLO[p] + h, sign)
-                evals += ne_
-            vid = nv + p
-            verts[vid, 0] = px
-            verts[vid, 1] = py
-            verts[vid, 2] = pz
-            norms[vid, 0] = nx
-            norms[vid, 1] = ny
-            norms[vid, 2] = nz
+                        if npend == CHUNK:
+                            evals += _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend,
+                                                          verts, norms, nv)
+                            nv += npend
+                            npend = 0
+        # the rest of the new vertices (a full chunk was refined as it filled)
+        evals += _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv)
         nv += npend
         # cells: their loops of crossing vertices
         for lk in range(B):

@@ -16,7 +16,7 @@ import os
 import numpy as np
 from numba import njit
 
-from sim.surface.bricks import (BRICK, N_BRICKS, N_CORNERS, N_EVALS, N_TRIS, N_VERTS, WORK_BYTES,
+from sim.surface.bricks import (BRICK, CHUNK, N_BRICKS, N_CORNERS, N_EVALS, N_TRIS, N_VERTS, WORK_BYTES,
                                 _brick_batch, _grow1, _grow2, _grow3, _probe, _refine_centres, _rehash,
                                 seed_keys)
 from sim.surface.cells import EMPTY, home_slot, unpack
@@ -117,8 +117,8 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
     d2y = np.empty(N)
     d2z = np.empty(N)
     ccx = np.empty((6, fa[1].shape[0]))
-    pend = np.empty((2, 3 * B * N * N), np.int64)
-    pp = np.empty((8, 3 * B * N * N))
+    pend = np.empty((2, CHUNK), np.int64)
+    pp = np.empty((15, CHUNK))
     eoff = np.empty(12, np.int64)
     for e in range(12):
         c = edge_t[e, 0]
@@ -154,6 +154,10 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
         top, nrec, nf, ne, nv, nt, ncen, nh, ns)
     for c in range(6):
         cnt[9 + c] += counters[c]
+    # the per-brick scratch of this call (each call has its own, one at a time)
+    scratch = (vals.nbytes + xy.nbytes + rowbits.nbytes + ev.nbytes + 3 * d2x.nbytes + ccx.nbytes
+               + pend.nbytes + pp.nbytes + eoff.nbytes + 8 * CHUNK + 8 * 12)
+    cnt[9 + WORK_BYTES] = max(cnt[9 + WORK_BYTES], scratch)
     return (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
             queue, handoff, seam, cnt)
 
@@ -202,7 +206,7 @@ def finish_region(fa, st):
     work = st[0].nbytes + st[3].nbytes + st[6].nbytes + st[13].nbytes + st[14].nbytes + st[15].nbytes
     work += st[1].nbytes + st[2].nbytes + st[4].nbytes + st[5].nbytes + st[7].nbytes + st[8].nbytes
     work += st[12].nbytes + (verts.shape[0] - cnt[4]) * 24 + (st[11].shape[0] - cnt[5]) * 12
-    out[WORK_BYTES] = work
+    out[WORK_BYTES] = work + cnt[9 + WORK_BYTES]  # tables, spare mesh capacity, scratch
     return out
 
 
