@@ -17,12 +17,13 @@ four bricks meet through a small hash table keyed by (global corner, axis). Memo
 table and records, the face records, the edge-line table, the centre-vertex list and the mesh
 buffers: it follows the surface, there is no grid.
 
-One pass per brick: its crossed edges (linear interpolation; then one evaluation of field and
-gradient for all of the brick's new vertices, ball by ball and vectorised over the vertices, a
-Newton step along each edge, and further steps one by one where that step was not below
+One pass per brick: its crossed edges (linear interpolation; then the brick's new vertices in
+chunks of CHUNK: field and gradient for all of them at once, ball by ball and vectorised over
+the vertices, a Newton step along each edge, again for those whose step was not below
 NEWTON_TOL * h; analytic normal; cells.flood's rules), then its cells' loops become triangles
-(a centre vertex for strongly bent loops, refined at the end, as cells.flood does; other loops
-are fanned from their first vertex).
+(a centre vertex for strongly bent loops, as cells.flood does, put on the surface in one batch
+per brick, or at the end through a transform; other loops are fanned from their first
+vertex).
 
 The regions that run this flood (one thread or two, and their join): sim.surface.regions.
 """
@@ -291,6 +292,89 @@ def _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv):
         norms[vid, 0] = nx
         norms[vid, 1] = ny
         norms[vid, 2] = nz
+    return evals
+
+
+@njit(cache=True, error_model="numpy")
+def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_hi):
+    """Centre vertices centres[c_lo:c_hi] (at most CHUNK) onto the surface along the unit
+    direction held in their normal rows, within h, with their analytic normals: _newton's steps
+    and rules, with the field of the candidate balls ccx[:, :nc] evaluated for all of them at
+    once (_field_batch). Returns the field evaluations."""
+    kind, T0 = fa[0], fa[6]
+    h = fa[12]
+    PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
+    QX, QY, QZ, QF, QGX, QGY, QGZ = pp[8], pp[9], pp[10], pp[11], pp[12], pp[13], pp[14]
+    UX, UY, UZ, PHI = pp[15], pp[16], pp[17], pp[18]
+    n = c_hi - c_lo
+    for u in range(n):
+        v = centres[c_lo + u]
+        PX[u] = verts[v, 0]
+        PY[u] = verts[v, 1]
+        PZ[u] = verts[v, 2]
+        UX[u] = norms[v, 0]
+        UY[u] = norms[v, 1]
+        UZ[u] = norms[v, 2]
+        PLO[u] = -h
+        PHI[u] = h
+    evals = 0
+    nleft = n
+    for it in range(4):
+        if nleft == 0:
+            break
+        if it == 0:
+            _field_batch(kind, ccx, nc, PX, PY, PZ, PF, PGX, PGY, PGZ, n)
+        else:
+            for u in range(nleft):
+                p = todo[u]
+                QX[u] = PX[p]
+                QY[u] = PY[p]
+                QZ[u] = PZ[p]
+            _field_batch(kind, ccx, nc, QX, QY, QZ, QF, QGX, QGY, QGZ, nleft)
+            for u in range(nleft):
+                p = todo[u]
+                PF[p] = QF[u]
+                PGX[p] = QGX[u]
+                PGY[p] = QGY[u]
+                PGZ[p] = QGZ[u]
+        evals += nleft
+        m = 0
+        for u in range(nleft):
+            p = todo[u] if it > 0 else u
+            slope = PGX[p] * UX[p] + PGY[p] * UY[p] + PGZ[p] * UZ[p]
+            if slope == 0.0:
+                continue
+            step = -(PF[p] - T0) / slope
+            if step < PLO[p]:
+                step = 0.5 * PLO[p]
+            elif step > PHI[p]:
+                step = 0.5 * PHI[p]
+            PX[p] += step * UX[p]
+            PY[p] += step * UY[p]
+            PZ[p] += step * UZ[p]
+            PLO[p] -= step
+            PHI[p] -= step
+            if abs(step) >= NEWTON_TOL * h:
+                todo[m] = p
+                m += 1
+        nleft = m
+    for u in range(n):
+        v = centres[c_lo + u]
+        gx, gy, gz = PGX[u], PGY[u], PGZ[u]
+        gl = math.sqrt(gx * gx + gy * gy + gz * gz)
+        along = gx * UX[u] + gy * UY[u] + gz * UZ[u]
+        if gl > 0.0 and (abs(PF[u] - T0) <= 0.05 * gl * h or -along >= 0.0):
+            nx, ny, nz = -gx / gl, -gy / gl, -gz / gl
+        elif gl > 0.0:
+            nx, ny, nz = gx / gl, gy / gl, gz / gl
+        else:
+            nx, ny, nz = UX[u], UY[u], UZ[u]
+        verts[v, 0] = PX[u]
+        verts[v, 1] = PY[u]
+        verts[v, 2] = PZ[u]
+        norms[v, 0] = nx
+        norms[v, 1] = ny
+        norms[v, 2] = nz
     return evals
 
 
@@ -585,6 +669,7 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
         evals += _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv)
         nv += npend
         # cells: their loops of crossing vertices
+        first_centre = ncen
         for lk in range(B):
             for lj in range(B):
                 ra = rowbits[lj + lk * N]
@@ -612,8 +697,9 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
                             lv[m] = ev[base3 + eoff[loop_t[cube, pos + 1 + m]]]
                         pos += n + 1
                         # a fan around a centre vertex when the loop bends more than the sag
-                        # tolerance allows (cells.flood's rule; the centre is refined by
-                        # _refine_centres), else a fan from the loop's first vertex
+                        # tolerance allows (cells.flood's rule; the centre is refined below,
+                        # or by _refine_centres with a transform), else a fan from the loop's
+                        # first vertex
                         if n > 3 and sag_tol < 1e30:
                             worst = 0.0
                             half = n // 2
@@ -665,6 +751,27 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
                             tris[nt, 1] = lv[m]
                             tris[nt, 2] = lv[m + 1]
                             nt += 1
+        if ncen > first_centre and tkind == KIND_IDENTITY:
+            # the brick's centre vertices onto the surface, in one batch; their Newton steps
+            # stay within h of their cell, so the candidates are the balls reaching the brick
+            # grown by h (ccx is free again)
+            nc = 0
+            x0, x1 = i0 * h - h, (i0 + B) * h + h
+            y0, y1 = j0 * h - h, (j0 + B) * h + h
+            z0, z1 = k0 * h - h, (k0 + B) * h + h
+            for b in range(packed.shape[0]):
+                cx, cy, cz = packed[b, 0], packed[b, 1], packed[b, 2]
+                ex = x0 - cx if cx < x0 else (cx - x1 if cx > x1 else 0.0)
+                ey = y0 - cy if cy < y0 else (cy - y1 if cy > y1 else 0.0)
+                ez = z0 - cz if cz < z0 else (cz - z1 if cz > z1 else 0.0)
+                if ex * ex + ey * ey + ez * ez >= packed[b, 5]:
+                    continue
+                for c in range(6):
+                    ccx[c, nc] = packed[b, c]
+                nc += 1
+            for c0 in range(first_centre, ncen, CHUNK):
+                evals += _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c0,
+                                              min(ncen, c0 + CHUNK))
     counters[N_CORNERS] += corners
     counters[N_EVALS] += evals
     return top, nrec, nf, ne, nv, nt, ncen, nh, ns

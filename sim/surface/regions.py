@@ -20,6 +20,7 @@ from sim.surface.bricks import (BRICK, CHUNK, N_BRICKS, N_CORNERS, N_EVALS, N_TR
                                 _brick_batch, _grow1, _grow2, _grow3, _probe, _refine_centres, _rehash,
                                 seed_keys)
 from sim.surface.cells import EMPTY, home_slot, unpack
+from sim.surface.transform import KIND_IDENTITY
 
 # surfaces of at least this many estimated cells are extracted by two threads (when asked
 # for None and the machine has two cores): below it the hand-over costs more than it saves
@@ -118,7 +119,7 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
     d2z = np.empty(N)
     ccx = np.empty((6, fa[1].shape[0]))
     pend = np.empty((2, CHUNK), np.int64)
-    pp = np.empty((15, CHUNK))
+    pp = np.empty((19, CHUNK))
     eoff = np.empty(12, np.int64)
     for e in range(12):
         c = edge_t[e, 0]
@@ -192,12 +193,14 @@ def unknown_bricks(bkeys, keys, n):
 
 @njit(cache=True, nogil=True)
 def finish_region(fa, st):
-    """Refine the region's centre vertices; counters of the region (bricks, corners, field
-    evaluations, vertices, triangles, work bytes)."""
+    """Refine the region's centre vertices (through a transform; without one each brick did);
+    counters of the region (bricks, corners, field evaluations, vertices, triangles, work
+    bytes)."""
     cnt = st[16]
     verts, norms, centres = st[9], st[10], st[12]
     counters = np.zeros(6, np.int64)
-    _refine_centres(fa, verts, norms, centres, cnt[6], counters)
+    if fa[7] != KIND_IDENTITY:  # without a transform each brick refined its own
+        _refine_centres(fa, verts, norms, centres, cnt[6], counters)
     out = cnt[9:15].copy()
     out[N_EVALS] += counters[N_EVALS]
     out[N_BRICKS] = cnt[1]
