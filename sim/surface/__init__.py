@@ -2,7 +2,7 @@
 
 `extract(balls, cube_size, method="marching" | "octree" | "pages", max_depth=None, transform=None)`:
 - "marching" (alias "bricks"): surface-following marching cubes on the grid h * (i, j, k),
-  flooding over bricks of 5^3 cells that hold surface, each brick's corners evaluated densely
+  flooding over bricks of 8^3 cells that hold surface, each brick's corners evaluated densely
   with only the balls that reach it (sim.surface.bricks);
 - "pages": the same surface following cell by cell, corners kept in hashed pages
   (sim.surface.marching, sim.surface.cells); same meshes, slower, kept for the benchmark;

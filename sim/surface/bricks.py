@@ -36,14 +36,15 @@ from numba import njit
 
 from sim.fields.cull import field_at, field_grad_at
 from sim.fields.density import BLINN, WYVILL, density, density_ds
-from sim.surface.bits import trailing_zeros
+from sim.surface.bits import popcount, trailing_zeros
 from sim.surface.cells import COORD_LIMIT, EMPTY, NEWTON_TOL, home_slot, pack, unpack
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
 # cells per brick edge, a compile-time constant of the kernels (their loops over a brick's
-# corners then unroll: ~10% faster than a run-time size). Measured with 3 to 8 on the bench
-# workloads: 5 is best or near it
-BRICK = 5
+# corners then unroll: ~10% faster than a run-time size). Measured with 4 to 8 and 10 on the
+# bench workloads, interleaved: 8 is best or within 5% of it everywhere but 1 ball at h = 0.2
+# (9% behind 5); 5 is 10-25% slower
+BRICK = 8
 # new vertices refined together (the scratch rows of _refine_new_vertices hold this many)
 CHUNK = 128
 # counters of the kernel: bricks, corner evaluations, field evaluations, vertices, triangles,
@@ -388,7 +389,8 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
     neighbour beyond goes to `handoff` (its key), and each new vertex on an edge in the region's
     bounding planes x = lo_i * B * h or hi_i * B * h goes to `seam` (key, axis, vertex id), so
     two regions can be joined. Returns (top, n_records, n_face_records, n_edge_line_edges,
-    n_verts, n_tris, n_centres, n_handoff, n_seam). Arrays are never reassigned here (numba
+    n_verts, n_tris, n_centres, n_handoff, n_seam, and the vertices, triangles and centres that
+    the mesh buffers lacked room for, 0 if they did not). Arrays are never reassigned here (numba
     would count references on every iteration)."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
@@ -412,9 +414,7 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
     lv = np.empty(12, np.int64)
     corners = 0
     evals = 0
-    max_v = 3 * B * NN
-    max_c = 4 * B * B * B
-    max_t = 12 * B * B * B
+    need_v = need_t = need_c = 0
     full_b = (1 << B) - 1
     full_n = (1 << N) - 1
     doff = np.empty(8, np.int64)
@@ -424,8 +424,7 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
     todo = np.empty(CHUNK, np.int64)
     while top > 0:
         if (nrec + 6) * 2 > bkeys.shape[0] or nrec + 6 > brkey.shape[0] or nf + 6 > frec.shape[0] \
-                or (ne + 12 * B) * 2 > ekeys.shape[0] or nv + max_v + max_c > verts.shape[0] \
-                or nt + max_t > tris.shape[0] or ncen + max_c > centres.shape[0] \
+                or (ne + 12 * B) * 2 > ekeys.shape[0] \
                 or top + 6 > queue.shape[0] or nh + 6 > handoff.shape[0] \
                 or ns + 2 * B * N > seam.shape[0]:
             break
@@ -506,6 +505,29 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
             for li in range(N):
                 bits |= (1 if vals[row_i * N + li] > T0 else 0) << li
             rowbits[row_i] = bits
+        # room in the mesh buffers for this brick: a vertex per crossed edge at most, and per
+        # cell with both signs at most 4 loops (centres) and 12 triangles. If short, the brick
+        # goes back on the queue and the caller grows the buffers (need_*)
+        n_cross = 0
+        n_mixed = 0
+        for cc in range(N):
+            for bb in range(N):
+                r0 = rowbits[bb + cc * N]
+                n_cross += popcount((r0 ^ (r0 >> 1)) & full_b)
+                if bb < B:
+                    n_cross += popcount(r0 ^ rowbits[bb + 1 + cc * N])
+                if cc < B:
+                    n_cross += popcount(r0 ^ rowbits[bb + (cc + 1) * N])
+                if bb < B and cc < B:
+                    all_in = r0 & rowbits[bb + 1 + cc * N] & rowbits[bb + (cc + 1) * N] & rowbits[bb + 1 + (cc + 1) * N]
+                    any_in = r0 | rowbits[bb + 1 + cc * N] | rowbits[bb + (cc + 1) * N] | rowbits[bb + 1 + (cc + 1) * N]
+                    n_mixed += popcount(~(all_in & (all_in >> 1)) & (any_in | (any_in >> 1)) & full_b)
+        if nv + n_cross + 4 * n_mixed > verts.shape[0] or nt + 12 * n_mixed > tris.shape[0] \
+                or ncen + 4 * n_mixed > centres.shape[0]:
+            need_v, need_t, need_c = n_cross + 4 * n_mixed, 12 * n_mixed, 4 * n_mixed
+            corners -= N3
+            top += 1
+            break
         # a face has both signs when its rows' OR is not all 0 and their AND not all 1: faces
         # x = 0, B are bits 0, B of every row; y = 0, B rows lj = 0, B; z = 0, B rows lk = 0, B
         or_x, and_x = 0, full_n
@@ -774,7 +796,7 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
                                               min(ncen, c0 + CHUNK))
     counters[N_CORNERS] += corners
     counters[N_EVALS] += evals
-    return top, nrec, nf, ne, nv, nt, ncen, nh, ns
+    return top, nrec, nf, ne, nv, nt, ncen, nh, ns, need_v, need_t, need_c
 
 
 @njit(cache=True, inline="always", error_model="numpy")

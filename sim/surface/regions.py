@@ -57,7 +57,7 @@ def new_region(fa, est_cells, mesh_cells):
     ekeys = np.full(ecap, EMPTY, np.int64)
     eax = np.zeros(ecap, np.int8)
     eval_ = np.empty(ecap, np.int32)
-    nvc = max(256, mesh_cells + 3 * B * N * N)
+    nvc = max(256, mesh_cells)
     verts = np.empty((nvc, 3), np.float32)
     norms = np.empty((nvc, 3), np.float32)
     tris = np.empty((max(256, 2 * mesh_cells), 3), np.uint32)
@@ -125,9 +125,8 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
         c = edge_t[e, 0]
         eoff[e] = 3 * ((c & 1) + N * ((c >> 1) & 1) + N * N * (c >> 2)) + edge_t[e, 1]
     counters = np.zeros(6, np.int64)
-    grow_v = 3 * B * N * N + 4 * B ** 3
     while top > 0:
-        top, nrec, nf, ne, nv, nt, ncen, nh, ns = _brick_batch(
+        top, nrec, nf, ne, nv, nt, ncen, nh, ns, need_v, need_t, need_c = _brick_batch(
             fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec, queue, top, frec, nf,
             ekeys, eax, eval_, ne, verts, norms, nv, tris, nt, centres, ncen,
             vals, xy, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
@@ -140,13 +139,13 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
             frec = _grow2(frec, nf, 6)
         if (ne + 12 * B) * 2 > ekeys.shape[0]:
             ekeys, eax, eval_ = _rehash(ekeys, eax, eval_)
-        if nv + grow_v > verts.shape[0]:
-            verts = _grow3(verts, nv, grow_v)
-            norms = _grow3(norms, nv, grow_v)
-        if nt + 12 * B ** 3 > tris.shape[0]:
-            tris = _grow3(tris, nt, 12 * B ** 3)
-        if ncen + 4 * B ** 3 > centres.shape[0]:
-            centres = _grow1(centres, ncen, 4 * B ** 3)
+        if nv + need_v > verts.shape[0]:
+            verts = _grow3(verts, nv, need_v)
+            norms = _grow3(norms, nv, need_v)
+        if nt + need_t > tris.shape[0]:
+            tris = _grow3(tris, nt, need_t)
+        if ncen + need_c > centres.shape[0]:
+            centres = _grow1(centres, ncen, need_c)
         if nh + 6 > handoff.shape[0]:
             handoff = _grow1(handoff, nh, 6)
         if ns + 2 * B * N > seam.shape[0]:
