@@ -417,9 +417,6 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
     need_v = need_t = need_c = 0
     full_b = (1 << B) - 1
     full_n = (1 << N) - 1
-    doff = np.empty(8, np.int64)
-    for c in range(8):
-        doff[c] = (c & 1) + N * ((c >> 1) & 1) + NN * (c >> 2)
     PX, PY, PZ, PLO = pp[0], pp[1], pp[2], pp[7]
     todo = np.empty(CHUNK, np.int64)
     while top > 0:

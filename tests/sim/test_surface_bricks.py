@@ -236,3 +236,39 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
         mesh = Mesh(verts, norms, tris)
         checks.assert_closed(mesh)
         assert _triangle_keys(mesh) == _triangle_keys(reference)
+
+
+@pytest.mark.parametrize("kind", ["wyvill", "blinn", "murakami", "nishimura"])
+def test_field_batch_matches_the_numpy_reference(kind):
+    """The vertex batch's field and gradient (summed over the candidate columns) against
+    sim.fields.reference at random points, some outside every support."""
+    from sim.fields.reference import gradient_reference
+    from sim.surface.bricks import _field_batch
+
+    rng = np.random.default_rng(3)
+    balls = Balls(rng.uniform(-0.5, 0.5, (5, 3)), rng.uniform(0.5, 1.0, 5), rng.uniform(0.5, 1.5, 5),
+                  density=kind)
+    pts = rng.uniform(-2.0, 2.0, (300, 3))
+    ccx = np.ascontiguousarray(balls.packed().T)
+    f, gx, gy, gz = (np.empty(len(pts)) for _ in range(4))
+    x, y, z = (np.ascontiguousarray(pts[:, a]) for a in range(3))
+    _field_batch(int(balls.kind), ccx, len(balls), x, y, z, f, gx, gy, gz, len(pts))
+    np.testing.assert_allclose(f, field_reference(balls, pts), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(np.column_stack([gx, gy, gz]), gradient_reference(balls, pts),
+                               rtol=1e-10, atol=1e-10)
+
+
+def test_mesh_buffers_grown_mid_flood_give_the_same_mesh():
+    """Started with the smallest buffers (an estimate of 1 cell), the flood stops whenever a
+    brick lacks room, grows them and goes on: the same mesh as with the usual estimate."""
+    from sim.surface import api, regions
+
+    balls, h = checks.twenty_balls(), 0.05
+    reach = balls.support_radii()
+    fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
+    est = int(np.sum(4.0 * math.pi * (0.6 * reach) ** 2) / (h * h))
+    a = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, est)
+    b = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, 1)
+    for x, y in zip(a[:3], b[:3]):
+        np.testing.assert_array_equal(x, y)
+    assert b[3][4] == a[3][4] > 0  # triangles
