@@ -203,6 +203,30 @@ def _field_batch(kind, ccx, nc, X, Y, Z, F, GX, GY, GZ, n):
                     GZ[u] += kk * dz
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _evaluate_moving(kind, ccx, nc, pp, todo, first, n, nleft):
+    """Field and gradient into pp[3:7] at the points pp[0:3] still moving: all n of them on the
+    first round, else the nleft listed in todo, gathered into pp[8:11] so that the batch stays
+    contiguous (vectorised) and scattered back."""
+    PX, PY, PZ, PF, PGX, PGY, PGZ = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6]
+    if first:
+        _field_batch(kind, ccx, nc, PX, PY, PZ, PF, PGX, PGY, PGZ, n)
+        return
+    QX, QY, QZ, QF, QGX, QGY, QGZ = pp[8], pp[9], pp[10], pp[11], pp[12], pp[13], pp[14]
+    for u in range(nleft):
+        p = todo[u]
+        QX[u] = PX[p]
+        QY[u] = PY[p]
+        QZ[u] = PZ[p]
+    _field_batch(kind, ccx, nc, QX, QY, QZ, QF, QGX, QGY, QGZ, nleft)
+    for u in range(nleft):
+        p = todo[u]
+        PF[p] = QF[u]
+        PGX[p] = QGX[u]
+        PGY[p] = QGY[u]
+        PGZ[p] = QGZ[u]
+
+
 @njit(cache=True, error_model="numpy")
 def _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv):
     """Put the npend new vertices of a brick (start points pp[0:3], edge axis and inside bit in
@@ -215,29 +239,13 @@ def _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv):
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
     PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
-    QX, QY, QZ, QF, QGX, QGY, QGZ = pp[8], pp[9], pp[10], pp[11], pp[12], pp[13], pp[14]
     evals = 0
     if tkind == KIND_IDENTITY:
         nleft = npend
         for it in range(4):
             if nleft == 0:
                 break
-            if it == 0:
-                _field_batch(kind, ccx, nc, PX, PY, PZ, PF, PGX, PGY, PGZ, npend)
-            else:
-                # the vertices still moving, gathered so that the batch stays contiguous
-                for u in range(nleft):
-                    p = todo[u]
-                    QX[u] = PX[p]
-                    QY[u] = PY[p]
-                    QZ[u] = PZ[p]
-                _field_batch(kind, ccx, nc, QX, QY, QZ, QF, QGX, QGY, QGZ, nleft)
-                for u in range(nleft):
-                    p = todo[u]
-                    PF[p] = QF[u]
-                    PGX[p] = QGX[u]
-                    PGY[p] = QGY[u]
-                    PGZ[p] = QGZ[u]
+            _evaluate_moving(kind, ccx, nc, pp, todo, it == 0, npend, nleft)
             evals += nleft
             m = 0
             for u in range(nleft):
@@ -305,7 +313,6 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
     kind, T0 = fa[0], fa[6]
     h = fa[12]
     PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
-    QX, QY, QZ, QF, QGX, QGY, QGZ = pp[8], pp[9], pp[10], pp[11], pp[12], pp[13], pp[14]
     UX, UY, UZ, PHI = pp[15], pp[16], pp[17], pp[18]
     n = c_hi - c_lo
     for u in range(n):
@@ -323,21 +330,7 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
     for it in range(4):
         if nleft == 0:
             break
-        if it == 0:
-            _field_batch(kind, ccx, nc, PX, PY, PZ, PF, PGX, PGY, PGZ, n)
-        else:
-            for u in range(nleft):
-                p = todo[u]
-                QX[u] = PX[p]
-                QY[u] = PY[p]
-                QZ[u] = PZ[p]
-            _field_batch(kind, ccx, nc, QX, QY, QZ, QF, QGX, QGY, QGZ, nleft)
-            for u in range(nleft):
-                p = todo[u]
-                PF[p] = QF[u]
-                PGX[p] = QGX[u]
-                PGY[p] = QGY[u]
-                PGZ[p] = QGZ[u]
+        _evaluate_moving(kind, ccx, nc, pp, todo, it == 0, n, nleft)
         evals += nleft
         m = 0
         for u in range(nleft):
