@@ -261,3 +261,19 @@ def test_random_configurations_are_closed_with_outward_normals(config):
     # which no cube size above it resolves, so only its closedness is checked
     if density != "nishimura":
         assert np.mean(agreement > 0) > 0.99
+
+
+@pytest.mark.xfail(strict=True, reason="known limitation: in a lens about one cube thick the "
+                   "analytic normal at a vertex can oppose the faces, which follow the corner "
+                   "signs (likely an edge crossing the surface more than once)")
+def test_sub_cube_lens_vertex_normals_agree_with_faces():
+    """Found by hypothesis: four Murakami balls none of which is inside alone (q < T0) overlap
+    in a lens about one cube thick. The octree mesh is closed, but 2 of its 100 vertex normals
+    oppose their faces (agreement -0.9); the marching meshes of the same balls agree."""
+    centers = [(0.0, 0.0, 0.75), (0.0, 0.6015625, 0.0), (0.0, 0.22563808994255297, 0.0), (0.75, 0.0, 0.0)]
+    balls = Balls(np.array(centers), np.full(4, 0.5), np.array([0.75, 0.609375, 0.6015625, 0.75]),
+                  density="murakami", threshold=0.875)
+    mesh = extract(balls, 0.05, method="octree")
+    assert_closed(mesh)
+    assert mesh.volume() > 0
+    assert np.mean(vertex_face_normal_agreement(mesh) > 0) > 0.99
