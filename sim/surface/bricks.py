@@ -375,7 +375,7 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
 @njit(cache=True, error_model="numpy")
 def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top_in,
                  frec, nf_in, ekeys, eax, eval_, ne_in, verts, norms, nv_in, tris, nt_in,
-                 centres, ncen_in, vals, xy, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
+                 centres, ncen_in, vals, xy, rowbits, masks, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
                  lo_i, hi_i, handoff, nh_in, seam, ns_in):
     """Process queued bricks until the queue is empty or a buffer could overflow in the next
     brick (the caller grows it). Only bricks with lo_i <= I < hi_i belong to this region: a
@@ -495,23 +495,34 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
             for li in range(N):
                 bits |= (1 if vals[row_i * N + li] > T0 else 0) << li
             rowbits[row_i] = bits
-        # room in the mesh buffers for this brick: a vertex per crossed edge at most, and per
-        # cell with both signs at most 4 loops (centres) and 12 triangles. If short, the brick
-        # goes back on the queue and the caller grows the buffers (need_*)
+        # the crossed edges of each row (masks[ax, row]: bit a for the edge from corner a of the
+        # row along ax) and the cells with both signs (masks[3, lj + lk * B]: bit li; a cell is
+        # uniform when its 8 corners, bits li, li + 1 of its 4 rows, are all in or all out)
         n_cross = 0
         n_mixed = 0
         for cc in range(N):
             for bb in range(N):
                 r0 = rowbits[bb + cc * N]
-                n_cross += popcount((r0 ^ (r0 >> 1)) & full_b)
+                m = (r0 ^ (r0 >> 1)) & full_b
+                masks[0, bb + cc * N] = m
+                n_cross += popcount(m)
                 if bb < B:
-                    n_cross += popcount(r0 ^ rowbits[bb + 1 + cc * N])
+                    m = r0 ^ rowbits[bb + 1 + cc * N]
+                    masks[1, bb + cc * N] = m
+                    n_cross += popcount(m)
                 if cc < B:
-                    n_cross += popcount(r0 ^ rowbits[bb + (cc + 1) * N])
+                    m = r0 ^ rowbits[bb + (cc + 1) * N]
+                    masks[2, bb + cc * N] = m
+                    n_cross += popcount(m)
                 if bb < B and cc < B:
                     all_in = r0 & rowbits[bb + 1 + cc * N] & rowbits[bb + (cc + 1) * N] & rowbits[bb + 1 + (cc + 1) * N]
                     any_in = r0 | rowbits[bb + 1 + cc * N] | rowbits[bb + (cc + 1) * N] | rowbits[bb + 1 + (cc + 1) * N]
-                    n_mixed += popcount(~(all_in & (all_in >> 1)) & (any_in | (any_in >> 1)) & full_b)
+                    m = ~(all_in & (all_in >> 1)) & (any_in | (any_in >> 1)) & full_b
+                    masks[3, bb + cc * B] = m
+                    n_mixed += popcount(m)
+        # room in the mesh buffers for this brick: a vertex per crossed edge at most, and per
+        # cell with both signs at most 4 loops (centres) and 12 triangles. If short, the brick
+        # goes back on the queue and the caller grows the buffers (need_*)
         if nv + n_cross + 4 * n_mixed > verts.shape[0] or nt + 12 * n_mixed > tris.shape[0] \
                 or ncen + 4 * n_mixed > centres.shape[0]:
             need_v, need_t, need_c = n_cross + 4 * n_mixed, 12 * n_mixed, 4 * n_mixed
@@ -587,13 +598,7 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
         for ax in range(3):
             for cc in range(B if ax == 2 else N):
                 for bb in range(B if ax == 1 else N):
-                    r0 = rowbits[bb + cc * N]
-                    if ax == 0:
-                        crossed = (r0 ^ (r0 >> 1)) & full_b
-                    elif ax == 1:
-                        crossed = r0 ^ rowbits[bb + 1 + cc * N]
-                    else:
-                        crossed = r0 ^ rowbits[bb + (cc + 1) * N]
+                    crossed = masks[ax, bb + cc * N]
                     row_q = bb * N + cc * NN
                     # the crossed edges of the row, lowest first (no test per bit)
                     while crossed != 0:
@@ -688,11 +693,7 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
                 rb = rowbits[lj + 1 + lk * N]
                 rc = rowbits[lj + (lk + 1) * N]
                 rd = rowbits[lj + 1 + (lk + 1) * N]
-                # cell li has both signs unless its 8 corners (bits li, li + 1 of the 4 rows) are
-                # all in or all out
-                all_in = ra & rb & rc & rd
-                any_in = ra | rb | rc | rd
-                mixed = ~(all_in & (all_in >> 1)) & (any_in | (any_in >> 1)) & full_b
+                mixed = masks[3, lj + lk * B]
                 while mixed != 0:
                     li = trailing_zeros(mixed)
                     mixed &= mixed - 1

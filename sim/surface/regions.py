@@ -113,6 +113,7 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
     vals = np.empty(N ** 3)
     xy = np.empty((2, N * N))
     rowbits = np.empty(N ** 2, np.int64)
+    masks = np.empty((4, N ** 2), np.int64)
     ev = np.empty(3 * N ** 3, np.int32)
     d2x = np.empty(N)
     d2y = np.empty(N)
@@ -129,7 +130,7 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
         top, nrec, nf, ne, nv, nt, ncen, nh, ns, need_v, need_t, need_c = _brick_batch(
             fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec, queue, top, frec, nf,
             ekeys, eax, eval_, ne, verts, norms, nv, tris, nt, centres, ncen,
-            vals, xy, rowbits, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
+            vals, xy, rowbits, masks, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
             lo_i, hi_i, handoff, nh, seam, ns)
         if top == 0:
             break
@@ -155,7 +156,7 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
     for c in range(6):
         cnt[9 + c] += counters[c]
     # the per-brick scratch of this call (each call has its own, one at a time)
-    scratch = (vals.nbytes + xy.nbytes + rowbits.nbytes + ev.nbytes + 3 * d2x.nbytes + ccx.nbytes
+    scratch = (vals.nbytes + xy.nbytes + rowbits.nbytes + masks.nbytes + ev.nbytes + 3 * d2x.nbytes + ccx.nbytes
                + pend.nbytes + pp.nbytes + eoff.nbytes + 8 * CHUNK + 8 * 12)
     cnt[9 + WORK_BYTES] = max(cnt[9 + WORK_BYTES], scratch)
     return (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
