@@ -159,6 +159,24 @@ def _probe(keys, key):
     return s
 
 
+@njit(cache=True, inline="always")
+def _balls_reaching(packed, ccx, x0, x1, y0, y1, z0, z1):
+    """The balls whose support reaches the box [x0, x1] x [y0, y1] x [z0, z1] (m), in ball
+    order, as columns (cx, cy, cz, 1/R^2, q, support^2) of ccx. Returns their count."""
+    nc = 0
+    for b in range(packed.shape[0]):
+        cx, cy, cz = packed[b, 0], packed[b, 1], packed[b, 2]
+        ex = x0 - cx if cx < x0 else (cx - x1 if cx > x1 else 0.0)
+        ey = y0 - cy if cy < y0 else (cy - y1 if cy > y1 else 0.0)
+        ez = z0 - cz if cz < z0 else (cz - z1 if cz > z1 else 0.0)
+        if ex * ex + ey * ey + ez * ez >= packed[b, 5]:
+            continue
+        for c in range(6):
+            ccx[c, nc] = packed[b, c]
+        nc += 1
+    return nc
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _field_batch(kind, ccx, nc, X, Y, Z, F, GX, GY, GZ, n):
     """Field F and gradient G at the points (X, Y, Z)[:n] (m), summed over the candidate balls
@@ -403,7 +421,6 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
     ncen = ncen_in
     sag_tol = fa[13]
     sag_limit = (8.0 * sag_tol * h) ** 2
-    sag_screen = 4.0 * h * h
     lv = np.empty(12, np.int64)
     corners = 0
     evals = 0
@@ -430,24 +447,10 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
             x0, x1 = i0 * h, (i0 + B) * h
             y0, y1 = j0 * h, (j0 + B) * h
             z0, z1 = k0 * h, (k0 + B) * h
-            for b in range(packed.shape[0]):
-                cx, cy, cz = packed[b, 0], packed[b, 1], packed[b, 2]
-                ex = x0 - cx if cx < x0 else (cx - x1 if cx > x1 else 0.0)
-                ey = y0 - cy if cy < y0 else (cy - y1 if cy > y1 else 0.0)
-                ez = z0 - cz if cz < z0 else (cz - z1 if cz > z1 else 0.0)
-                s2 = packed[b, 5]
-                if ex * ex + ey * ey + ez * ez >= s2:
-                    continue
-                inv = packed[b, 3]
-                qb = packed[b, 4]
-                # the candidates in ball order, columns for the vertex batch below
-                ccx[0, nc] = cx
-                ccx[1, nc] = cy
-                ccx[2, nc] = cz
-                ccx[3, nc] = inv
-                ccx[4, nc] = qb
-                ccx[5, nc] = s2
-                nc += 1
+            # the candidates in ball order (also the columns of the vertex batch below)
+            nc = _balls_reaching(packed, ccx, x0, x1, y0, y1, z0, z1)
+            for t in range(nc):
+                cx, cy, cz, inv, qb = ccx[0, t], ccx[1, t], ccx[2, t], ccx[3, t], ccx[4, t]
                 for m in range(N):
                     d = (i0 + m) * h - cx
                     d2x[m] = d * d * inv
@@ -719,18 +722,13 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
                             for m in range(n - half):
                                 va = lv[m]
                                 vb = lv[m + half]
-                                mx = norms[va, 0] - norms[vb, 0]
-                                my = norms[va, 1] - norms[vb, 1]
-                                mz = norms[va, 2] - norms[vb, 2]
-                                dn = mx * mx + my * my + mz * mz
-                                # two vertices of one cell are at most sqrt(3) h apart: below
-                                # this the pair cannot exceed the limit (4 h^2 leaves a margin)
-                                if dn * sag_screen <= sag_limit:
-                                    continue
                                 ex = verts[va, 0] - verts[vb, 0]
                                 ey = verts[va, 1] - verts[vb, 1]
                                 ez = verts[va, 2] - verts[vb, 2]
-                                worst = max(worst, (ex * ex + ey * ey + ez * ez) * dn)
+                                mx = norms[va, 0] - norms[vb, 0]
+                                my = norms[va, 1] - norms[vb, 1]
+                                mz = norms[va, 2] - norms[vb, 2]
+                                worst = max(worst, (ex * ex + ey * ey + ez * ez) * (mx * mx + my * my + mz * mz))
                             if worst > sag_limit:
                                 cx = cy = cz = mx = my = mz = 0.0
                                 for m in range(n):
@@ -768,20 +766,8 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
             # the brick's centre vertices onto the surface, in one batch; their Newton steps
             # stay within h of their cell, so the candidates are the balls reaching the brick
             # grown by h (ccx is free again)
-            nc = 0
-            x0, x1 = i0 * h - h, (i0 + B) * h + h
-            y0, y1 = j0 * h - h, (j0 + B) * h + h
-            z0, z1 = k0 * h - h, (k0 + B) * h + h
-            for b in range(packed.shape[0]):
-                cx, cy, cz = packed[b, 0], packed[b, 1], packed[b, 2]
-                ex = x0 - cx if cx < x0 else (cx - x1 if cx > x1 else 0.0)
-                ey = y0 - cy if cy < y0 else (cy - y1 if cy > y1 else 0.0)
-                ez = z0 - cz if cz < z0 else (cz - z1 if cz > z1 else 0.0)
-                if ex * ex + ey * ey + ez * ez >= packed[b, 5]:
-                    continue
-                for c in range(6):
-                    ccx[c, nc] = packed[b, c]
-                nc += 1
+            nc = _balls_reaching(packed, ccx, i0 * h - h, (i0 + B) * h + h, j0 * h - h,
+                                 (j0 + B) * h + h, k0 * h - h, (k0 + B) * h + h)
             for c0 in range(first_centre, ncen, CHUNK):
                 evals += _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c0,
                                               min(ncen, c0 + CHUNK))
