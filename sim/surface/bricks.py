@@ -54,14 +54,14 @@ N_BRICKS, N_CORNERS, N_EVALS, N_VERTS, N_TRIS, WORK_BYTES = range(6)
 
 @njit(cache=True)
 def _grow1(a, used, need):
-    b = np.empty(max(2 * a.shape[0], used + need), a.dtype)
+    b = np.empty(max(a.shape[0] + a.shape[0] // 2, used + need), a.dtype)
     b[:used] = a[:used]
     return b
 
 
 @njit(cache=True)
 def _grow3(a, used, need):
-    b = np.empty((max(2 * a.shape[0], used + need), 3), a.dtype)
+    b = np.empty((max(a.shape[0] + a.shape[0] // 2, used + need), 3), a.dtype)
     b[:used] = a[:used]
     return b
 
@@ -143,7 +143,7 @@ def _seed(fa, reach):
 
 @njit(cache=True)
 def _grow2(a, used, need):
-    b = np.empty((max(2 * a.shape[0], used + need), a.shape[1]), a.dtype)
+    b = np.empty((max(a.shape[0] + a.shape[0] // 2, used + need), a.shape[1]), a.dtype)
     b[:used] = a[:used]
     return b
 
@@ -391,15 +391,19 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
 
 
 @njit(cache=True, error_model="numpy")
-def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top_in,
-                 frec, nf_in, ekeys, eax, eval_, ne_in, verts, norms, nv_in, tris, nt_in,
+def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
+                 frec, nf_in, fhead_in, ekeys, eax, eval_, ne_in, verts, norms, nv_in, tris, nt_in,
                  centres, ncen_in, vals, xy, rowbits, masks, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
                  lo_i, hi_i, handoff, nh_in, seam, ns_in):
     """Process queued bricks until the queue is empty or a buffer could overflow in the next
-    brick (the caller grows it). Only bricks with lo_i <= I < hi_i belong to this region: a
+    brick (the caller grows it). The queue is the brick records from head on: bricks are
+    flooded breadth first, in the order they were found. Only bricks with lo_i <= I < hi_i belong to this region: a
     neighbour beyond goes to `handoff` (its key), and each new vertex on an edge in the region's
     bounding planes x = lo_i * B * h or hi_i * B * h goes to `seam` (key, axis, vertex id), so
-    two regions can be joined. Returns (top, n_records, n_face_records, n_edge_line_edges,
+    two regions can be joined. A face record is needed only until both bricks of its face have
+    read it: the second frees it onto a list threaded through the records' first slot (head
+    fhead), so face records take the flood's front, not the whole surface. Returns (head,
+    n_records, face records used, first free face record, n_edge_line_edges,
     n_verts, n_tris, n_centres, n_handoff, n_seam, and the vertices, triangles and centres that
     the mesh buffers lacked room for, 0 if they did not). Arrays are never reassigned here (numba
     would count references on every iteration)."""
@@ -410,11 +414,12 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
     NN = N * N
     N3 = NN * N
     FL = 2 * B * (B - 1)  # face-interior edges of one brick face
-    top = top_in
+    head = head_in
     nh = nh_in
     ns = ns_in
     nrec = nrec_in
     nf = nf_in
+    fhead = fhead_in
     ne = ne_in
     nv = nv_in
     nt = nt_in
@@ -429,14 +434,14 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
     full_n = (1 << N) - 1
     PX, PY, PZ, PLO = pp[0], pp[1], pp[2], pp[7]
     todo = np.empty(CHUNK, np.int64)
-    while top > 0:
+    while head < nrec:
         if (nrec + 6) * 2 > bkeys.shape[0] or nrec + 6 > brkey.shape[0] or nf + 6 > frec.shape[0] \
                 or (ne + 12 * B) * 2 > ekeys.shape[0] \
-                or top + 6 > queue.shape[0] or nh + 6 > handoff.shape[0] \
-                or ns + 2 * B * N > seam.shape[0]:
+                or ((nh + 6 > handoff.shape[0] or ns + 2 * B * N > seam.shape[0])
+                    and (lo_i > -COORD_LIMIT or hi_i < COORD_LIMIT)):
             break
-        top -= 1
-        rec = queue[top]
+        rec = head
+        head += 1
         I, J, K = unpack(brkey[rec])
         i0, j0, k0 = I * B, J * B, K * B
         # field on the brick's corners
@@ -523,14 +528,18 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
                     m = ~(all_in & (all_in >> 1)) & (any_in | (any_in >> 1)) & full_b
                     masks[3, bb + cc * B] = m
                     n_mixed += popcount(m)
-        # room in the mesh buffers for this brick: a vertex per crossed edge at most, and per
-        # cell with both signs at most 4 loops (centres) and 12 triangles. If short, the brick
-        # goes back on the queue and the caller grows the buffers (need_*)
-        if nv + n_cross + 4 * n_mixed > verts.shape[0] or nt + 12 * n_mixed > tris.shape[0] \
-                or ncen + 4 * n_mixed > centres.shape[0]:
-            need_v, need_t, need_c = n_cross + 4 * n_mixed, 12 * n_mixed, 4 * n_mixed
+        # room in the mesh buffers for this brick: a new vertex per crossed edge at most; a
+        # cell with both signs has at most 4 loops (centres) and 12 triangles, and as each
+        # crossed edge is in at most 4 cells' loops, the loops have at most 4 n_cross vertices
+        # in all, so at most n_cross loops of 4 or more (centres) and 4 n_cross triangles. If
+        # short, the brick goes back on the queue and the caller grows the buffers (need_*)
+        max_c = min(4 * n_mixed, n_cross)
+        max_t = min(12 * n_mixed, 4 * n_cross)
+        if nv + n_cross + max_c > verts.shape[0] or nt + max_t > tris.shape[0] \
+                or ncen + max_c > centres.shape[0]:
+            need_v, need_t, need_c = n_cross + max_c, max_t, max_c
             corners -= N3
-            top += 1
+            head -= 1
             break
         # a face has both signs when its rows' OR is not all 0 and their AND not all 1: faces
         # x = 0, B are bits 0, B of every row; y = 0, B rows lj = 0, B; z = 0, B rows lk = 0, B
@@ -557,6 +566,8 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
                        | (32 if or_z1 != 0 and and_z1 != full_n else 0))
         # faces whose corners have both signs: the surface leaves the brick there, so the
         # neighbour is queued, and the face gets the record of vertex ids shared by both bricks
+        # (kept: those made here for a neighbour that will read them)
+        kept = 0
         for fc in range(6):
             if (mixed_faces >> fc) & 1 == 0:
                 continue
@@ -576,8 +587,6 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
                     brkey[nrec] = key
                     for m in range(6):
                         brec[nrec, m] = -1
-                    queue[top] = nrec
-                    top += 1
                     nrec += 1
                 nrec_n = bval[s]
             fr = brec[rec, fc]
@@ -585,10 +594,16 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
                 if nrec_n >= 0:
                     fr = brec[nrec_n, fc ^ 1]
                 if fr < 0:
-                    fr = nf
-                    nf += 1
+                    if fhead >= 0:
+                        fr = fhead
+                        fhead = frec[fr, 0]
+                    else:
+                        fr = nf
+                        nf += 1
                     for m in range(FL):
                         frec[fr, m] = -1
+                    if nrec_n >= 0:
+                        kept |= 1 << fc
                 brec[rec, fc] = fr
                 if nrec_n >= 0:
                     brec[nrec_n, fc ^ 1] = fr
@@ -688,6 +703,12 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
         # the rest of the new vertices (a full chunk was refined as it filled)
         evals += _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv)
         nv += npend
+        # the face records no other brick will read go back on the free list
+        for fc in range(6):
+            if (mixed_faces >> fc) & 1 and not (kept >> fc) & 1:
+                fr = brec[rec, fc]
+                frec[fr, 0] = fhead
+                fhead = fr
         # cells: their loops of crossing vertices
         first_centre = ncen
         for lk in range(B):
@@ -773,7 +794,7 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, queue, top
                                               min(ncen, c0 + CHUNK))
     counters[N_CORNERS] += corners
     counters[N_EVALS] += evals
-    return top, nrec, nf, ne, nv, nt, ncen, nh, ns, need_v, need_t, need_c
+    return head, nrec, nf, fhead, ne, nv, nt, ncen, nh, ns, need_v, need_t, need_c
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -19,68 +19,146 @@ from numba import njit
 from sim.surface.bricks import (BRICK, CHUNK, N_BRICKS, N_CORNERS, N_EVALS, N_TRIS, N_VERTS, WORK_BYTES,
                                 _brick_batch, _grow1, _grow2, _grow3, _probe, _refine_centres, _rehash,
                                 seed_keys)
-from sim.surface.cells import EMPTY, home_slot, unpack
+from sim.fields.density import S_MAX, density
+from sim.surface.cells import COORD_LIMIT, EMPTY, home_slot, unpack
 from sim.surface.transform import KIND_IDENTITY
 
-# surfaces of at least this many estimated cells are extracted by two threads (when asked
-# for None and the machine has two cores): below it the hand-over costs more than it saves
-# (two bench runs: 2 balls at h = 0.02, 20 balls at h <= 0.05 gain; 1 ball at 0.02, 20 balls at
-# 0.075, 2 balls at 0.03 lose or break even)
-PARALLEL_MIN_CELLS = 20000
+# surfaces of at least this many estimated cells (surface_cells) are extracted by two threads
+# (when asked for None and the machine has two cores): below it the hand-over costs more than
+# it saves (bench runs: 2 balls at h = 0.02, 14,000 cells, and 20 balls at h <= 0.05, 12,000
+# and more, gain; 1 ball at 0.02, 7,900, 20 balls at 0.075, 5,400, 2 balls at 0.03, 6,300, lose
+# or break even)
+PARALLEL_MIN_CELLS = 10000
 
 FAR = 1 << 40  # region bound meaning "no bound"
+STATE = 10  # the region's counts before its six counters in `cnt`
+# points per ball's iso-sphere in the surface-area estimate (Fibonacci lattice)
+AREA_SAMPLES = 32
+
+
+@njit(cache=True)
+def _iso_radii(fa):
+    """Radius (m) of each ball's own iso-surface, where q f(s) = T0 (bisection on s; 0 for a
+    ball too weak to reach T0 alone)."""
+    kind, packed, T0 = fa[0], fa[1], fa[6]
+    out = np.zeros(packed.shape[0])
+    last_q, last_s = -1.0, 0.0  # s depends only on q (balls mostly share one): solved once each
+    for b in range(packed.shape[0]):
+        qb = packed[b, 4]
+        if qb != last_q:
+            last_q, last_s = qb, 0.0
+            if qb * density(kind, 0.0) > T0:
+                s_lo, s_hi = 0.0, S_MAX[kind]
+                for _ in range(40):
+                    mid = 0.5 * (s_lo + s_hi)
+                    if qb * density(kind, mid) > T0:
+                        s_lo = mid
+                    else:
+                        s_hi = mid
+                last_s = s_lo
+        out[b] = math.sqrt(last_s / packed[b, 3])
+    return out
+
+
+@njit(cache=True)
+def surface_cells(fa):
+    """Estimated surface area of the balls in cells of h^2: the area of the union of each
+    ball's own iso-sphere, from AREA_SAMPLES lattice points per sphere tested against the
+    spheres that overlap it (all pairs tested first: ~1 ms at 1,000 balls, small next to their
+    extraction). Only sizes the first buffers (they grow if short); blending changes the true
+    area by some percent."""
+    packed = fa[1]
+    h = fa[12]
+    n = packed.shape[0]
+    r = _iso_radii(fa)
+    golden = math.pi * (3.0 - math.sqrt(5.0))
+    unit = np.empty((AREA_SAMPLES, 3))
+    for k in range(AREA_SAMPLES):
+        z = 1.0 - (2 * k + 1) / AREA_SAMPLES
+        rho = math.sqrt(1.0 - z * z)
+        unit[k, 0] = rho * math.cos(golden * k)
+        unit[k, 1] = rho * math.sin(golden * k)
+        unit[k, 2] = z
+    near = np.empty(n, np.int64)
+    area = 0.0
+    for b in range(n):
+        if r[b] == 0.0:
+            continue
+        m = 0
+        for o in range(n):
+            dx, dy, dz = packed[o, 0] - packed[b, 0], packed[o, 1] - packed[b, 1], packed[o, 2] - packed[b, 2]
+            if o != b and r[o] > 0.0 and dx * dx + dy * dy + dz * dz < (r[b] + r[o]) ** 2:
+                near[m] = o
+                m += 1
+        exposed = AREA_SAMPLES
+        if m > 0:
+            for k in range(AREA_SAMPLES):
+                x = packed[b, 0] + r[b] * unit[k, 0]
+                y = packed[b, 1] + r[b] * unit[k, 1]
+                z = packed[b, 2] + r[b] * unit[k, 2]
+                for t in range(m):
+                    o = near[t]
+                    dx, dy, dz = x - packed[o, 0], y - packed[o, 1], z - packed[o, 2]
+                    if dx * dx + dy * dy + dz * dz < r[o] * r[o]:
+                        exposed -= 1
+                        break
+        area += 4.0 * math.pi * r[b] * r[b] * exposed / AREA_SAMPLES
+    return int(area / (h * h))
 
 
 @njit(cache=True, nogil=True)
-def new_region(fa, est_cells, mesh_cells):
-    """Empty state of one region's brick flood: tables sized for est_cells surface cells, mesh
-    buffers for mesh_cells (both grow when short). A tuple of arrays (numba keeps no objects
-    between calls); the last, `cnt`, holds top, records, face records, edge-line edges,
-    vertices, triangles, centres, handoffs, seam entries, then the six counters."""
+def new_region(fa, est_cells, mesh_cells, seam_rows):
+    """Empty state of one region's brick flood: tables sized for a surface of est_cells cells
+    (surface_cells), mesh buffers for mesh_cells, a seam list of seam_rows (0 for a region with
+    no bound). All grow when short. A tuple of arrays (numba keeps no objects between calls);
+    the last, `cnt`, holds the first queued record (records head .. are queued), records, face records (the rows used), edge-line edges,
+    vertices, triangles, centres, handoffs, seam entries, the first free face record, then the
+    six counters."""
     B = BRICK
-    N = B + 1
-    # measured on the bench workloads: bricks 0.5 to 0.9 of est_cells / B^2, face records about
-    # twice the bricks, edge-line edges about as many as bricks (all grow when short)
-    est_bricks = max(16, est_cells // (B * B))
+    # measured on the bench workloads (Wyvill, 1 to 20 balls, h = 0.2 to 0.02): bricks 1.35 to
+    # 1.45 x est_cells / B^2, face records in use at once 0.5 to 1.2 x bricks (the flood's
+    # front), edge-line edges about the bricks, vertices 1.35 to 1.5 x est_cells (more with
+    # centres at coarse h), triangles 2 x vertices
+    est_bricks = int(1.5 * est_cells / (B * B)) + 8
     cap = 64
     while cap < 2 * est_bricks:
         cap *= 2
     bkeys = np.full(cap, EMPTY, np.int64)
     bax = np.zeros(cap, np.int8)
     bval = np.zeros(cap, np.int32)
-    brkey = np.empty(est_bricks + 16, np.int64)
-    brec = np.empty((est_bricks + 16, 6), np.int32)
-    frec = np.empty((2 * est_bricks + 16, 2 * B * (B - 1)), np.int32)
-    ecap = 64
+    brkey = np.empty(est_bricks, np.int64)
+    brec = np.empty((est_bricks, 6), np.int32)
+    frec = np.empty((3 * est_bricks // 4 + 8, 2 * B * (B - 1)), np.int32)
+    ecap = 256
     while ecap < 2 * est_bricks:
         ecap *= 2
     ekeys = np.full(ecap, EMPTY, np.int64)
     eax = np.zeros(ecap, np.int8)
     eval_ = np.empty(ecap, np.int32)
-    nvc = max(256, mesh_cells)
+    # + 1024: coarse cube sizes add centre vertices (up to 3 x est_cells in all at h = 0.4 R),
+    # and growing mid-flood cost up to 10% there
+    nvc = int(1.6 * mesh_cells) + 1024
     verts = np.empty((nvc, 3), np.float32)
     norms = np.empty((nvc, 3), np.float32)
-    tris = np.empty((max(256, 2 * mesh_cells), 3), np.uint32)
-    centres = np.empty(max(256, mesh_cells // 8), np.int32)
-    queue = np.empty(256, np.int64)
-    handoff = np.empty(64, np.int64)
-    seam = np.empty((max(64, 4 * B * N), 3), np.int64)
-    cnt = np.zeros(9 + 6, np.int64)
+    tris = np.empty((2 * nvc, 3), np.uint32)
+    centres = np.empty(mesh_cells // 4 + 256, np.int32)
+    handoff = np.empty(64 if seam_rows > 0 else 0, np.int64)
+    seam = np.empty((seam_rows, 3), np.int64)
+    cnt = np.zeros(STATE + 6, np.int64)
+    cnt[9] = -1  # no face record free yet
     return (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
-            queue, handoff, seam, cnt)
+            handoff, seam, cnt)
 
 
 @njit(cache=True, nogil=True)
-def _room_for_bricks(bkeys, bax, bval, brkey, brec, queue, nrec, top, need):
-    """The brick table, records and queue grown so that `need` more bricks fit."""
+def _room_for_bricks(bkeys, bax, bval, brkey, brec, nrec, need):
+    """The brick table and records grown so that `need` more bricks fit."""
     while (nrec + need) * 2 > bkeys.shape[0]:
         bkeys, bax, bval = _rehash(bkeys, bax, bval)
     if nrec + need > brkey.shape[0]:
         brkey = _grow1(brkey, nrec, need)
         brec = _grow2(brec, nrec, need)
-    if top + need > queue.shape[0]:
-        queue = _grow1(queue, top, need)
-    return bkeys, bax, bval, brkey, brec, queue
+    return bkeys, bax, bval, brkey, brec
 
 
 @njit(cache=True, nogil=True)
@@ -89,13 +167,15 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
     know yet, until its queue is empty. Returns the updated state; its handoff list holds the
     neighbour bricks beyond the region that the surface enters (this call's only)."""
     (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
-     queue, handoff, seam, cnt) = st
-    top, nrec, nf, ne, nv, nt, ncen = cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6]
+     handoff, seam, cnt) = st
+    head, nrec, nf, ne, nv, nt, ncen = cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6]
+    fhead = cnt[9]
     B = BRICK
     nh = 0
     ns = cnt[8]
-    bkeys, bax, bval, brkey, brec, queue = _room_for_bricks(bkeys, bax, bval, brkey, brec, queue,
-                                                            nrec, top, seeds.shape[0])
+    bounded = lo_i > -COORD_LIMIT or hi_i < COORD_LIMIT  # else no handoffs nor seam entries
+    bkeys, bax, bval, brkey, brec = _room_for_bricks(bkeys, bax, bval, brkey, brec, nrec,
+                                                     seeds.shape[0])
     for t in range(seeds.shape[0]):
         key = seeds[t]
         if unpack(key)[0] < lo_i or unpack(key)[0] >= hi_i:
@@ -106,8 +186,6 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
             bval[s] = nrec
             brkey[nrec] = key
             brec[nrec, :] = -1
-            queue[top] = nrec
-            top += 1
             nrec += 1
     N = B + 1
     vals = np.empty(N ** 3)
@@ -126,16 +204,15 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
         c = edge_t[e, 0]
         eoff[e] = 3 * ((c & 1) + N * ((c >> 1) & 1) + N * N * (c >> 2)) + edge_t[e, 1]
     counters = np.zeros(6, np.int64)
-    while top > 0:
-        top, nrec, nf, ne, nv, nt, ncen, nh, ns, need_v, need_t, need_c = _brick_batch(
-            fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec, queue, top, frec, nf,
+    while head < nrec:
+        head, nrec, nf, fhead, ne, nv, nt, ncen, nh, ns, need_v, need_t, need_c = _brick_batch(
+            fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec, head, frec, nf, fhead,
             ekeys, eax, eval_, ne, verts, norms, nv, tris, nt, centres, ncen,
             vals, xy, rowbits, masks, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
             lo_i, hi_i, handoff, nh, seam, ns)
-        if top == 0:
+        if head == nrec:
             break
-        bkeys, bax, bval, brkey, brec, queue = _room_for_bricks(bkeys, bax, bval, brkey, brec, queue,
-                                                                nrec, top, 6)
+        bkeys, bax, bval, brkey, brec = _room_for_bricks(bkeys, bax, bval, brkey, brec, nrec, 6)
         if nf + 6 > frec.shape[0]:
             frec = _grow2(frec, nf, 6)
         if (ne + 12 * B) * 2 > ekeys.shape[0]:
@@ -147,28 +224,28 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
             tris = _grow3(tris, nt, need_t)
         if ncen + need_c > centres.shape[0]:
             centres = _grow1(centres, ncen, need_c)
-        if nh + 6 > handoff.shape[0]:
+        if bounded and nh + 6 > handoff.shape[0]:
             handoff = _grow1(handoff, nh, 6)
-        if ns + 2 * B * N > seam.shape[0]:
+        if bounded and ns + 2 * B * N > seam.shape[0]:
             seam = _grow3(seam, ns, 2 * B * N)
-    cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6], cnt[7], cnt[8] = (
-        top, nrec, nf, ne, nv, nt, ncen, nh, ns)
+    cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6], cnt[7], cnt[8], cnt[9] = (
+        head, nrec, nf, ne, nv, nt, ncen, nh, ns, fhead)
     for c in range(6):
-        cnt[9 + c] += counters[c]
+        cnt[STATE + c] += counters[c]
     # the per-brick scratch of this call (each call has its own, one at a time)
     scratch = (vals.nbytes + xy.nbytes + rowbits.nbytes + masks.nbytes + ev.nbytes + 3 * d2x.nbytes + ccx.nbytes
                + pend.nbytes + pp.nbytes + eoff.nbytes + 8 * CHUNK + 8 * 12)
-    cnt[9 + WORK_BYTES] = max(cnt[9 + WORK_BYTES], scratch)
+    cnt[STATE + WORK_BYTES] = max(cnt[STATE + WORK_BYTES], scratch)
     return (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
-            queue, handoff, seam, cnt)
+            handoff, seam, cnt)
 
 
 @njit(cache=True, nogil=True)
 def flood_new_region(fa, loop_t, edge_t, est_cells, mesh_cells, seeds, lo_i, hi_i):
-    """new_region and its first flood_region in one call (each call with the state tuple costs
-    ~10 us of boxing)."""
-    return flood_region(fa, loop_t, edge_t, new_region(fa, est_cells, mesh_cells), seeds,
-                        lo_i, hi_i)
+    """new_region (of a bounded region) and its first flood_region in one call (each call with
+    the state tuple costs ~10 us of boxing)."""
+    return flood_region(fa, loop_t, edge_t, new_region(fa, est_cells, mesh_cells, 4 * BRICK * (BRICK + 1)),
+                        seeds, lo_i, hi_i)
 
 
 @njit(cache=True, nogil=True)
@@ -196,27 +273,27 @@ def finish_region(fa, st):
     """Refine the region's centre vertices (through a transform; without one each brick did);
     counters of the region (bricks, corners, field evaluations, vertices, triangles, work
     bytes)."""
-    cnt = st[16]
+    cnt = st[15]
     verts, norms, centres = st[9], st[10], st[12]
     counters = np.zeros(6, np.int64)
     if fa[7] != KIND_IDENTITY:  # without a transform each brick refined its own
         _refine_centres(fa, verts, norms, centres, cnt[6], counters)
-    out = cnt[9:15].copy()
+    out = cnt[STATE:STATE + 6].copy()
     out[N_EVALS] += counters[N_EVALS]
     out[N_BRICKS] = cnt[1]
     out[N_VERTS] = cnt[4]
     out[N_TRIS] = cnt[5]
-    work = st[0].nbytes + st[3].nbytes + st[6].nbytes + st[13].nbytes + st[14].nbytes + st[15].nbytes
+    work = st[0].nbytes + st[3].nbytes + st[6].nbytes + st[13].nbytes + st[14].nbytes
     work += st[1].nbytes + st[2].nbytes + st[4].nbytes + st[5].nbytes + st[7].nbytes + st[8].nbytes
     work += st[12].nbytes + (verts.shape[0] - cnt[4]) * 24 + (st[11].shape[0] - cnt[5]) * 12
-    out[WORK_BYTES] = work + cnt[9 + WORK_BYTES]  # tables, spare mesh capacity, scratch
+    out[WORK_BYTES] = work + cnt[STATE + WORK_BYTES]  # tables, spare mesh capacity, scratch
     return out
 
 
 @njit(cache=True, nogil=True)
 def region_mesh(st):
     """The mesh arrays of one region (views of its buffers)."""
-    cnt = st[16]
+    cnt = st[15]
     return st[9][:cnt[4]], st[10][:cnt[4]], st[11][:cnt[5]]
 
 
@@ -227,9 +304,9 @@ def join_regions(st0, st1, split_i):
     from the same corner values and balls, bit for bit), so its triangles take region 0's ids
     there. Region 0's buffers receive region 1's part (grown if short). Returns (vertices,
     normals, triangles, extra bytes used by the join)."""
-    c0, c1 = st0[16], st1[16]
+    c0, c1 = st0[15], st1[15]
     nv0, nt0, nv1, nt1 = c0[4], c0[5], c1[4], c1[5]
-    seam0, seam1 = st0[15], st1[15]
+    seam0, seam1 = st0[14], st1[14]
     plane = split_i * BRICK
     cap = 64
     while cap < 2 * c0[8] + 2:
@@ -294,8 +371,8 @@ def finish_two(fa, st0, st1, split_i):
     triangles, counters of both; work bytes with region 1's mesh, a temporary copy)."""
     cnt = finish_region(fa, st0) + finish_region(fa, st1)
     verts, norms, tris, extra = join_regions(st0, st1, split_i)
-    cnt[WORK_BYTES] += extra + st1[16][4] * 24 + st1[16][5] * 12
-    cnt[N_BRICKS] = st0[16][1] + st1[16][1]
+    cnt[WORK_BYTES] += extra + st1[15][4] * 24 + st1[15][5] * 12
+    cnt[N_BRICKS] = st0[15][1] + st1[15][1]
     return verts, norms, tris, cnt
 
 
@@ -304,7 +381,7 @@ def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells):
     """The whole one-thread extraction in one call (a call with the region tuple costs ~10 us
     of boxing): (vertices, normals, triangles, counters)."""
     seeds, seed_evals = seed_keys(fa, reach)
-    st = new_region(fa, est_cells, est_cells)
+    st = new_region(fa, est_cells, est_cells, 0)
     st = flood_region(fa, loop_t, edge_t, st, seeds, -FAR, FAR)
     cnt = finish_region(fa, st)
     cnt[N_EVALS] += seed_evals
@@ -343,8 +420,8 @@ def _flood_two(fa, centers, seeds, est, h, split=None):
     job = _worker().submit(flood_new_region, fa, lt, et, est // 2, est // 2, seeds, split, FAR)
     st0 = flood_new_region(fa, lt, et, est // 2, est, seeds, -FAR, split)
     st1 = job.result()
-    s0 = unknown_bricks(st0[0], st1[14], st1[16][7])
-    s1 = unknown_bricks(st1[0], st0[14], st0[16][7])
+    s0 = unknown_bricks(st0[0], st1[13], st1[15][7])
+    s1 = unknown_bricks(st1[0], st0[13], st0[15][7])
     while len(s0) or len(s1):
         ran0, ran1 = len(s0) > 0, len(s1) > 0
         if ran0 and ran1:
@@ -355,8 +432,8 @@ def _flood_two(fa, centers, seeds, est, h, split=None):
             st0 = flood_region(fa, lt, et, st0, s0, -FAR, split)
         else:
             st1 = flood_region(fa, lt, et, st1, s1, split, FAR)
-        s0 = unknown_bricks(st0[0], st1[14], st1[16][7]) if ran1 else seeds[:0]
-        s1 = unknown_bricks(st1[0], st0[14], st0[16][7]) if ran0 else seeds[:0]
+        s0 = unknown_bricks(st0[0], st1[13], st1[15][7]) if ran1 else seeds[:0]
+        s1 = unknown_bricks(st1[0], st0[13], st0[15][7]) if ran0 else seeds[:0]
     return st0, st1, split
 
 
@@ -374,8 +451,7 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray,
 
     fa = api.field_args(balls, transform, (0.0, 0.0, 0.0), h,
                         api.SAG_TOLERANCE if sag_tolerance is None else sag_tolerance)
-    # the summed sphere areas over h^2: an estimate of the surface cells (buffers grow if short)
-    est = int(4.0 * math.pi * 0.36 * float(np.dot(reach, reach)) / (h * h))
+    est = surface_cells(fa)
     n_threads = _auto_threads(est) if threads is None else threads
     if n_threads not in (1, 2):
         raise ValueError(f"threads must be 1 or 2, got {threads!r}")

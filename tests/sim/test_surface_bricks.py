@@ -223,13 +223,13 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
     reach = balls.support_radii()
     reference = extract(balls, h, threads=1)
     fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
-    est = int(np.sum(4.0 * math.pi * (0.6 * reach) ** 2) / (h * h))
+    est = regions.surface_cells(fa)
     seeds, _ = bricks.seed_keys(fa, reach)
     split = int(np.floor(np.median(balls.centers[:, 0]) / (B * h) + 0.5))
     brick_i = (seeds >> 42) - (1 << 20)
     for kept in (seeds[brick_i < split], seeds[brick_i >= split]):
         st0, st1, _ = regions._flood_two(fa, balls.centers, kept, est, h, split=split)
-        assert st0[16][1] > 0 and st1[16][1] > 0  # both regions found bricks
+        assert st0[15][1] > 0 and st1[15][1] > 0  # both regions found bricks
         regions.finish_region(fa, st0)
         regions.finish_region(fa, st1)
         verts, norms, tris, _ = regions.join_regions(st0, st1, split)
@@ -266,9 +266,27 @@ def test_mesh_buffers_grown_mid_flood_give_the_same_mesh():
     balls, h = checks.twenty_balls(), 0.05
     reach = balls.support_radii()
     fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
-    est = int(np.sum(4.0 * math.pi * (0.6 * reach) ** 2) / (h * h))
+    est = regions.surface_cells(fa)
     a = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, est)
     b = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, 1)
     for x, y in zip(a[:3], b[:3]):
         np.testing.assert_array_equal(x, y)
     assert b[3][4] == a[3][4] > 0  # triangles
+
+
+def test_surface_cells_estimates_the_union_of_the_iso_spheres():
+    """The buffer-sizing estimate: one Wyvill ball (q = 1, T0 = 1/2, iso radius R / 2 exactly)
+    gives 4 pi (R / 2)^2 / h^2; a ball wholly inside another adds nothing; two balls 0.8 apart give
+    the union of their spheres (two spheres less two caps of height 0.1) within the sampling
+    error."""
+    from sim.surface import api, regions
+
+    h = 0.05
+    def cells(centres, radii):
+        balls = Balls(np.array(centres, float), np.array(radii, float), np.ones(len(radii)))
+        return regions.surface_cells(api.field_args(balls, None, (0.0, 0.0, 0.0), h))
+
+    assert abs(cells([[0, 0, 0]], [1.0]) - 4 * math.pi * 0.5**2 / h**2) <= 1
+    assert abs(cells([[0, 0, 0], [0.1, 0, 0]], [2.0, 0.5]) - 4 * math.pi * 1.0**2 / h**2) <= 1
+    union = 2 * (math.pi - 2 * math.pi * 0.5 * 0.1) / h**2
+    assert abs(cells([[0, 0, 0], [0.8, 0, 0]], [1.0, 1.0]) - union) < 0.05 * union
