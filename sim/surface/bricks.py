@@ -6,9 +6,10 @@ densely on its (B + 1)^3 corners with only the balls whose support reaches the b
 list per brick), runs marching cubes over its cells with the case table of sim.surface.tables
 (same ambiguity rule, so neighbouring bricks agree on every shared face) and queues each
 neighbour across a face whose corners have both signs (the surface can only leave a brick
-through such a face). Seeds: the axis scans through every ball centre of sim.surface.marching.
+through such a face). Seeds: the axis scans of sim.surface.marching, through the grid corner
+nearest each ball centre.
 
-Shared corners get bit-identical values in both bricks (coordinates are global index * h, the
+Shared corners get bit-identical float32 values in both bricks (coordinates are global index * h, the
 candidates are summed in ball order, a ball out of reach adds exactly 0), so the signs agree.
 Each edge crossing becomes one vertex: edges inside a brick through a dense per-brick scratch
 array; edges inside a brick face through the face's record (the vertex ids of its 2B(B-1)
@@ -19,7 +20,7 @@ buffers: it follows the surface, there is no grid.
 
 One pass per brick: its crossed edges (linear interpolation; then the brick's new vertices in
 chunks of CHUNK: field and gradient for all of them at once, ball by ball and vectorised over
-the vertices, a Newton step along each edge, again for those whose step was not below
+the vertices, a safeguarded Newton step along each edge, again for those whose step was not below
 NEWTON_TOL * h; analytic normal; cells.flood's rules), then its cells' loops become triangles
 (a centre vertex for strongly bent loops, as cells.flood does, put on the surface in one batch
 per brick, or at the end through a transform; other loops are fanned from their first
@@ -37,7 +38,7 @@ from numba import njit
 from sim.fields.cull import field_at, field_grad_at
 from sim.fields.density import BLINN, WYVILL, density, density_ds
 from sim.surface.bits import popcount, trailing_zeros
-from sim.surface.cells import COORD_LIMIT, EMPTY, NEWTON_TOL, home_slot, pack, unpack
+from sim.surface.cells import COORD_LIMIT, EMPTY, NEWTON_TOL, bracketed_step, home_slot, pack, unpack
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
 # cells per brick edge, a compile-time constant of the kernels (their loops over a brick's
@@ -106,8 +107,9 @@ def _add_key(keys, queue, top, key):
 
 @njit(cache=True)
 def _seed(fa, reach):
-    """Bricks holding a sign change on the axis lines through each ball centre, through the
-    transform (the field by sim.fields.cull.field_at). Returns (keys, evaluations)."""
+    """Bricks holding a sign change on the axis lines through the grid corner nearest each ball
+    centre, through the transform (the field by sim.fields.cull.field_at). Returns (keys,
+    evaluations)."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
     B = BRICK
@@ -117,9 +119,9 @@ def _seed(fa, reach):
     evals = 0
     for b in range(packed.shape[0]):
         cx, cy, cz = inverse_point(tkind, tparams, packed[b, 0], packed[b, 1], packed[b, 2])
-        ci = int(math.floor(cx / h))
-        cj = int(math.floor(cy / h))
-        ck = int(math.floor(cz / h))
+        ci = int(math.floor(cx / h + 0.5))  # the nearest corner (see marching.seed_and_flood)
+        cj = int(math.floor(cy / h + 0.5))
+        ck = int(math.floor(cz / h + 0.5))
         n = int(reach[b] / h) + 2
         for axis in range(3):
             di = 1 if axis == 0 else 0
@@ -132,7 +134,8 @@ def _seed(fa, reach):
                 j += dj
                 k += dk
                 r = apply(tkind, tparams, i * h, j * h, k * h)
-                cur = field_at(kind, packed, meta, dims, starts, items, r[0], r[1], r[2]) > T0
+                # rounded to float32 as the bricks' corner values
+                cur = np.float32(field_at(kind, packed, meta, dims, starts, items, r[0], r[1], r[2])) > T0
                 if step > 0 and cur != prev:
                     keys, queue, top = _add_key(keys, queue, top,
                                                 pack((i - di) // B, (j - dj) // B, (k - dk) // B))
@@ -248,15 +251,17 @@ def _evaluate_moving(kind, ccx, nc, pp, todo, first, n, nleft):
 @njit(cache=True, error_model="numpy")
 def _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv):
     """Put the npend new vertices of a brick (start points pp[0:3], edge axis and inside bit in
-    pend, lower step bound pp[7]) on the surface and write them with their normals as vertices
-    nv, nv + 1, ... Without a transform: field and gradient for all of them at once
-    (_field_batch over the brick's candidates ccx[:, :nc]), then a Newton step along each edge;
+    pend, the bracket of steps along the edge pp[7], pp[18]) on the surface and write them with
+    their normals as vertices nv, nv + 1, ... Without a transform: field and gradient for all
+    of them at once (_field_batch over the brick's candidates ccx[:, :nc]), then a safeguarded
+    Newton step along each edge (cells.bracketed_step);
     those whose step was not below NEWTON_TOL * h are gathered and evaluated again (at most 4
     evaluations, as _newton). The normal is from the last evaluation (cells.flood's rules).
     With a transform: _newton for each. Returns the field evaluations."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
     h = fa[12]
     PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
+    PHI = pp[18]
     evals = 0
     if tkind == KIND_IDENTITY:
         nleft = npend
@@ -270,15 +275,7 @@ def _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv):
                 p = todo[u] if it > 0 else u
                 ax = pend[0, p]
                 slope = PGX[p] if ax == 0 else (PGY[p] if ax == 1 else PGZ[p])
-                if slope == 0.0:
-                    continue
-                lo_s = PLO[p]
-                hi_s = lo_s + h
-                step = -(PF[p] - T0) / slope
-                if step < lo_s:
-                    step = 0.5 * lo_s
-                elif step > hi_s:
-                    step = 0.5 * hi_s
+                lo_s, hi_s, step = bracketed_step(PF[p] - T0, slope, PLO[p], PHI[p], pend[1, p] == 1)
                 if ax == 0:
                     PX[p] += step
                 elif ax == 1:
@@ -286,6 +283,7 @@ def _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv):
                 else:
                     PZ[p] += step
                 PLO[p] = lo_s - step
+                PHI[p] = hi_s - step
                 if abs(step) >= NEWTON_TOL * h:
                     todo[m] = p
                     m += 1
@@ -310,7 +308,7 @@ def _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv):
         else:
             px, py, pz, nx, ny, nz, ne_ = _newton(
                 kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
-                PX[p], PY[p], PZ[p], ux, uy, uz, PLO[p], PLO[p] + h, sign)
+                PX[p], PY[p], PZ[p], ux, uy, uz, PLO[p], PHI[p], sign)
             evals += ne_
         vid = nv + p
         verts[vid, 0] = px
@@ -432,8 +430,10 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
     need_v = need_t = need_c = 0
     full_b = (1 << B) - 1
     full_n = (1 << N) - 1
-    PX, PY, PZ, PLO = pp[0], pp[1], pp[2], pp[7]
+    PX, PY, PZ, PLO, PHI = pp[0], pp[1], pp[2], pp[7], pp[18]
     todo = np.empty(CHUNK, np.int64)
+    one = np.float32(1.0)
+    four_ninths = np.float32(4.0 / 9.0)
     while head < nrec:
         if (nrec + 6) * 2 > bkeys.shape[0] or nrec + 6 > brkey.shape[0] or nf + 6 > frec.shape[0] \
                 or (ne + 12 * B) * 2 > ekeys.shape[0] \
@@ -444,7 +444,8 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
         head += 1
         I, J, K = unpack(brkey[rec])
         i0, j0, k0 = I * B, J * B, K * B
-        # field on the brick's corners
+        # field on the brick's corners (float32, as the peers' grids: the signs and the start
+        # of each vertex's refinement need no more; the seeds sum the same way)
         for c in range(N3):
             vals[c] = 0.0
         nc = 0
@@ -464,21 +465,22 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
                     d = (k0 + m) * h - cz
                     d2z[m] = d * d * inv
                 if kind == WYVILL:
-                    # plane by plane (NN corners a loop, long enough to vectorise), the terms
-                    # summed as in the rows below: (d2y + d2z) + d2x. (1 - s)^2 (1 - 4 s / 9) is
-                    # exactly 0 from s = 1 on, so the loop needs no branch
+                    # plane by plane (NN corners a loop, long enough to vectorise), in float32
+                    # (8 lanes), the terms summed as in the rows below: (d2y + d2z) + d2x.
+                    # (1 - s)^2 (1 - 4 s / 9) is exactly 0 from s = 1 on, so no branch
+                    qf = np.float32(qb)
                     for lj in range(N):
                         for li in range(N):
                             xy[0, li + lj * N] = d2x[li]
                             xy[1, li + lj * N] = d2y[lj]
                     for lk in range(N):
                         dz = d2z[lk]
-                        if dz >= 1.0:
+                        if dz >= one:
                             continue
                         plane = lk * NN
                         for r in range(NN):
-                            t = min((xy[1, r] + dz) + xy[0, r], 1.0)
-                            vals[plane + r] += qb * ((1.0 - t) * (1.0 - t) * (1.0 - (4.0 / 9.0) * t))
+                            t = min((xy[1, r] + dz) + xy[0, r], one)
+                            vals[plane + r] += qf * ((one - t) * (one - t) * (one - four_ninths * t))
                     continue
                 for lk in range(N):
                     for lj in range(N):
@@ -689,6 +691,7 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
                         else:
                             sz = np.float32(np.float64(sz) + tt * h)
                             PLO[npend] = gk * h - np.float64(sz)
+                        PHI[npend] = PLO[npend] + h
                         PX[npend] = sx
                         PY[npend] = sy
                         PZ[npend] = sz
@@ -801,12 +804,14 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
 def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
             px, py, pz, ux, uy, uz, lo_s, hi_s, sign):
     """Newton steps on f = T0 from p along the unit direction u, kept within [lo_s, hi_s] (m)
-    of p, until a step is below NEWTON_TOL * h (at most 4 evaluations), the field through the
-    culling index (and the transform). Returns (x, y, z, nx, ny, nz, evaluations): the normal
+    of p (on an edge, a span of h, as a bracket: cells.bracketed_step), until a step is below
+    NEWTON_TOL * h (at most 4 evaluations), the field through the culling index (and the
+    transform). Returns (x, y, z, nx, ny, nz, evaluations): the normal
     is -grad f / |grad f| where Newton converged, else oriented towards the outside (sign: +1
     when u points from inside to out), as in cells.flood."""
     f = gx = gy = gz = 0.0
     evals = 0
+    on_edge = hi_s - lo_s < 1.5 * h  # an edge spans h, a centre's range 2h
     for _it in range(4):
         if tkind == KIND_IDENTITY:
             f, gx, gy, gz = field_grad_at(kind, packed, meta, dims, starts, items, px, py, pz)
@@ -817,14 +822,17 @@ def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
                           j02 * gx + j12 * gy + j22 * gz)
         evals += 1
         slope = gx * ux + gy * uy + gz * uz
-        if slope == 0.0:
-            break
-        step = -(f - T0) / slope
-        # stay inside the allowed range: go halfway to the bound Newton would cross
-        if step < lo_s:
-            step = 0.5 * lo_s
-        elif step > hi_s:
-            step = 0.5 * hi_s
+        if on_edge:
+            lo_s, hi_s, step = bracketed_step(f - T0, slope, lo_s, hi_s, sign > 0.0)
+        else:
+            if slope == 0.0:
+                break
+            step = -(f - T0) / slope
+            # stay inside the allowed range: go halfway to the bound Newton would cross
+            if step < lo_s:
+                step = 0.5 * lo_s
+            elif step > hi_s:
+                step = 0.5 * hi_s
         px += step * ux
         py += step * uy
         pz += step * uz
@@ -865,11 +873,38 @@ def _refine_centres(fa, verts, norms, centres, n_centres, counters):
     counters[N_EVALS] += evals
 
 
+@njit(cache=True, inline="always")
+def _corner_field(kind, packed, h, i, j, k):
+    """The field at grid corner (i, j, k) as _brick_batch computes it (float32, every ball in
+    order, the terms summed (d2y + d2z) + d2x), so the seeds see the bricks' signs."""
+    one = np.float32(1.0)
+    four_ninths = np.float32(4.0 / 9.0)
+    f = np.float32(0.0)
+    for ob in range(packed.shape[0]):
+        inv = packed[ob, 3]
+        d = i * h - packed[ob, 0]
+        d2x = np.float32(d * d * inv)
+        d = j * h - packed[ob, 1]
+        d2y = np.float32(d * d * inv)
+        d = k * h - packed[ob, 2]
+        d2z = np.float32(d * d * inv)
+        syz = d2y + d2z
+        if kind == WYVILL:
+            t = min(syz + d2x, one)
+            f += np.float32(packed[ob, 4]) * ((one - t) * (one - t) * (one - four_ninths * t))
+        elif syz < 1.0 or kind == BLINN:
+            # rounded to float32 after each ball, as the bricks' stores are
+            f = np.float32(f + packed[ob, 4] * density(kind, syz + d2x))
+    return f
+
+
 @njit(cache=True)
 def _seed_identity(fa, reach):
-    """_seed without a transform: the field along each scan line summed ball by ball with the
-    corner formula of _brick_batch (same terms in the same order, so a seed brick's own corners
-    show the same signs). Returns (keys, evaluations)."""
+    """_seed without a transform, and cheaper: a ball whose nearest corner is inside seeds its
+    component from the first crossing on the ray along +x from that corner; only the other
+    balls scan their three whole lines. The field is summed with the corner formula of
+    _brick_batch (same float32 terms in the same order, so a seed brick's own corners show the
+    same signs). Returns (keys, evaluations)."""
     kind, packed = fa[0], fa[1]
     T0 = fa[6]
     h = fa[12]
@@ -879,16 +914,29 @@ def _seed_identity(fa, reach):
     queue = np.empty(64, np.int64)
     top = 0
     evals = 0
-    line = np.empty(16, np.float64)
+    line = np.empty(16, np.float32)
+    one = np.float32(1.0)
+    four_ninths = np.float32(4.0 / 9.0)
     for b in range(nb):
         cx, cy, cz = packed[b, 0], packed[b, 1], packed[b, 2]
-        ci = int(math.floor(cx / h))
-        cj = int(math.floor(cy / h))
-        ck = int(math.floor(cz / h))
+        ci = int(math.floor(cx / h + 0.5))  # the nearest corner (see marching.seed_and_flood)
+        cj = int(math.floor(cy / h + 0.5))
+        ck = int(math.floor(cz / h + 0.5))
+        evals += 1
+        if _corner_field(kind, packed, h, ci, cj, ck) > T0:
+            # the nearest corner is inside: the first crossing on the ray along +x from it
+            # seeds its component (the field is 0 beyond every support, and T0 > 0)
+            i = ci + 1
+            while _corner_field(kind, packed, h, i, cj, ck) > T0:
+                i += 1
+            evals += i - ci
+            keys, queue, top = _add_key(keys, queue, top, pack((i - 1) // B, cj // B, ck // B))
+            continue
+        # else the three whole lines, for components that hold no ball's nearest corner
         n = int(reach[b] / h) + 2
         steps = 2 * n + 1
         if line.shape[0] < steps:
-            line = np.empty(2 * steps, np.float64)
+            line = np.empty(2 * steps, np.float32)
         for axis in range(3):
             # corners (i, j, k) = c + (s - n) * e_axis, s = 0 .. 2n
             i_lo = ci - n if axis == 0 else ci
@@ -906,15 +954,28 @@ def _seed_identity(fa, reach):
                 fz = 0.0 if axis == 2 else k_lo * h - oz
                 if (fx * fx + fy * fy + fz * fz) >= packed[ob, 5]:
                     continue
+                qf = np.float32(qb)
+                # the fixed coordinates' terms once; the term along the line per step
+                gx = np.float32(fx * fx * inv)
+                gy = np.float32(fy * fy * inv)
+                gz = np.float32(fz * fz * inv)
+                lo_a = i_lo if axis == 0 else (j_lo if axis == 1 else k_lo)
+                o_a = ox if axis == 0 else (oy if axis == 1 else oz)
                 for s in range(steps):
-                    dx = (i_lo + (s if axis == 0 else 0)) * h - ox
-                    dy = (j_lo + (s if axis == 1 else 0)) * h - oy
-                    dz = (k_lo + (s if axis == 2 else 0)) * h - oz
-                    syz = dy * dy * inv + dz * dz * inv
-                    t = syz + dx * dx * inv
+                    d = (lo_a + s) * h - o_a
+                    a2 = np.float32(d * d * inv)
+                    if axis == 0:
+                        syz = gy + gz
+                        t = syz + a2
+                    elif axis == 1:
+                        syz = a2 + gz
+                        t = syz + gx
+                    else:
+                        syz = gy + a2
+                        t = syz + gx
                     if kind == WYVILL:
-                        t = min(t, 1.0)
-                        line[s] += qb * ((1.0 - t) * (1.0 - t) * (1.0 - (4.0 / 9.0) * t))
+                        t = min(t, one)
+                        line[s] += qf * ((one - t) * (one - t) * (one - four_ninths * t))
                     elif syz < 1.0 or kind == BLINN:
                         line[s] += qb * density(kind, t)
             evals += steps

@@ -180,6 +180,27 @@ def value_at(fa, x, y, z):
     return field_at(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], x, y, z)
 
 
+@njit(cache=True, inline="always")
+def bracketed_step(df, slope, lo_s, hi_s, inside_below):
+    """One safeguarded Newton step on an edge (df = f - T0 at the current point, slope its
+    derivative along the edge): the current point replaces the bracket end on its side (the
+    bracket [lo_s, hi_s], offsets in m from the current point, always holds a crossing of the
+    edge's own sense: inside at the lower end when inside_below), and a step that would leave
+    the bracket (or has no slope) bisects it. Plain clamping to the edge could settle on a
+    crossing of the opposite sense, or between crossings, where the field along the edge rises
+    and falls within one cube. Returns (lo_s, hi_s, step)."""
+    if (df > 0.0) == inside_below:
+        lo_s = 0.0
+    else:
+        hi_s = 0.0
+    step = 0.5 * (lo_s + hi_s)
+    if slope != 0.0:
+        newton = -df / slope
+        if lo_s <= newton <= hi_s:
+            step = newton
+    return lo_s, hi_s, step
+
+
 @njit(cache=True)
 def flood(ws, fa, loop_t, edge_t, face_m):
     """Process queued cells until the queue is empty: triangulate each cell and queue the
@@ -396,6 +417,7 @@ def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, c
                 pz = np.float64(verts[vid, 2])
                 lo_s = plim[w, 0]
                 hi_s = plim[w, 1]
+                on_edge = hi_s - lo_s < 1.5 * h  # an edge spans h, a centre's range 2h
                 for _it in range(4):
                     X, Y, Z = px, py, pz
                     j00 = j11 = j22 = 1.0
@@ -426,14 +448,17 @@ def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, c
                                       j02 * gx + j12 * gy + j22 * gz)
                     evals += 1
                     slope = gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]
-                    if slope == 0.0:
-                        break
-                    step = -(f - T0) / slope
-                    # stay inside the allowed range: go halfway to the bound Newton would cross
-                    if step < lo_s:
-                        step = 0.5 * lo_s
-                    elif step > hi_s:
-                        step = 0.5 * hi_s
+                    if on_edge:
+                        lo_s, hi_s, step = bracketed_step(f - T0, slope, lo_s, hi_s, pout[w] > 0.0)
+                    else:
+                        if slope == 0.0:
+                            break
+                        step = -(f - T0) / slope
+                        # stay inside the allowed range: go halfway to the bound Newton would cross
+                        if step < lo_s:
+                            step = 0.5 * lo_s
+                        elif step > hi_s:
+                            step = 0.5 * hi_s
                     px += step * pdir[w, 0]
                     py += step * pdir[w, 1]
                     pz += step * pdir[w, 2]

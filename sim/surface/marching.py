@@ -1,8 +1,9 @@
 """Marching cubes with surface following (after Triquet et al., thesis section 2.1.1).
 
-Seeds: along the three axis lines through every ball centre, across the ball's whole support,
-each edge whose end values straddle T0 gives a seed cell; so every surface component that holds a
-ball centre with q_i >= T0 (or that those lines cross) is found. The flood (sim.surface.cells)
+Seeds: along the three axis lines through the grid corner nearest every ball centre, across the
+ball's whole support, each edge whose end values straddle T0 gives a seed cell; so every surface
+component that holds such a corner inside (any ball whose own inside region is wider than
+h sqrt(3) / 2 has one), or that those lines cross, is found. The flood (sim.surface.cells)
 then spreads over neighbouring cells across faces the surface crosses. Memory: a hash table of
 the corners the surface touches; there is no grid and so no grid bound.
 """
@@ -19,15 +20,19 @@ from sim.surface.transform import inverse_point
 
 @njit(cache=True)
 def seed_and_flood(ws, fa, loop_t, edge_t, face_m, reach):
-    """Seed from every ball (axis scans through its centre) and flood; returns the workspace."""
+    """Seed from every ball (axis scans through the grid corner nearest its centre) and flood;
+    returns the workspace."""
     packed = fa[1]
     T0 = fa[6]
     h = fa[12]
     for b in range(packed.shape[0]):
         cx, cy, cz = inverse_point(fa[7], fa[8], packed[b, 0], packed[b, 1], packed[b, 2])
-        ci = int(math.floor((cx - fa[9]) / h))
-        cj = int(math.floor((cy - fa[10]) / h))
-        ck = int(math.floor((cz - fa[11]) / h))
+        # the scans pass through the grid corner nearest the centre: within h sqrt(3) / 2 of
+        # it, so inside any ball whose own inside region is wider (the lower corner can be
+        # h sqrt(3) away, and the scans then missed small spheres)
+        ci = int(math.floor((cx - fa[9]) / h + 0.5))
+        cj = int(math.floor((cy - fa[10]) / h + 0.5))
+        ck = int(math.floor((cz - fa[11]) / h + 0.5))
         n = int(reach[b] / h) + 2
         for axis in range(3):
             di = 1 if axis == 0 else 0

@@ -121,6 +121,20 @@ def test_separate_components_are_all_found():
     assert abs(mesh.volume() / expected - 1) < 0.01
 
 
+@pytest.mark.parametrize("method", ["marching", "pages"])
+def test_small_sphere_between_the_grid_lines_is_found(method):
+    """A sphere of inside radius 0.123 > h sqrt(3) / 2 (h = 0.13) whose centre is 0.09 from the
+    grid lines through the corner below it in y and z: the seeds scan through the nearest
+    corner, which is inside (hypothesis found the lower corner's lines missing it)."""
+    radius, q = np.array([1.125]), np.array([0.67578125])
+    balls = Balls(np.array([[1.0, 1.0, 1.0]]), radius, q, density="wyvill", threshold=0.65625)
+    alone = Balls(np.zeros((1, 3)), radius, q, density="wyvill", threshold=0.65625)
+    assert inside_radius(alone) > 0.13 * math.sqrt(3) / 2
+    mesh = extract(balls, 0.13, method=method)
+    assert_closed(mesh)
+    assert len(mesh.triangles) > 0
+
+
 def test_octree_agrees_with_marching_and_is_closed():
     for balls in (one_ball(), two_balls(), twenty_balls()):
         march = extract(balls, 0.03)
@@ -263,13 +277,13 @@ def test_random_configurations_are_closed_with_outward_normals(config):
         assert np.mean(agreement > 0) > 0.99
 
 
-@pytest.mark.xfail(strict=True, reason="known limitation: in a lens about one cube thick the "
-                   "analytic normal at a vertex can oppose the faces, which follow the corner "
-                   "signs (likely an edge crossing the surface more than once)")
 def test_sub_cube_lens_vertex_normals_agree_with_faces():
     """Found by hypothesis: four Murakami balls none of which is inside alone (q < T0) overlap
-    in a lens about one cube thick. The octree mesh is closed, but 2 of its 100 vertex normals
-    oppose their faces (agreement -0.9); the marching meshes of the same balls agree."""
+    in a lens about one cube thick. On one octree edge the field rises, then falls through T0
+    (f - T0 = +0.0007 at the inside corner, +0.0012 midway, -0.0019 at the outside one): plain
+    Newton clamped to the edge stalled near the inside corner, close to the lens's far side,
+    and took that side's normal (2 of 100 vertex normals opposed their faces). The bracketed
+    step keeps a crossing of the edge's sense in reach and finds it."""
     centers = [(0.0, 0.0, 0.75), (0.0, 0.6015625, 0.0), (0.0, 0.22563808994255297, 0.0), (0.75, 0.0, 0.0)]
     balls = Balls(np.array(centers), np.full(4, 0.5), np.array([0.75, 0.609375, 0.6015625, 0.75]),
                   density="murakami", threshold=0.875)
@@ -277,3 +291,23 @@ def test_sub_cube_lens_vertex_normals_agree_with_faces():
     assert_closed(mesh)
     assert mesh.volume() > 0
     assert np.mean(vertex_face_normal_agreement(mesh) > 0) > 0.99
+
+
+def test_bracketed_step_finds_the_crossing_of_the_edge_s_own_sense():
+    """The lens edge's profile as a cubic along the edge (t in cubes, inside at t = 0): from the
+    linear-interpolation start, where the field still rises, the safeguarded steps end on the
+    crossing where it falls through T0, not beyond the bracket."""
+    from sim.surface.cells import bracketed_step
+
+    df = lambda t: 0.0007 + 0.003 * t - 0.0023 * t**2 - 0.0033 * t**3  # f - T0
+    slope = lambda t: 0.003 - 0.0046 * t - 0.0099 * t**2
+    root = 0.7911  # the one crossing on [0, 1]
+    assert abs(df(root)) < 1e-6
+    t = 0.0007 / (0.0007 + 0.0019)
+    lo, hi = -t, 1.0 - t
+    for _ in range(4):
+        lo, hi, step = bracketed_step(df(t), slope(t), lo, hi, True)
+        assert lo <= step <= hi
+        t, lo, hi = t + step, lo - step, hi - step
+    assert abs(t - root) < 0.05
+    assert slope(t) < 0.0

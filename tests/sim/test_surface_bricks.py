@@ -214,8 +214,9 @@ def test_two_threads_give_the_same_mesh_as_one(make, h, transform):
 
 
 def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
-    """With seeds on one side only, the other region is reached through the bricks handed over
-    at the plane between them (rounds until neither has one left), and the mesh is complete."""
+    """With seeds on one side only (the bricks of a one-thread flood on that side), the other
+    region is reached through the bricks handed over at the plane between them (rounds until
+    neither has one left), and the mesh is complete."""
     from sim.mesh import Mesh
     from sim.surface import api, bricks, regions
 
@@ -225,9 +226,13 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
     fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
     est = regions.surface_cells(fa)
     seeds, _ = bricks.seed_keys(fa, reach)
+    one = regions.flood_region(fa, tables.LOOP_TABLE, tables.EDGE_TABLE,
+                               regions.new_region(fa, est, est, 0), seeds, -regions.FAR, regions.FAR)
+    found = one[3][:one[15][1]]  # the keys of every brick the surface crosses
     split = int(np.floor(np.median(balls.centers[:, 0]) / (B * h) + 0.5))
-    brick_i = (seeds >> 42) - (1 << 20)
-    for kept in (seeds[brick_i < split], seeds[brick_i >= split]):
+    brick_i = (found >> 42) - (1 << 20)
+    for kept in (found[brick_i < split], found[brick_i >= split]):
+        assert len(kept) > 0
         st0, st1, _ = regions._flood_two(fa, balls.centers, kept, est, h, split=split)
         assert st0[15][1] > 0 and st1[15][1] > 0  # both regions found bricks
         regions.finish_region(fa, st0)
