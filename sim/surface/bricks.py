@@ -47,7 +47,7 @@ from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 # (9% behind 5); 5 is 10-25% slower
 BRICK = 8
 # new vertices refined together (the scratch rows of _refine_new_vertices hold this many)
-CHUNK = 128
+CHUNK = 64
 # counters of the kernel: bricks, corner evaluations, field evaluations, vertices, triangles,
 # work bytes
 N_BRICKS, N_CORNERS, N_EVALS, N_VERTS, N_TRIS, WORK_BYTES = range(6)

@@ -107,6 +107,22 @@ def surface_cells(fa):
 
 
 @njit(cache=True, nogil=True)
+def _vertex_capacity(fa, cells):
+    """First vertex capacity of a mesh of `cells` estimated surface cells: 1.6 per cell (1.35
+    to 1.5 measured), plus 12 (h / r)^2 per cell for the centre vertices of coarse cube sizes
+    (r: the balls' mean iso-sphere radius; measured up to 3 vertices per cell in all at
+    r = 2.5 h, none above r = 10 h). Growing mid-flood cost up to 10% at coarse sizes."""
+    r = _iso_radii(fa)
+    total, n = 0.0, 0
+    for b in range(r.shape[0]):
+        if r[b] > 0.0:
+            total += r[b]
+            n += 1
+    coarse = 0.0 if n == 0 else 12.0 * (fa[12] * n / total) ** 2
+    return int((1.6 + min(coarse, 2.0)) * cells) + 64
+
+
+@njit(cache=True, nogil=True)
 def new_region(fa, est_cells, mesh_cells, seam_rows):
     """Empty state of one region's brick flood: tables sized for a surface of est_cells cells
     (surface_cells), mesh buffers for mesh_cells, a seam list of seam_rows (0 for a region with
@@ -135,9 +151,7 @@ def new_region(fa, est_cells, mesh_cells, seam_rows):
     ekeys = np.full(ecap, EMPTY, np.int64)
     eax = np.zeros(ecap, np.int8)
     eval_ = np.empty(ecap, np.int32)
-    # + 1024: coarse cube sizes add centre vertices (up to 3 x est_cells in all at h = 0.4 R),
-    # and growing mid-flood cost up to 10% there
-    nvc = int(1.6 * mesh_cells) + 1024
+    nvc = _vertex_capacity(fa, mesh_cells)
     verts = np.empty((nvc, 3), np.float32)
     norms = np.empty((nvc, 3), np.float32)
     tris = np.empty((2 * nvc, 3), np.uint32)
@@ -370,8 +384,13 @@ def finish_two(fa, st0, st1, split_i):
     """finish_region of both regions and join_regions in one call: (vertices, normals,
     triangles, counters of both; work bytes with region 1's mesh, a temporary copy)."""
     cnt = finish_region(fa, st0) + finish_region(fa, st1)
+    nv0, nt0 = st0[15][4], st0[15][5]
+    spare_v, spare_t = st0[9].shape[0] - nv0, st0[11].shape[0] - nt0
     verts, norms, tris, extra = join_regions(st0, st1, split_i)
-    cnt[WORK_BYTES] += extra + st1[15][4] * 24 + st1[15][5] * 12
+    # region 1's mesh is a temporary copy; the part of region 0's spare capacity that the join
+    # filled is mesh now, not spare
+    filled = min(spare_v, verts.shape[0] - nv0) * 24 + min(spare_t, tris.shape[0] - nt0) * 12
+    cnt[WORK_BYTES] += extra + st1[15][4] * 24 + st1[15][5] * 12 - filled
     cnt[N_BRICKS] = st0[15][1] + st1[15][1]
     return verts, norms, tris, cnt
 
