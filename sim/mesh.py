@@ -6,6 +6,9 @@ from dataclasses import dataclass
 import numpy as np
 
 
+_F32, _U32 = np.dtype(np.float32), np.dtype(np.uint32)
+
+
 @dataclass(frozen=True)
 class Mesh:
     """Indexed triangle mesh: vertices shared between triangles, counter-clockwise from outside.
@@ -19,10 +22,11 @@ class Mesh:
     triangles: np.ndarray
 
     def __post_init__(self) -> None:
-        for name, dtype, cols in (("vertices", np.float32, 3), ("normals", np.float32, 3), ("triangles", np.uint32, 3)):
-            a = getattr(self, name)
-            if a.dtype != dtype or a.ndim != 2 or a.shape[1] != cols:
-                raise ValueError(f"Mesh.{name} must be {np.dtype(dtype).name} (n, {cols}), got {a.dtype} {a.shape}")
+        for name, a, dtype in (("vertices", self.vertices, _F32), ("normals", self.normals, _F32),
+                               ("triangles", self.triangles, _U32)):
+            # dtype objects compare faster than a dtype against a scalar type (every frame)
+            if a.dtype != dtype or a.ndim != 2 or a.shape[1] != 3:
+                raise ValueError(f"Mesh.{name} must be {dtype.name} (n, 3), got {a.dtype} {a.shape}")
         if len(self.normals) != len(self.vertices):
             raise ValueError("Mesh.normals must have one row per vertex")
 

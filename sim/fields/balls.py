@@ -68,10 +68,10 @@ class Balls:
 
     def index(self):
         """The ball-culling index (sim.fields.cull.BallIndex), built once per Balls."""
-        from sim.fields.cull import BallIndex
-
         idx = self._cache.get("index")
         if idx is None:
+            from sim.fields.cull import BallIndex
+
             idx = BallIndex.build(self)
             self._cache["index"] = idx
         return idx

@@ -9,6 +9,7 @@ import numpy as np
 from sim.fields import Balls
 from sim.mesh import Mesh
 from sim.surface import cells, tables
+from sim.surface.cells import COORD_LIMIT
 from sim.surface.marching import check_range
 from sim.surface.transform import KIND_IDENTITY, PointTransform, bind_kernels
 
@@ -30,9 +31,12 @@ class ExtractStats:
     work_bytes: int
 
 
+_NO_PARAMS = np.zeros(1)  # the kernels' transform parameters without a transform (never written)
+
+
 def _transform_args(transform: PointTransform | None) -> tuple[int, np.ndarray]:
     if transform is None:
-        return KIND_IDENTITY, np.zeros(1)
+        return KIND_IDENTITY, _NO_PARAMS
     return int(transform.kind), transform.params
 
 
@@ -58,15 +62,16 @@ def world_reach(balls: Balls, transform: PointTransform | None) -> tuple[np.ndar
 
 
 def _extent(balls: Balls, transform: PointTransform | None):
-    """World-space centres, support radii and the supports' box (lo, hi) in m; cached on the
-    balls when there is no transform (per-frame calls then cost no NumPy reductions)."""
+    """World-space centres, support radii, the supports' box (lo, hi) and its largest absolute
+    coordinate (a float) in m; cached on the balls when there is no transform (per-frame calls
+    then cost no NumPy reductions)."""
     if transform is None or transform.kind == KIND_IDENTITY:
         got = balls._cache.get("extent")
         if got is not None:
             return got
     centers, reach = world_reach(balls, transform)
     lo, hi = (centers - reach[:, None]).min(axis=0), (centers + reach[:, None]).max(axis=0)
-    got = (centers, reach, lo, hi)
+    got = (centers, reach, lo, hi, float(max(np.abs(lo).max(), np.abs(hi).max())))
     if transform is None or transform.kind == KIND_IDENTITY:
         balls._cache["extent"] = got
     return got
@@ -102,12 +107,13 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
     bind_kernels()
     if len(balls) == 0:
         return Mesh.empty(), ExtractStats(0, 0, 0)
-    centers, reach, lo, hi = _extent(balls, transform)
+    centers, reach, lo, hi, far = _extent(balls, transform)
     if method in ("marching", "bricks"):
         from sim.surface.regions import extract_bricks
 
         h = float(cube_size)
-        check_range(lo, hi, (0.0, 0.0, 0.0), h)
+        if not far / h <= COORD_LIMIT - 8:  # the origin is 0: check_range raises with the numbers
+            check_range(lo, hi, (0.0, 0.0, 0.0), h)
         return extract_bricks(balls, h, transform, reach, threads=threads, centers=centers)
     if method == "pages":
         from sim.surface.marching import seed_and_flood

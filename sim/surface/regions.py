@@ -396,16 +396,23 @@ def finish_two(fa, st0, st1, split_i):
 
 
 @njit(cache=True, nogil=True)
-def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells):
+def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells, below):
     """The whole one-thread extraction in one call (a call with the region tuple costs ~10 us
-    of boxing): (vertices, normals, triangles, counters)."""
+    of boxing), with the surface estimate (surface_cells) when est_cells < 0. When the estimate
+    is `below` or more, nothing is flooded (the caller runs two threads). Returns (estimate,
+    vertices, normals, triangles, counters)."""
+    est = surface_cells(fa) if est_cells < 0 else est_cells
+    cnt = np.zeros(6, np.int64)
+    if est >= below:
+        none = np.empty((0, 3), np.float32)
+        return est, none[:0], none[:0], np.empty((0, 3), np.uint32)[:0], cnt
     seeds, seed_evals = seed_keys(fa, reach)
-    st = new_region(fa, est_cells, est_cells, 0)
+    st = new_region(fa, est, est, 0)
     st = flood_region(fa, loop_t, edge_t, st, seeds, -FAR, FAR)
     cnt = finish_region(fa, st)
     cnt[N_EVALS] += seed_evals
     verts, norms, tris = region_mesh(st)
-    return verts, norms, tris, cnt
+    return est, verts, norms, tris, cnt
 
 
 _POOL = []
@@ -420,10 +427,14 @@ def _worker():
     return _POOL[0]
 
 
-def _auto_threads(est_cells: int) -> int:
-    """Two threads for surfaces big enough to repay the hand-over (about 0.1 ms), on machines
-    with at least two cores; else one."""
-    return 2 if est_cells >= PARALLEL_MIN_CELLS and (os.cpu_count() or 1) >= 2 else 1
+_CORES = os.cpu_count() or 1  # read once: os.cpu_count() costs ~20 us a call here
+
+
+def _auto_threshold() -> int:
+    """The estimated surface cells from which threads=None uses two threads: PARALLEL_MIN_CELLS
+    on machines with at least two cores (big surfaces repay the hand-over, about 0.1 ms),
+    never on one core."""
+    return PARALLEL_MIN_CELLS if _CORES >= 2 else FAR
 
 
 def _flood_two(fa, centers, seeds, est, h, split=None):
@@ -468,16 +479,15 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray,
     from sim.mesh import Mesh
     from sim.surface import api, tables
 
+    if threads not in (None, 1, 2):
+        raise ValueError(f"threads must be 1 or 2, got {threads!r}")
     fa = api.field_args(balls, transform, (0.0, 0.0, 0.0), h,
                         api.SAG_TOLERANCE if sag_tolerance is None else sag_tolerance)
-    est = surface_cells(fa)
-    n_threads = _auto_threads(est) if threads is None else threads
-    if n_threads not in (1, 2):
-        raise ValueError(f"threads must be 1 or 2, got {threads!r}")
-    if n_threads == 1:
-        verts, norms, tris, cnt = brick_extract_kernel(fa, reach, tables.LOOP_TABLE,
-                                                       tables.EDGE_TABLE, est)
-    else:
+    # one call estimates and, unless two threads are due, extracts
+    below = FAR if threads == 1 else (0 if threads == 2 else _auto_threshold())
+    est, verts, norms, tris, cnt = brick_extract_kernel(fa, reach, tables.LOOP_TABLE,
+                                                        tables.EDGE_TABLE, -1, below)
+    if est >= below:
         seeds, seed_evals = seed_keys(fa, reach)
         if centers is None:
             centers = balls.centers
@@ -485,6 +495,7 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray,
         verts, norms, tris, cnt = finish_two(fa, st0, st1, split)
         cnt[N_EVALS] += seed_evals
     idx = balls.index()
-    stats = api.ExtractStats(int(cnt[N_EVALS] + cnt[N_CORNERS]), int(cnt[N_CORNERS]),
-                             int(cnt[WORK_BYTES]) + idx.starts.nbytes + idx.items.nbytes)
+    c = cnt.tolist()  # Python ints at once (NumPy scalars cost a microsecond each)
+    stats = api.ExtractStats(c[N_EVALS] + c[N_CORNERS], c[N_CORNERS],
+                             c[WORK_BYTES] + idx.starts.nbytes + idx.items.nbytes)
     return Mesh(verts, norms, tris), stats

@@ -272,11 +272,11 @@ def test_mesh_buffers_grown_mid_flood_give_the_same_mesh():
     reach = balls.support_radii()
     fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
     est = regions.surface_cells(fa)
-    a = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, est)
-    b = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, 1)
-    for x, y in zip(a[:3], b[:3]):
+    a = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, est, regions.FAR)
+    b = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, 1, regions.FAR)
+    for x, y in zip(a[1:4], b[1:4]):
         np.testing.assert_array_equal(x, y)
-    assert b[3][4] == a[3][4] > 0  # triangles
+    assert b[4][4] == a[4][4] > 0  # triangles
 
 
 def test_surface_cells_estimates_the_union_of_the_iso_spheres():
