@@ -901,8 +901,8 @@ def _corner_field(kind, packed, h, i, j, k):
 @njit(cache=True)
 def _seed_identity(fa, reach):
     """_seed without a transform, and cheaper: a ball whose nearest corner is inside seeds its
-    component from the first crossing on the ray along +x from that corner; only the other
-    balls scan their three whole lines. The field is summed with the corner formula of
+    component from the first crossings on the rays along +x and -x from that corner; only the
+    other balls scan their three whole lines. The field is summed with the corner formula of
     _brick_batch (same float32 terms in the same order, so a seed brick's own corners show the
     same signs). Returns (keys, evaluations)."""
     kind, packed = fa[0], fa[1]
@@ -925,12 +925,18 @@ def _seed_identity(fa, reach):
         evals += 1
         if _corner_field(kind, packed, h, ci, cj, ck) > T0:
             # the nearest corner is inside: the first crossing on the ray along +x from it
-            # seeds its component (the field is 0 beyond every support, and T0 > 0)
+            # seeds its component (the field is 0 beyond every support, and T0 > 0), and the
+            # first along -x too, so that both halves of a two-thread split get seeds
             i = ci + 1
             while _corner_field(kind, packed, h, i, cj, ck) > T0:
                 i += 1
             evals += i - ci
             keys, queue, top = _add_key(keys, queue, top, pack((i - 1) // B, cj // B, ck // B))
+            i = ci - 1
+            while _corner_field(kind, packed, h, i, cj, ck) > T0:
+                i -= 1
+            evals += ci - i
+            keys, queue, top = _add_key(keys, queue, top, pack(i // B, cj // B, ck // B))
             continue
         # else the three whole lines, for components that hold no ball's nearest corner
         n = int(reach[b] / h) + 2
