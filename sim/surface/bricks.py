@@ -38,7 +38,8 @@ from numba import njit
 from sim.fields.cull import field_at, field_grad_at
 from sim.fields.density import BLINN, WYVILL, density, density_ds
 from sim.surface.bits import popcount, trailing_zeros
-from sim.surface.cells import COORD_LIMIT, EMPTY, NEWTON_TOL, bracketed_step, home_slot, pack, unpack
+from sim.surface.cells import (COORD_LIMIT, EMPTY, NEWTON_TOL, bracketed_step, home_slot, newton_step,
+                                pack, unpack)
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
 # cells per brick edge, a compile-time constant of the kernels (their loops over a brick's
@@ -822,17 +823,9 @@ def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
                           j02 * gx + j12 * gy + j22 * gz)
         evals += 1
         slope = gx * ux + gy * uy + gz * uz
-        if on_edge:
-            lo_s, hi_s, step = bracketed_step(f - T0, slope, lo_s, hi_s, sign > 0.0)
-        else:
-            if slope == 0.0:
-                break
-            step = -(f - T0) / slope
-            # stay inside the allowed range: go halfway to the bound Newton would cross
-            if step < lo_s:
-                step = 0.5 * lo_s
-            elif step > hi_s:
-                step = 0.5 * hi_s
+        lo_s, hi_s, step, stop = newton_step(f - T0, slope, lo_s, hi_s, on_edge, sign > 0.0)
+        if stop:
+            break
         px += step * ux
         py += step * uy
         pz += step * uz

@@ -201,6 +201,25 @@ def bracketed_step(df, slope, lo_s, hi_s, inside_below):
     return lo_s, hi_s, step
 
 
+@njit(cache=True, inline="always")
+def newton_step(df, slope, lo_s, hi_s, on_edge, inside_below):
+    """One refinement step from the current point (df = f - T0 there, slope its derivative
+    along the direction, [lo_s, hi_s] the allowed offsets in m): on an edge bracketed_step;
+    else Newton's step, going halfway to the bound it would cross. Returns (lo_s, hi_s, step,
+    stop), stop when there is no slope to follow off an edge."""
+    if on_edge:
+        lo_s, hi_s, step = bracketed_step(df, slope, lo_s, hi_s, inside_below)
+        return lo_s, hi_s, step, False
+    if slope == 0.0:
+        return lo_s, hi_s, 0.0, True
+    step = -df / slope
+    if step < lo_s:
+        step = 0.5 * lo_s
+    elif step > hi_s:
+        step = 0.5 * hi_s
+    return lo_s, hi_s, step, False
+
+
 @njit(cache=True)
 def flood(ws, fa, loop_t, edge_t, face_m):
     """Process queued cells until the queue is empty: triangulate each cell and queue the
@@ -448,17 +467,10 @@ def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, c
                                       j02 * gx + j12 * gy + j22 * gz)
                     evals += 1
                     slope = gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]
-                    if on_edge:
-                        lo_s, hi_s, step = bracketed_step(f - T0, slope, lo_s, hi_s, pout[w] > 0.0)
-                    else:
-                        if slope == 0.0:
-                            break
-                        step = -(f - T0) / slope
-                        # stay inside the allowed range: go halfway to the bound Newton would cross
-                        if step < lo_s:
-                            step = 0.5 * lo_s
-                        elif step > hi_s:
-                            step = 0.5 * hi_s
+                    lo_s, hi_s, step, stop = newton_step(f - T0, slope, lo_s, hi_s, on_edge,
+                                                         pout[w] > 0.0)
+                    if stop:
+                        break
                     px += step * pdir[w, 0]
                     py += step * pdir[w, 1]
                     pz += step * pdir[w, 2]
