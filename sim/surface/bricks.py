@@ -353,18 +353,14 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
         for u in range(nleft):
             p = todo[u] if it > 0 else u
             slope = PGX[p] * UX[p] + PGY[p] * UY[p] + PGZ[p] * UZ[p]
-            if slope == 0.0:
+            lo_s, hi_s, step, stop = newton_step(PF[p] - T0, slope, PLO[p], PHI[p], False, True)
+            if stop:
                 continue
-            step = -(PF[p] - T0) / slope
-            if step < PLO[p]:
-                step = 0.5 * PLO[p]
-            elif step > PHI[p]:
-                step = 0.5 * PHI[p]
             PX[p] += step * UX[p]
             PY[p] += step * UY[p]
             PZ[p] += step * UZ[p]
-            PLO[p] -= step
-            PHI[p] -= step
+            PLO[p] = lo_s - step
+            PHI[p] = hi_s - step
             if abs(step) >= NEWTON_TOL * h:
                 todo[m] = p
                 m += 1
