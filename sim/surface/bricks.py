@@ -863,13 +863,15 @@ def _refine_centres(fa, verts, norms, centres, n_centres, counters):
 
 
 @njit(cache=True, inline="always")
-def _corner_field(kind, packed, h, i, j, k):
-    """The field at grid corner (i, j, k) as _brick_batch computes it (float32, every ball in
-    order, the terms summed (d2y + d2z) + d2x), so the seeds see the bricks' signs."""
+def _corner_field(kind, packed, cand, nc, h, i, j, k):
+    """The field at grid corner (i, j, k) as _brick_batch computes it (float32, the candidate
+    balls cand[:nc] in ball order, the terms summed (d2y + d2z) + d2x), so the seeds see the
+    bricks' signs."""
     one = np.float32(1.0)
     four_ninths = np.float32(4.0 / 9.0)
     f = np.float32(0.0)
-    for ob in range(packed.shape[0]):
+    for t in range(nc):
+        ob = cand[t]
         inv = packed[ob, 3]
         d = i * h - packed[ob, 0]
         d2x = np.float32(d * d * inv)
@@ -904,6 +906,7 @@ def _seed_identity(fa, reach):
     top = 0
     evals = 0
     line = np.empty(16, np.float32)
+    cand = np.empty(nb, np.int64)
     one = np.float32(1.0)
     four_ninths = np.float32(4.0 / 9.0)
     for b in range(nb):
@@ -911,18 +914,25 @@ def _seed_identity(fa, reach):
         ci = int(math.floor(cx / h + 0.5))  # the nearest corner (see marching.seed_and_flood)
         cj = int(math.floor(cy / h + 0.5))
         ck = int(math.floor(cz / h + 0.5))
+        # the balls whose support reaches the x line through that corner (the others add 0)
+        nc = 0
+        for ob in range(nb):
+            dy, dz = cj * h - packed[ob, 1], ck * h - packed[ob, 2]
+            if dy * dy + dz * dz < packed[ob, 5]:
+                cand[nc] = ob
+                nc += 1
         evals += 1
-        if _corner_field(kind, packed, h, ci, cj, ck) > T0:
+        if _corner_field(kind, packed, cand, nc, h, ci, cj, ck) > T0:
             # the nearest corner is inside: the first crossing on the ray along +x from it
             # seeds its component (the field is 0 beyond every support, and T0 > 0), and the
             # first along -x too, so that both halves of a two-thread split get seeds
             i = ci + 1
-            while _corner_field(kind, packed, h, i, cj, ck) > T0:
+            while _corner_field(kind, packed, cand, nc, h, i, cj, ck) > T0:
                 i += 1
             evals += i - ci
             keys, queue, top = _add_key(keys, queue, top, pack((i - 1) // B, cj // B, ck // B))
             i = ci - 1
-            while _corner_field(kind, packed, h, i, cj, ck) > T0:
+            while _corner_field(kind, packed, cand, nc, h, i, cj, ck) > T0:
                 i -= 1
             evals += ci - i
             keys, queue, top = _add_key(keys, queue, top, pack(i // B, cj // B, ck // B))
