@@ -114,7 +114,7 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
         h = float(cube_size)
         if not far / h <= COORD_LIMIT - 8:  # the origin is 0: check_range raises with the numbers
             check_range(lo, hi, (0.0, 0.0, 0.0), h)
-        return extract_bricks(balls, h, transform, reach, threads=threads, centers=centers)
+        return extract_bricks(balls, h, transform, reach, threads=threads)
     if method == "pages":
         from sim.surface.marching import seed_and_flood
 

@@ -392,7 +392,8 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
                  lo_i, hi_i, handoff, nh_in, seam, ns_in):
     """Process queued bricks until the queue is empty or a buffer could overflow in the next
     brick (the caller grows it). The queue is the brick records from head on: bricks are
-    flooded breadth first, in the order they were found. Only bricks with lo_i <= I < hi_i belong to this region: a
+    flooded breadth first, in the order they were found; a brick's record keeps its six face
+    records and the vertex and triangle counts when it began (columns 6, 7). Only bricks with lo_i <= I < hi_i belong to this region: a
     neighbour beyond goes to `handoff` (its key), and each new vertex on an edge in the region's
     bounding planes x = lo_i * B * h or hi_i * B * h goes to `seam` (key, axis, vertex id), so
     two regions can be joined. A face record is needed only until both bricks of its face have
@@ -540,6 +541,10 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
             corners -= N3
             head -= 1
             break
+        # where this brick's vertices and triangles begin (its triangles are one run: the join
+        # of two regions finds through these the triangles that can hold a given vertex)
+        brec[rec, 6] = nv
+        brec[rec, 7] = nt
         # a face has both signs when its rows' OR is not all 0 and their AND not all 1: faces
         # x = 0, B are bits 0, B of every row; y = 0, B rows lj = 0, B; z = 0, B rows lk = 0, B
         or_x, and_x = 0, full_n

@@ -1,17 +1,21 @@
 """The brick flood of sim.surface.bricks run by regions: one thread, or two (method "marching").
 
 Two threads (extract_bricks(threads=2), the default for big surfaces on two cores): space is
-cut at a brick plane x = split * B * h near the balls' median; each thread floods its half from
-the seeds there (the kernels release the GIL). A neighbour across the plane is handed over
-instead of queued, and handed-over bricks the other half has not met are flooded in further
-rounds, so a surface reaching a half only through the plane is found too. Both halves compute
-the vertices on the plane from the same corner values and balls, bit for bit; join_regions
-gives region 1's copies region 0's ids, so the mesh is closed across the plane.
+cut at the brick plane x = split * B * h nearest the median of the estimated surface
+(split_plane); each thread floods its half from the seeds there (the kernels release the GIL)
+into its own rows of one set of mesh buffers, split as the estimate is. A neighbour across the
+plane is handed over instead of queued, and handed-over bricks the other half has not met are
+flooded in further rounds, so a surface reaching a half only through the plane is found too.
+Both halves compute the vertices on the plane from the same corner values and balls, bit for
+bit; join_regions gives region 1's copies region 0's ids, so the mesh is closed across the
+plane, and moves region 1's part down to follow region 0's in the same buffers (no second
+mesh is held).
 """
 from __future__ import annotations
 
 import math
 import os
+import threading
 
 import numpy as np
 from numba import njit
@@ -21,17 +25,17 @@ from sim.surface.bricks import (BRICK, CHUNK, N_BRICKS, N_CORNERS, N_EVALS, N_TR
                                 seed_keys)
 from sim.fields.density import S_MAX, density
 from sim.surface.cells import COORD_LIMIT, EMPTY, home_slot, unpack
-from sim.surface.transform import KIND_IDENTITY
+from sim.surface.transform import KIND_IDENTITY, inverse_point
 
 # surfaces of at least this many estimated cells (surface_cells) are extracted by two threads
 # (when asked for None and the machine has two cores): below it the hand-over costs more than
-# it saves (bench runs: 2 balls at h = 0.02, 14,000 cells, and 20 balls at h <= 0.05, 12,000
-# and more, gain; 1 ball at 0.02, 7,900, 20 balls at 0.075, 5,400, 2 balls at 0.03, 6,300, lose
-# or break even)
-PARALLEL_MIN_CELLS = 10000
+# it saves. Interleaved runs on the 2-core VM, two threads' time over one's: 20 balls at h = 0.075
+# (5,300 cells) 0.69x to 0.94x, 1 ball at 0.02 (7,900) 0.61x to 1.01x; 1 ball at 0.03 (3,500)
+# 0.74x to 1.16x, 20 balls at 0.1 (3,000) 0.70x to 1.15x, 2 balls at 0.05 (2,300) 0.81x to 1.22x
+PARALLEL_MIN_CELLS = 5000
 
 FAR = 1 << 40  # region bound meaning "no bound"
-STATE = 10  # the region's counts before its six counters in `cnt`
+STATE = 12  # the region's counts before its six counters in `cnt`
 # points per ball's iso-sphere in the surface-area estimate (Fibonacci lattice)
 AREA_SAMPLES = 32
 
@@ -60,16 +64,17 @@ def _iso_radii(fa):
     return out
 
 
-@njit(cache=True)
-def surface_cells(fa):
-    """Estimated surface area of the balls in cells of h^2: the area of the union of each
-    ball's own iso-sphere, from AREA_SAMPLES lattice points per sphere tested against the
-    spheres that overlap it (all pairs tested first: ~1 ms at 1,000 balls, small next to their
-    extraction). Only sizes the first buffers (they grow if short); blending changes the true
-    area by some percent."""
+@njit(cache=True, nogil=True)
+def _surface_samples(fa, xs, ws):
+    """Area of the union of each ball's own iso-sphere (m^2), from AREA_SAMPLES lattice points
+    per sphere tested against the spheres that overlap it (all pairs tested first: ~1 ms at
+    1,000 balls, small next to their extraction). When xs and ws have room (AREA_SAMPLES per
+    ball), the x coordinate (m, in mesh space: through the transform's inverse) and area (m^2)
+    of each exposed point go there. Returns (area,
+    points written)."""
     packed = fa[1]
-    h = fa[12]
     n = packed.shape[0]
+    keep = xs.shape[0] >= AREA_SAMPLES * n
     r = _iso_radii(fa)
     golden = math.pi * (3.0 - math.sqrt(5.0))
     unit = np.empty((AREA_SAMPLES, 3))
@@ -81,6 +86,7 @@ def surface_cells(fa):
         unit[k, 2] = z
     near = np.empty(n, np.int64)
     area = 0.0
+    m_out = 0
     for b in range(n):
         if r[b] == 0.0:
             continue
@@ -90,20 +96,80 @@ def surface_cells(fa):
             if o != b and r[o] > 0.0 and dx * dx + dy * dy + dz * dz < (r[b] + r[o]) ** 2:
                 near[m] = o
                 m += 1
+        share = 4.0 * math.pi * r[b] * r[b] / AREA_SAMPLES
         exposed = AREA_SAMPLES
-        if m > 0:
+        if m > 0 or keep:
             for k in range(AREA_SAMPLES):
                 x = packed[b, 0] + r[b] * unit[k, 0]
                 y = packed[b, 1] + r[b] * unit[k, 1]
                 z = packed[b, 2] + r[b] * unit[k, 2]
+                covered = False
                 for t in range(m):
                     o = near[t]
                     dx, dy, dz = x - packed[o, 0], y - packed[o, 1], z - packed[o, 2]
                     if dx * dx + dy * dy + dz * dz < r[o] * r[o]:
-                        exposed -= 1
+                        covered = True
                         break
-        area += 4.0 * math.pi * r[b] * r[b] * exposed / AREA_SAMPLES
-    return int(area / (h * h))
+                if covered:
+                    exposed -= 1
+                elif keep:
+                    xs[m_out] = inverse_point(fa[7], fa[8], x, y, z)[0]  # in mesh space
+                    ws[m_out] = share
+                    m_out += 1
+        area += share * exposed
+    return area, m_out
+
+
+@njit(cache=True, nogil=True)
+def surface_cells(fa):
+    """Estimated surface area of the balls in cells of h^2: the area of the union of each
+    ball's own iso-sphere (_surface_samples). Only sizes the first buffers (they grow if
+    short); blending changes the true area by some percent."""
+    none = np.empty(0)
+    return int(_surface_samples(fa, none, none)[0] / (fa[12] * fa[12]))
+
+
+@njit(cache=True, nogil=True)
+def _split_from_samples(fa, xs, ws, m, area):
+    """split_plane from _surface_samples' exposed points xs[:m], ws[:m] (total `area`): their
+    areas summed per brick column, then the plane whose share below is nearest one half."""
+    n = fa[1].shape[0]
+    width = BRICK * fa[12]
+    if m == 0 or area <= 0.0:
+        mid = 0.0
+        for b in range(n):
+            mid += inverse_point(fa[7], fa[8], fa[1][b, 0], fa[1][b, 1], fa[1][b, 2])[0] / n
+        return int(math.floor(mid / width + 0.5)), 0.5
+    lo = hi = int(math.floor(xs[0] / width))
+    for t in range(m):
+        col = int(math.floor(xs[t] / width))
+        lo = min(lo, col)
+        hi = max(hi, col)
+    column = np.zeros(hi - lo + 1)
+    for t in range(m):
+        column[int(math.floor(xs[t] / width)) - lo] += ws[t]
+    # plane lo + c has the columns before c below it
+    best, best_share, below = lo, 0.0, 0.0
+    for c in range(hi - lo + 2):
+        share = below / area
+        if abs(share - 0.5) < abs(best_share - 0.5):
+            best, best_share = lo + c, share
+        if c <= hi - lo:
+            below += column[c]
+    return best, best_share
+
+
+@njit(cache=True, nogil=True)
+def split_plane(fa):
+    """The brick plane x = split * B * h that best halves the estimated surface (the exposed
+    points of _surface_samples, by area, per brick column), so that two regions get about
+    equal shares, and the share of the estimate below it (0.5 when there is none). Returns
+    (split, share)."""
+    n = fa[1].shape[0]
+    xs = np.empty(AREA_SAMPLES * n)
+    ws = np.empty(AREA_SAMPLES * n)
+    area, m = _surface_samples(fa, xs, ws)
+    return _split_from_samples(fa, xs, ws, m, area)
 
 
 @njit(cache=True, nogil=True)
@@ -123,13 +189,24 @@ def _vertex_capacity(fa, cells):
 
 
 @njit(cache=True, nogil=True)
-def new_region(fa, est_cells, mesh_cells, seam_rows):
+def mesh_buffers(fa, cells):
+    """Vertex, normal and triangle buffers for a mesh of `cells` estimated surface cells
+    (_vertex_capacity rows; twice as many triangles, as a closed mesh has)."""
+    nvc = _vertex_capacity(fa, cells)
+    return (np.empty((nvc, 3), np.float32), np.empty((nvc, 3), np.float32),
+            np.empty((2 * nvc, 3), np.uint32))
+
+
+@njit(cache=True, nogil=True)
+def new_region(fa, est_cells, verts, norms, tris, v_start, t_start, seam_rows):
     """Empty state of one region's brick flood: tables sized for a surface of est_cells cells
-    (surface_cells), mesh buffers for mesh_cells, a seam list of seam_rows (0 for a region with
-    no bound). All grow when short. A tuple of arrays (numba keeps no objects between calls);
-    the last, `cnt`, holds the first queued record (records head .. are queued), records, face records (the rows used), edge-line edges,
-    vertices, triangles, centres, handoffs, seam entries, the first free face record, then the
-    six counters."""
+    (surface_cells), writing its mesh into verts, norms, tris (mesh_buffers) from rows v_start
+    and t_start on (a vertex's id is its row), a seam list of seam_rows (0 for a region with no
+    bound). All grow when short (a grown mesh buffer is the region's own, no longer the one it
+    was given). A tuple of arrays (numba keeps no objects between calls); the last, `cnt`,
+    holds the first queued record (records head .. are queued), records, face records (the
+    rows used), edge-line edges, the next vertex and triangle rows, centres, handoffs, seam
+    entries, the first free face record, v_start, t_start, then the six counters."""
     B = BRICK
     # measured on the bench workloads (Wyvill, 1 to 20 balls, h = 0.2 to 0.02): bricks 1.35 to
     # 1.45 x est_cells / B^2, face records in use at once 0.5 to 1.2 x bricks (the flood's
@@ -143,7 +220,7 @@ def new_region(fa, est_cells, mesh_cells, seam_rows):
     bax = np.zeros(cap, np.int8)
     bval = np.zeros(cap, np.int32)
     brkey = np.empty(est_bricks, np.int64)
-    brec = np.empty((est_bricks, 6), np.int32)
+    brec = np.empty((est_bricks, 8), np.int32)
     frec = np.empty((3 * est_bricks // 4 + 8, 2 * B * (B - 1)), np.int32)
     ecap = 256
     while ecap < 2 * est_bricks:
@@ -151,17 +228,23 @@ def new_region(fa, est_cells, mesh_cells, seam_rows):
     ekeys = np.full(ecap, EMPTY, np.int64)
     eax = np.zeros(ecap, np.int8)
     eval_ = np.empty(ecap, np.int32)
-    nvc = _vertex_capacity(fa, mesh_cells)
-    verts = np.empty((nvc, 3), np.float32)
-    norms = np.empty((nvc, 3), np.float32)
-    tris = np.empty((2 * nvc, 3), np.uint32)
-    centres = np.empty(mesh_cells // 4 + 256, np.int32)
+    centres = np.empty(verts.shape[0] // 6 + 256, np.int32)
     handoff = np.empty(64 if seam_rows > 0 else 0, np.int64)
     seam = np.empty((seam_rows, 3), np.int64)
     cnt = np.zeros(STATE + 6, np.int64)
+    cnt[4], cnt[5], cnt[10], cnt[11] = v_start, t_start, v_start, t_start
     cnt[9] = -1  # no face record free yet
     return (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
             handoff, seam, cnt)
+
+
+@njit(cache=True, nogil=True)
+def _grow_rows(a, lo, used, need):
+    """a (rows, 3) grown by half (or to used + need rows), rows lo:used kept (a region's rows
+    start at lo; those below belong to the other region)."""
+    b = np.empty((max(a.shape[0] + a.shape[0] // 2, used + need), 3), a.dtype)
+    b[lo:used] = a[lo:used]
+    return b
 
 
 @njit(cache=True, nogil=True)
@@ -232,10 +315,10 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
         if (ne + 12 * B) * 2 > ekeys.shape[0]:
             ekeys, eax, eval_ = _rehash(ekeys, eax, eval_)
         if nv + need_v > verts.shape[0]:
-            verts = _grow3(verts, nv, need_v)
-            norms = _grow3(norms, nv, need_v)
+            verts = _grow_rows(verts, cnt[10], nv, need_v)
+            norms = _grow_rows(norms, cnt[10], nv, need_v)
         if nt + need_t > tris.shape[0]:
-            tris = _grow3(tris, nt, need_t)
+            tris = _grow_rows(tris, cnt[11], nt, need_t)
         if ncen + need_c > centres.shape[0]:
             centres = _grow1(centres, ncen, need_c)
         if bounded and nh + 6 > handoff.shape[0]:
@@ -255,11 +338,21 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
 
 
 @njit(cache=True, nogil=True)
-def flood_new_region(fa, loop_t, edge_t, est_cells, mesh_cells, seeds, lo_i, hi_i):
-    """new_region (of a bounded region) and its first flood_region in one call (each call with
-    the state tuple costs ~10 us of boxing)."""
-    return flood_region(fa, loop_t, edge_t, new_region(fa, est_cells, mesh_cells, 4 * BRICK * (BRICK + 1)),
-                        seeds, lo_i, hi_i)
+def flood_new_region(fa, reach, loop_t, edge_t, est_cells, seeds, own_seeds, verts, norms, tris,
+                     v_lo, v_hi, t_lo, t_hi, lo_i, hi_i):
+    """A bounded region's new_region, writing its mesh into rows v_lo:v_hi of verts and norms
+    and t_lo:t_hi of tris (shared buffers: the other region has the rest; ids are rows of the
+    whole buffers), and its first
+    flood_region, from the seeds of seed_keys (own_seeds: computed here, so that the two
+    threads seed at once) or else from `seeds`. One call (each call with the state tuple costs
+    ~10 us of boxing)."""
+    seed_evals = 0
+    if own_seeds:
+        seeds, seed_evals = seed_keys(fa, reach)
+    st = new_region(fa, est_cells, verts[:v_hi], norms[:v_hi], tris[:t_hi], v_lo, t_lo,
+                    4 * BRICK * (BRICK + 1))
+    st[15][STATE + N_EVALS] += seed_evals  # both regions seed: both count it
+    return flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i)
 
 
 @njit(cache=True, nogil=True)
@@ -283,10 +376,10 @@ def unknown_bricks(bkeys, keys, n):
 
 
 @njit(cache=True, nogil=True)
-def finish_region(fa, st):
+def _region_counters(fa, st):
     """Refine the region's centre vertices (through a transform; without one each brick did);
-    counters of the region (bricks, corners, field evaluations, vertices, triangles, work
-    bytes)."""
+    counters of the region (bricks, corners, field evaluations, vertices, triangles, work bytes:
+    its tables and scratch, not its mesh buffers)."""
     cnt = st[15]
     verts, norms, centres = st[9], st[10], st[12]
     counters = np.zeros(6, np.int64)
@@ -295,12 +388,20 @@ def finish_region(fa, st):
     out = cnt[STATE:STATE + 6].copy()
     out[N_EVALS] += counters[N_EVALS]
     out[N_BRICKS] = cnt[1]
-    out[N_VERTS] = cnt[4]
-    out[N_TRIS] = cnt[5]
+    out[N_VERTS] = cnt[4] - cnt[10]
+    out[N_TRIS] = cnt[5] - cnt[11]
     work = st[0].nbytes + st[3].nbytes + st[6].nbytes + st[13].nbytes + st[14].nbytes
     work += st[1].nbytes + st[2].nbytes + st[4].nbytes + st[5].nbytes + st[7].nbytes + st[8].nbytes
-    work += st[12].nbytes + (verts.shape[0] - cnt[4]) * 24 + (st[11].shape[0] - cnt[5]) * 12
-    out[WORK_BYTES] = work + cnt[STATE + WORK_BYTES]  # tables, spare mesh capacity, scratch
+    out[WORK_BYTES] = work + st[12].nbytes + cnt[STATE + WORK_BYTES]  # tables, centres, scratch
+    return out
+
+
+@njit(cache=True, nogil=True)
+def finish_region(fa, st):
+    """_region_counters of a region alone, its work bytes with its spare mesh capacity."""
+    out = _region_counters(fa, st)
+    cnt = st[15]
+    out[WORK_BYTES] += (st[9].shape[0] - cnt[4]) * 24 + (st[11].shape[0] - cnt[5]) * 12
     return out
 
 
@@ -311,15 +412,38 @@ def region_mesh(st):
     return st[9][:cnt[4]], st[10][:cnt[4]], st[11][:cnt[5]]
 
 
-@njit(cache=True, nogil=True)
-def join_regions(st0, st1, split_i):
-    """One mesh from region 0 (I < split_i) and region 1 (I >= split_i): region 1's vertices on
-    the plane between them are the ones region 0 made for the same edges (both computed them
-    from the same corner values and balls, bit for bit), so its triangles take region 0's ids
-    there. Region 0's buffers receive region 1's part (grown if short). Returns (vertices,
-    normals, triangles, extra bytes used by the join)."""
+@njit(cache=True, inline="always")
+def _map_find(keys, key):
+    """Slot of key in an open-addressing int64 table (EMPTY: free)."""
+    mask = keys.shape[0] - 1
+    s = home_slot(key, mask)
+    while keys[s] != EMPTY and keys[s] != key:
+        s = (s + 1) & mask
+    return s
+
+
+@njit(cache=True)
+def _renumber(tris, t_lo, t_hi, v_split, first_move, tail_new, twin_bits, keys, vals):
+    """Triangles t_lo:t_hi renumbered: an id from first_move on to tail_new[id - first_move];
+    a seam twin (bit id - v_split of twin_bits set) to its value in the table keys -> vals; the
+    rest kept."""
+    for t in range(t_lo, t_hi):
+        for c in range(3):
+            v = np.int64(tris[t, c])
+            if v >= first_move:
+                tris[t, c] = tail_new[v - first_move]
+            elif v >= v_split:
+                b = v - v_split
+                if (twin_bits[b >> 6] >> np.uint64(b & 63)) & np.uint64(1):
+                    tris[t, c] = vals[_map_find(keys, v)]
+
+
+@njit(cache=True)
+def _seam_twins(st0, st1, split_i):
+    """Region 1's vertices on the plane between the regions that region 0 made for the same
+    edges (both computed them from the same corner values and balls, bit for bit): (their ids
+    in region 1, in region 0, count)."""
     c0, c1 = st0[15], st1[15]
-    nv0, nt0, nv1, nt1 = c0[4], c0[5], c1[4], c1[5]
     seam0, seam1 = st0[14], st1[14]
     plane = split_i * BRICK
     cap = 64
@@ -339,7 +463,9 @@ def join_regions(st0, st1, split_i):
         keys[s] = key
         axes[s] = seam0[t, 1]
         ids[s] = seam0[t, 2]
-    remap = np.full(nv1, -1, np.int64)
+    old = np.empty(c1[8], np.int64)
+    new = np.empty(c1[8], np.int64)
+    n = 0
     for t in range(c1[8]):
         key = seam1[t, 0]
         if unpack(key)[0] != plane:
@@ -349,65 +475,207 @@ def join_regions(st0, st1, split_i):
         while keys[s] != EMPTY and not (keys[s] == key and axes[s] == ax):
             s = (s + 1) & mask
         if keys[s] != EMPTY:
-            remap[seam1[t, 2]] = ids[s]
-    nv = nv0
-    for v in range(nv1):
+            old[n] = seam1[t, 2]
+            new[n] = ids[s]
+            n += 1
+    return old, new, n
+
+
+@njit(cache=True)
+def _join_in_place(st0, st1, split_i, verts, norms, tris, v_split, t_split, old, new, nd):
+    """join_regions when both regions kept the rows they were given: region 1's rows stay where
+    they are but for the last ones, which move down into the holes (the rows between region
+    0's last and region 1's first, and the rows of region 1's seam twins); only the triangles
+    that can hold a twin or a moved vertex are renumbered: those of region 1's bricks next to
+    the plane and those from the brick that made the first moved vertex on (brick records keep
+    where each brick's vertices and triangles begin). Returns (vertex rows, triangle rows, bytes
+    allocated)."""
+    c0, c1 = st0[15], st1[15]
+    n0, nt0, e1, et1 = c0[4], c0[5], c1[4], c1[5]
+    nv = n0 + (e1 - v_split) - nd
+    nt = nt0 + (et1 - t_split)
+    first_move = max(nv, v_split)
+    # the twins: a bit per region 1 row, their region 0 ids in a table (and in tail_new for
+    # those in the tail, whose rows are dropped)
+    twin_bits = np.zeros((e1 - v_split) // 64 + 1, np.uint64)
+    cap = 64
+    while cap < 2 * nd + 2:
+        cap *= 2
+    keys = np.full(cap, EMPTY, np.int64)
+    vals = np.empty(cap, np.int64)
+    tail_new = np.empty(e1 - first_move, np.int64)
+    for d in range(nd):
+        b = old[d] - v_split
+        twin_bits[b >> 6] |= np.uint64(1) << np.uint64(b & 63)
+        s = _map_find(keys, old[d])
+        keys[s] = old[d]
+        vals[s] = new[d]
+        if old[d] >= first_move:
+            tail_new[old[d] - first_move] = new[d]
+    # holes: the gap after region 0's rows, then the twins' rows below nv; movers: the rows
+    # from first_move on that are not twins (as many as the holes)
+    hole = n0
+    gap_end = min(v_split, nv)
+    twin = 0
+    for p in range(first_move, e1):
+        b = p - v_split
+        if (twin_bits[b >> 6] >> np.uint64(b & 63)) & np.uint64(1):
+            continue  # a twin: dropped
+        if hole < gap_end:
+            dst = hole
+            hole += 1
+        else:
+            while old[twin] >= nv:
+                twin += 1
+            dst = old[twin]
+            twin += 1
+        for c in range(3):
+            verts[dst, c] = verts[p, c]
+            norms[dst, c] = norms[p, c]
+        tail_new[p - first_move] = dst
+    # the first triangle that can hold a moved vertex: the first of the brick that made row
+    # first_move (its vertices come before its triangles, later bricks' triangles after)
+    brkey, brec, nrec = st1[3], st1[4], c1[1]
+    t_moved = et1
+    if first_move < e1:
+        r = nrec - 1
+        while r > 0 and brec[r, 6] > first_move:
+            r -= 1
+        t_moved = brec[r, 7]
+    # each triangle renumbered once: the plane's bricks' up to scan_end, then all from there
+    # (the last, from t_tail on, then move into the gap after region 0's triangles)
+    t_tail = max(nt, t_split)
+    scan_end = min(t_moved, t_tail)
+    for r in range(nrec):
+        if unpack(brkey[r])[0] != split_i:
+            continue
+        hi = brec[r + 1, 7] if r + 1 < nrec else et1
+        _renumber(tris, brec[r, 7], min(hi, scan_end), v_split, first_move, tail_new, twin_bits,
+                  keys, vals)
+    _renumber(tris, scan_end, et1, v_split, first_move, tail_new, twin_bits, keys, vals)
+    for t in range(t_tail, et1):
+        for c in range(3):
+            tris[nt0 + t - t_tail, c] = tris[t, c]
+    return nv, nt, twin_bits.nbytes + keys.nbytes + vals.nbytes + tail_new.nbytes
+
+
+@njit(cache=True, nogil=True)
+def join_regions(st0, st1, split_i, verts, norms, tris, v_split, t_split):
+    """One mesh from region 0 (I < split_i) and region 1 (I >= split_i): region 1's triangles
+    take region 0's ids for the vertices on the plane between them (_seam_twins), so the mesh
+    is closed across it. verts, norms, tris: the buffers both were given (region 0 the rows
+    below v_split and t_split, region 1 the rest; ids are rows). When neither region grew
+    buffers of its own, _join_in_place; else region 1's part is copied after region 0's, into
+    region 0's buffers, grown if short (each row moves to a lower or the same row, in order, so
+    nothing is overwritten before it is read when both are the given ones). Returns (vertices,
+    normals, triangles, bytes allocated here)."""
+    c0, c1 = st0[15], st1[15]
+    n0, nt0, e1, et1 = c0[4], c0[5], c1[4], c1[5]
+    old, new, nd = _seam_twins(st0, st1, split_i)
+    extra = old.nbytes + new.nbytes
+    if (st0[9].shape[0] == v_split and st0[11].shape[0] == t_split
+            and st1[9].shape[0] == verts.shape[0] and st1[11].shape[0] == tris.shape[0]):
+        nv, nt, more = _join_in_place(st0, st1, split_i, verts, norms, tris, v_split, t_split,
+                                      old, new, nd)
+        return verts[:nv], norms[:nv], tris[:nt], extra + more
+    n1 = e1 - v_split
+    remap = np.full(n1, -1, np.int32)
+    for d in range(nd):
+        remap[old[d] - v_split] = new[d]
+    nv = n0
+    for v in range(n1):
         if remap[v] < 0:
             remap[v] = nv
             nv += 1
-    verts, norms, tris = st0[9], st0[10], st0[11]
+    extra += remap.nbytes
+    # region 0's buffers: the given ones unless it grew its own
+    if st0[9].shape[0] != v_split:
+        verts, norms = st0[9], st0[10]
+    if st0[11].shape[0] != t_split:
+        tris = st0[11]
     if nv > verts.shape[0]:
-        verts = _grow3(verts, nv0, nv - nv0)
-        norms = _grow3(norms, nv0, nv - nv0)
+        verts = _grow3(verts, n0, nv - n0)
+        norms = _grow3(norms, n0, nv - n0)
+        extra += verts.nbytes + norms.nbytes
+    nt1 = et1 - t_split
     if nt0 + nt1 > tris.shape[0]:
         tris = _grow3(tris, nt0, nt1)
-    v1, n1, t1 = st1[9], st1[10], st1[11]
-    for v in range(nv1):
+        extra += tris.nbytes
+    v1, n1_, t1 = st1[9], st1[10], st1[11]
+    for v in range(n1):
         w = remap[v]
-        if w >= nv0:
-            verts[w, 0] = v1[v, 0]
-            verts[w, 1] = v1[v, 1]
-            verts[w, 2] = v1[v, 2]
-            norms[w, 0] = n1[v, 0]
-            norms[w, 1] = n1[v, 1]
-            norms[w, 2] = n1[v, 2]
+        if w >= n0:
+            for c in range(3):
+                verts[w, c] = v1[v_split + v, c]
+                norms[w, c] = n1_[v_split + v, c]
     for t in range(nt1):
-        tris[nt0 + t, 0] = remap[t1[t, 0]]
-        tris[nt0 + t, 1] = remap[t1[t, 1]]
-        tris[nt0 + t, 2] = remap[t1[t, 2]]
-    extra = keys.nbytes + axes.nbytes + ids.nbytes + remap.nbytes
+        for c in range(3):
+            tris[nt0 + t, c] = remap[np.int64(t1[t_split + t, c]) - v_split]
     return verts[:nv], norms[:nv], tris[:nt0 + nt1], extra
 
 
 @njit(cache=True, nogil=True)
-def finish_two(fa, st0, st1, split_i):
-    """finish_region of both regions and join_regions in one call: (vertices, normals,
-    triangles, counters of both; work bytes with region 1's mesh, a temporary copy)."""
-    cnt = finish_region(fa, st0) + finish_region(fa, st1)
-    nv0, nt0 = st0[15][4], st0[15][5]
-    spare_v, spare_t = st0[9].shape[0] - nv0, st0[11].shape[0] - nt0
-    verts, norms, tris, extra = join_regions(st0, st1, split_i)
-    # region 1's mesh is a temporary copy; the part of region 0's spare capacity that the join
-    # filled is mesh now, not spare
-    filled = min(spare_v, verts.shape[0] - nv0) * 24 + min(spare_t, tris.shape[0] - nt0) * 12
-    cnt[WORK_BYTES] += extra + st1[15][4] * 24 + st1[15][5] * 12 - filled
+def finish_two(fa, st0, st1, split_i, verts, norms, tris, v_split, t_split):
+    """_region_counters of both and join_regions in one call: (vertices, normals, triangles,
+    counters of both; work bytes with every mesh buffer alive at the join less the mesh: the
+    shared ones, any a region grew for itself, any the join grew)."""
+    cnt = _region_counters(fa, st0) + _region_counters(fa, st1)
+    live = verts.nbytes + norms.nbytes + tris.nbytes
+    if st0[9].shape[0] != v_split:
+        live += st0[9].nbytes + st0[10].nbytes
+    if st0[11].shape[0] != t_split:
+        live += st0[11].nbytes
+    if st1[9].shape[0] != verts.shape[0]:
+        live += st1[9].nbytes + st1[10].nbytes
+    if st1[11].shape[0] != tris.shape[0]:
+        live += st1[11].nbytes
+    mv, mn, mt, grown = join_regions(st0, st1, split_i, verts, norms, tris, v_split, t_split)
+    cnt[WORK_BYTES] += live + grown - mv.shape[0] * 24 - mt.shape[0] * 12
     cnt[N_BRICKS] = st0[15][1] + st1[15][1]
-    return verts, norms, tris, cnt
+    return mv, mn, mt, cnt
+
+
+@njit(cache=True, nogil=True)
+def hand_over_or_join(fa, st0, st1, new0, new1, split_i, verts, norms, tris, v_split, t_split):
+    """After a round of both regions' floods: the bricks each must flood next (those the other
+    handed over, from its list when new0 / new1 says it was refilled this round, that it has
+    not met), or, when there are none, finish_two. One call for both (each costs ~10 us of
+    boxing). Returns (bricks for region 0, for region 1, vertices, normals, triangles,
+    counters), the mesh empty while bricks remain."""
+    none = st0[13][:0]
+    s0 = unknown_bricks(st0[0], st1[13], st1[15][7]) if new1 else none
+    s1 = unknown_bricks(st1[0], st0[13], st0[15][7]) if new0 else none
+    if s0.shape[0] > 0 or s1.shape[0] > 0:
+        return s0, s1, verts[:0], norms[:0], tris[:0], np.zeros(6, np.int64)
+    mv, mn, mt, cnt = finish_two(fa, st0, st1, split_i, verts, norms, tris, v_split, t_split)
+    return s0, s1, mv, mn, mt, cnt
 
 
 @njit(cache=True, nogil=True)
 def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells, below):
     """The whole one-thread extraction in one call (a call with the region tuple costs ~10 us
-    of boxing), with the surface estimate (surface_cells) when est_cells < 0. When the estimate
-    is `below` or more, nothing is flooded (the caller runs two threads). Returns (estimate,
-    vertices, normals, triangles, counters)."""
-    est = surface_cells(fa) if est_cells < 0 else est_cells
-    cnt = np.zeros(6, np.int64)
+    of boxing), with the surface estimate (surface_cells) when est_cells < 0. Returns
+    (estimate, vertices, normals, triangles, counters). When the estimate is `below` or more,
+    nothing is flooded: the caller runs two threads, and this returns their plan instead of a
+    mesh: the shared mesh buffers (mesh_buffers) and, in place of the counters, the split brick
+    plane (split_plane), the vertex row and the triangle row where region 1's part begins (the
+    rows split as the estimate is)."""
+    # the estimate's exposed points kept for the split (they cost ~1 us more than the area)
+    xs = np.empty(AREA_SAMPLES * fa[1].shape[0])
+    ws = np.empty(AREA_SAMPLES * fa[1].shape[0])
+    area, m = _surface_samples(fa, xs, ws)
+    est = int(area / (fa[12] * fa[12])) if est_cells < 0 else est_cells
     if est >= below:
-        none = np.empty((0, 3), np.float32)
-        return est, none[:0], none[:0], np.empty((0, 3), np.uint32)[:0], cnt
+        split, share = _split_from_samples(fa, xs, ws, m, area)
+        verts, norms, tris = mesh_buffers(fa, est)
+        plan = np.zeros(6, np.int64)
+        plan[0] = split
+        plan[1] = int(share * verts.shape[0])
+        plan[2] = int(share * tris.shape[0])
+        return est, verts, norms, tris, plan
     seeds, seed_evals = seed_keys(fa, reach)
-    st = new_region(fa, est, est, 0)
+    verts, norms, tris = mesh_buffers(fa, est)
+    st = new_region(fa, est, verts, norms, tris, 0, 0, 0)
     st = flood_region(fa, loop_t, edge_t, st, seeds, -FAR, FAR)
     cnt = finish_region(fa, st)
     cnt[N_EVALS] += seed_evals
@@ -415,16 +683,73 @@ def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells, below):
     return est, verts, norms, tris, cnt
 
 
-_POOL = []
+class _Worker:
+    """The one extra thread that floods the second region, woken through locks (a
+    ThreadPoolExecutor's queue took about 75 us to start a job here, a lock about 25 us). One
+    caller at a time: start() refuses while another caller's job runs."""
+
+    def __init__(self):
+        self._go = threading.Lock()
+        self._go.acquire()
+        self._done = threading.Lock()
+        self._done.acquire()
+        self._busy = threading.Lock()
+        self._job = self._result = self._error = None
+        threading.Thread(target=self._loop, name="surface", daemon=True).start()
+
+    def _loop(self):
+        while True:
+            self._go.acquire()
+            fn, args = self._job
+            try:
+                self._result, self._error = fn(*args), None
+            except BaseException as error:  # handed to the caller by wait()
+                self._result, self._error = None, error
+            self._done.release()
+
+    def start(self, fn, args) -> bool:
+        """Run fn(*args) on the worker; False (nothing started) while it is busy."""
+        if not self._busy.acquire(blocking=False):
+            return False
+        self._job = (fn, args)
+        self._go.release()
+        return True
+
+    def wait(self):
+        """The started job's result (its exception raised here)."""
+        self._done.acquire()
+        result, error = self._result, self._error
+        self._job = self._result = self._error = None
+        self._busy.release()
+        if error is not None:
+            raise error
+        return result
 
 
-def _worker():
-    """The one extra thread that floods the second region (created on first use)."""
-    if not _POOL:
-        from concurrent.futures import ThreadPoolExecutor
+_WORKER = []
 
-        _POOL.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="surface"))
-    return _POOL[0]
+
+def _worker() -> _Worker:
+    """The worker thread (created on first use; a forked child makes its own)."""
+    if not _WORKER:
+        _WORKER.append(_Worker())
+    return _WORKER[0]
+
+
+os.register_at_fork(after_in_child=_WORKER.clear)
+
+
+def _both(job0, job1):
+    """job1 (fn, args) on the worker thread while job0 runs on this one (both one after the
+    other here if another caller has the worker). Returns both results."""
+    worker = _worker()
+    if not worker.start(job1[0], job1[1]):
+        return job0[0](*job0[1]), job1[0](*job1[1])
+    try:
+        first = job0[0](*job0[1])
+    finally:
+        second = worker.wait()
+    return first, second
 
 
 _CORES = os.cpu_count() or 1  # read once: os.cpu_count() costs ~20 us a call here
@@ -437,45 +762,55 @@ def _auto_threshold() -> int:
     return PARALLEL_MIN_CELLS if _CORES >= 2 else FAR
 
 
-def _flood_two(fa, centers, seeds, est, h, split=None):
-    """Both regions (bricks I < split and I >= split; split from the balls' median x unless
-    given) flooded at once, the second on the worker thread (the kernels release the GIL), then
-    bricks handed over until neither region has one the other sent it. Returns the two states
-    and the split brick index."""
+def _flood_two(fa, reach, est, plan, verts, norms, tris, seeds=None, split=None):
+    """Both regions (bricks I < split and I >= split; split from the plan of
+    brick_extract_kernel unless given) flooded at once into the shared mesh buffers, the second
+    on the worker thread (the kernels release the GIL; each computes the seeds itself unless
+    `seeds` are given, so the worker's start overlaps them), then bricks handed over until
+    neither region has one the other sent it, then joined. Returns (vertices, normals,
+    triangles, counters, bricks of each region)."""
     from sim.surface import tables
 
     lt, et = tables.LOOP_TABLE, tables.EDGE_TABLE
+    own = seeds is None
+    if own:
+        seeds = _NO_SEEDS
     if split is None:
-        split = int(math.floor(float(np.median(centers[:, 0])) / (BRICK * h) + 0.5))
-    job = _worker().submit(flood_new_region, fa, lt, et, est // 2, est // 2, seeds, split, FAR)
-    st0 = flood_new_region(fa, lt, et, est // 2, est, seeds, -FAR, split)
-    st1 = job.result()
-    s0 = unknown_bricks(st0[0], st1[13], st1[15][7])
-    s1 = unknown_bricks(st1[0], st0[13], st0[15][7])
-    while len(s0) or len(s1):
+        split = int(plan[0])
+    v_split, t_split = int(plan[1]), int(plan[2])
+    nv, nt = verts.shape[0], tris.shape[0]
+    st0, st1 = _both(
+        (flood_new_region, (fa, reach, lt, et, est // 2, seeds, own, verts, norms, tris,
+                            0, v_split, 0, t_split, -FAR, split)),
+        (flood_new_region, (fa, reach, lt, et, est // 2, seeds, own, verts, norms, tris,
+                            v_split, nv, t_split, nt, split, FAR)))
+    ran0 = ran1 = True
+    while True:
+        s0, s1, mv, mn, mt, cnt = hand_over_or_join(fa, st0, st1, ran0, ran1, split, verts,
+                                                    norms, tris, v_split, t_split)
         ran0, ran1 = len(s0) > 0, len(s1) > 0
         if ran0 and ran1:
-            job = _worker().submit(flood_region, fa, lt, et, st1, s1, split, FAR)
-            st0 = flood_region(fa, lt, et, st0, s0, -FAR, split)
-            st1 = job.result()
+            st0, st1 = _both((flood_region, (fa, lt, et, st0, s0, -FAR, split)),
+                             (flood_region, (fa, lt, et, st1, s1, split, FAR)))
         elif ran0:
             st0 = flood_region(fa, lt, et, st0, s0, -FAR, split)
-        else:
+        elif ran1:
             st1 = flood_region(fa, lt, et, st1, s1, split, FAR)
-        s0 = unknown_bricks(st0[0], st1[13], st1[15][7]) if ran1 else seeds[:0]
-        s1 = unknown_bricks(st1[0], st0[13], st0[15][7]) if ran0 else seeds[:0]
-    return st0, st1, split
+        else:
+            return mv, mn, mt, cnt, (int(st0[15][1]), int(st1[15][1]))
+
+
+_NO_SEEDS = np.empty(0, np.int64)
 
 
 def extract_bricks(balls, h: float, transform, reach: np.ndarray,
-                   sag_tolerance: float | None = None, threads: int | None = None,
-                   centers: np.ndarray | None = None):
+                   sag_tolerance: float | None = None, threads: int | None = None):
     """Mesh and ExtractStats of the surface of `balls` at cube size h (m) by the brick flood.
 
-    reach, centers: the balls' world-space support radii (m) and centres, from
-    sim.surface.api.world_reach (centers only matter for two threads). threads: 1, 2, or None
-    for two on big surfaces (PARALLEL_MIN_CELLS) when the machine has two cores; the mesh is
-    the same surface either way (vertex order differs), and the same for the same threads."""
+    reach: the balls' world-space support radii (m), from sim.surface.api.world_reach.
+    threads: 1, 2, or None for two on big surfaces (PARALLEL_MIN_CELLS) when the machine has
+    two cores; the mesh is the same surface either way (vertex order differs), and the same for
+    the same threads."""
     from sim.mesh import Mesh
     from sim.surface import api, tables
 
@@ -487,13 +822,8 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray,
     below = FAR if threads == 1 else (0 if threads == 2 else _auto_threshold())
     est, verts, norms, tris, cnt = brick_extract_kernel(fa, reach, tables.LOOP_TABLE,
                                                         tables.EDGE_TABLE, -1, below)
-    if est >= below:
-        seeds, seed_evals = seed_keys(fa, reach)
-        if centers is None:
-            centers = balls.centers
-        st0, st1, split = _flood_two(fa, np.asarray(centers), seeds, est, h)
-        verts, norms, tris, cnt = finish_two(fa, st0, st1, split)
-        cnt[N_EVALS] += seed_evals
+    if est >= below:  # cnt is the plan of the two regions
+        verts, norms, tris, cnt, _ = _flood_two(fa, reach, est, cnt, verts, norms, tris)
     idx = balls.index()
     c = cnt.tolist()  # Python ints at once (NumPy scalars cost a microsecond each)
     stats = api.ExtractStats(c[N_EVALS] + c[N_CORNERS], c[N_CORNERS],

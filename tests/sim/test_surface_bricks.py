@@ -217,7 +217,6 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
     """With seeds on one side only (the bricks of a one-thread flood on that side), the other
     region is reached through the bricks handed over at the plane between them (rounds until
     neither has one left), and the mesh is complete."""
-    from sim.mesh import Mesh
     from sim.surface import api, bricks, regions
 
     balls, h, B = checks.twenty_balls(), 0.05, bricks.BRICK
@@ -227,20 +226,112 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
     est = regions.surface_cells(fa)
     seeds, _ = bricks.seed_keys(fa, reach)
     one = regions.flood_region(fa, tables.LOOP_TABLE, tables.EDGE_TABLE,
-                               regions.new_region(fa, est, est, 0), seeds, -regions.FAR, regions.FAR)
+                               regions.new_region(fa, est, *regions.mesh_buffers(fa, est), 0, 0, 0),
+                               seeds, -regions.FAR, regions.FAR)
     found = one[3][:one[15][1]]  # the keys of every brick the surface crosses
     split = int(np.floor(np.median(balls.centers[:, 0]) / (B * h) + 0.5))
     brick_i = (found >> 42) - (1 << 20)
     for kept in (found[brick_i < split], found[brick_i >= split]):
         assert len(kept) > 0
-        st0, st1, _ = regions._flood_two(fa, balls.centers, kept, est, h, split=split)
-        assert st0[15][1] > 0 and st1[15][1] > 0  # both regions found bricks
-        regions.finish_region(fa, st0)
-        regions.finish_region(fa, st1)
-        verts, norms, tris, _ = regions.join_regions(st0, st1, split)
-        mesh = Mesh(verts, norms, tris)
+        mesh = _two_regions(fa, reach, est, seeds=kept, split=split, check_regions=True)
         checks.assert_closed(mesh)
         assert _triangle_keys(mesh) == _triangle_keys(reference)
+
+
+def _two_regions(fa, reach, est, rows=None, check_regions=False, **kw):
+    """The two-thread extraction step by step (brick_extract_kernel's plan, _flood_two), with the shared buffers' vertex rows split at `rows` (vertices, triangles)
+    instead of the plan's when given."""
+    from sim.mesh import Mesh
+    from sim.surface import regions
+
+    _, verts, norms, tris, plan = regions.brick_extract_kernel(
+        fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, est, 0)
+    if rows is not None:
+        plan = plan.copy()
+        plan[1], plan[2] = rows
+    v, n, t, _, bricks = regions._flood_two(fa, reach, est, plan, verts, norms, tris, **kw)
+    if check_regions:
+        assert min(bricks) > 0  # both regions found bricks
+    return Mesh(v, n, t)
+
+
+def test_two_regions_join_in_their_shared_buffers_or_in_their_own():
+    """Region 1 writes into the shared buffers' top rows and its part moves down at the join;
+    a region whose rows run short grows buffers of its own and the join copies from or into
+    them: the same triangles every way, and the plan splits the buffers near the surface's
+    own split (each region gets its share within 15%)."""
+    from sim.surface import api, regions
+
+    balls, h = checks.twenty_balls(), 0.05
+    reach = balls.support_radii()
+    fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
+    est = regions.surface_cells(fa)
+    reference = _triangle_keys(extract(balls, h, threads=1))
+    _, verts, _, tris, plan = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE,
+                                                           tables.EDGE_TABLE, est, 0)
+    nv, nt = len(verts), len(tris)
+    for rows in (None, (1, 2), (nv - 1, nt - 2), (0, 0), (nv, nt)):
+        mesh = _two_regions(fa, reach, est, rows=rows)
+        checks.assert_closed(mesh)
+        assert _triangle_keys(mesh) == reference, rows
+    ones = extract(balls, h, threads=1)
+    split, share = regions.split_plane(fa)
+    below = (ones.vertices[:, 0] < split * regions.BRICK * h).mean()
+    assert abs(share - below) < 0.15 and abs(plan[1] / nv - share) < 1e-3
+
+
+def test_split_plane_halves_the_estimated_surface():
+    """Three balls on the left and one on the right: the plane lies inside the left group
+    (about half the area on each side), not at the balls' median; one ball: through it."""
+    from sim.surface import api, regions
+
+    h = 0.05
+    width = regions.BRICK * h
+    balls = Balls(np.array([[-2.0, 0, 0], [-2.0, 2.0, 0], [-2.0, -2.0, 0], [2.0, 0, 0]]),
+                  np.ones(4), np.ones(4))
+    split, share = regions.split_plane(api.field_args(balls, None, (0.0, 0.0, 0.0), h))
+    assert abs(split * width - (-2.0)) <= width and 0.3 < share < 0.7
+    one = Balls(np.array([[1.3, 0, 0]]), np.ones(1), np.ones(1))
+    split, share = regions.split_plane(api.field_args(one, None, (0.0, 0.0, 0.0), h))
+    assert abs(split * width - 1.3) <= width / 2 + 1e-9 and 0.3 < share < 0.7
+
+
+def test_the_worker_hands_back_errors_and_serves_one_caller_at_a_time():
+    """An exception in the worker's job is raised in the caller, and the worker serves the
+    next; a second caller while it is busy runs both jobs itself; two Python threads
+    extracting with two threads at once get the meshes one thread gives."""
+    import threading
+
+    from sim.surface import regions
+
+    def fail():
+        raise RuntimeError("worker job failed")
+
+    with pytest.raises(RuntimeError, match="worker job failed"):
+        regions._both((int, ("1",)), (fail, ()))
+    assert regions._both((int, ("1",)), (int, ("2",))) == (1, 2)
+    worker = regions._worker()
+    release = threading.Lock()
+    release.acquire()
+    assert worker.start(release.acquire, ())
+    try:
+        assert regions._both((int, ("3",)), (int, ("4",))) == (3, 4)  # ran here, worker busy
+    finally:
+        release.release()
+        worker.wait()
+    balls = checks.twenty_balls()
+    reference = _triangle_keys(extract(balls, 0.05, threads=1))
+    got = [None, None]
+
+    def run(slot):
+        got[slot] = _triangle_keys(extract(balls, 0.05, threads=2))
+
+    callers = [threading.Thread(target=run, args=(slot,)) for slot in (0, 1)]
+    for caller in callers:
+        caller.start()
+    for caller in callers:
+        caller.join()
+    assert got == [reference, reference]
 
 
 @pytest.mark.parametrize("kind", ["wyvill", "blinn", "murakami", "nishimura"])
