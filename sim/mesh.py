@@ -30,6 +30,16 @@ class Mesh:
         if len(self.normals) != len(self.vertices):
             raise ValueError("Mesh.normals must have one row per vertex")
 
+    @classmethod
+    def of_checked(cls, vertices: np.ndarray, normals: np.ndarray, triangles: np.ndarray) -> "Mesh":
+        """A Mesh of arrays whose types are known to meet the contract (a numba kernel's typed
+        float32 / uint32 (n, 3) output), without __post_init__'s checks (~3 us, every frame)."""
+        mesh = object.__new__(cls)
+        object.__setattr__(mesh, "vertices", vertices)
+        object.__setattr__(mesh, "normals", normals)
+        object.__setattr__(mesh, "triangles", triangles)
+        return mesh
+
     @staticmethod
     def empty() -> "Mesh":
         """A mesh with no vertices and no triangles."""

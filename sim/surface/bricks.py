@@ -38,8 +38,8 @@ from numba import njit
 from sim.fields.cull import field_at, field_grad_at
 from sim.fields.density import BLINN, WYVILL, density, density_ds
 from sim.surface.bits import popcount, trailing_zeros
-from sim.surface.cells import (COORD_LIMIT, EMPTY, NEWTON_TOL, bracketed_step, home_slot, newton_step,
-                                pack, unpack)
+from sim.surface.cells import (CENTRE_TOL, COORD_LIMIT, EMPTY, NEWTON_TOL, bracketed_step, home_slot,
+                                newton_step, pack, unpack)
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
 # cells per brick edge, a compile-time constant of the kernels (their loops over a brick's
@@ -324,9 +324,9 @@ def _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv):
 @njit(cache=True, error_model="numpy")
 def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_hi):
     """Centre vertices centres[c_lo:c_hi] (at most CHUNK) onto the surface along the unit
-    direction held in their normal rows, within h, with their analytic normals: _newton's steps
-    and rules, with the field of the candidate balls ccx[:, :nc] evaluated for all of them at
-    once (_field_batch). Returns the field evaluations."""
+    direction held in their normal rows, within h, with their analytic normals: _newton's steps,
+    rules and tolerance (CENTRE_TOL), with the field of the candidate balls ccx[:, :nc]
+    evaluated for all of them at once (_field_batch). Returns the field evaluations."""
     kind, T0 = fa[0], fa[6]
     h = fa[12]
     PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
@@ -361,7 +361,7 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
             PZ[p] += step * UZ[p]
             PLO[p] = lo_s - step
             PHI[p] = hi_s - step
-            if abs(step) >= NEWTON_TOL * h:
+            if abs(step) >= CENTRE_TOL * h:
                 todo[m] = p
                 m += 1
         nleft = m
@@ -807,8 +807,8 @@ def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
             px, py, pz, ux, uy, uz, lo_s, hi_s, sign):
     """Newton steps on f = T0 from p along the unit direction u, kept within [lo_s, hi_s] (m)
     of p (on an edge, a span of h, as a bracket: cells.bracketed_step), until a step is below
-    NEWTON_TOL * h (at most 4 evaluations), the field through the culling index (and the
-    transform). Returns (x, y, z, nx, ny, nz, evaluations): the normal
+    NEWTON_TOL * h (CENTRE_TOL * h off an edge; at most 4 evaluations), the field through the
+    culling index (and the transform). Returns (x, y, z, nx, ny, nz, evaluations): the normal
     is -grad f / |grad f| where Newton converged, else oriented towards the outside (sign: +1
     when u points from inside to out), as in cells.flood."""
     f = gx = gy = gz = 0.0
@@ -832,7 +832,7 @@ def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
         pz += step * uz
         lo_s -= step
         hi_s -= step
-        if abs(step) < NEWTON_TOL * h:
+        if abs(step) < (NEWTON_TOL if on_edge else CENTRE_TOL) * h:
             break
     gl = math.sqrt(gx * gx + gy * gy + gz * gz)
     along = gx * ux + gy * uy + gz * uz

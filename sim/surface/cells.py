@@ -39,6 +39,11 @@ COORD_LIMIT = OFFSET - 2
 N_PAGES, N_VERTS, N_TRIS, TOP, MASK, EVALS, N_BLOCKS = range(7)
 PAGE = 64
 NEWTON_TOL = 0.05  # stop refining a vertex once a Newton step is below this fraction of h
+# the same for a centre vertex: it starts within the loop's sag (a few hundredths of h) of the
+# surface and one Newton step from there is off by about curvature x sag^2 / 2, so its first
+# step seldom needs a second evaluation to check it (the loop's edge vertices fix the mesh's
+# accuracy; a centre only splits a bent loop)
+CENTRE_TOL = 0.2
 
 
 @njit(cache=True, inline="always")
@@ -428,7 +433,8 @@ def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, c
                     loop_c[lp] = nv
                     nv += 1
             # Newton steps along each pending vertex's direction (until a step is under
-            # NEWTON_TOL * h, at most 4 evaluations); the normal is -grad f at the last point
+            # NEWTON_TOL * h, CENTRE_TOL * h for a centre, at most 4 evaluations); the normal is
+            # -grad f at the last point
             for w in range(npend):
                 vid = pend[w]
                 px = np.float64(verts[vid, 0])
@@ -476,7 +482,7 @@ def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, c
                     pz += step * pdir[w, 2]
                     lo_s -= step
                     hi_s -= step
-                    if abs(step) < NEWTON_TOL * h:
+                    if abs(step) < (NEWTON_TOL if on_edge else CENTRE_TOL) * h:
                         break
                 verts[vid, 0] = px
                 verts[vid, 1] = py

@@ -24,6 +24,8 @@ from sim.surface.bricks import (BRICK, CHUNK, N_BRICKS, N_CORNERS, N_EVALS, N_TR
                                 _brick_batch, _grow1, _grow2, _grow3, _probe, _refine_centres, _rehash,
                                 seed_keys)
 from sim.fields.density import S_MAX, density
+from sim.mesh import Mesh
+from sim.surface import api, tables
 from sim.surface.cells import COORD_LIMIT, EMPTY, home_slot, unpack
 from sim.surface.transform import KIND_IDENTITY, inverse_point
 
@@ -769,8 +771,6 @@ def _flood_two(fa, reach, est, plan, verts, norms, tris, seeds=None, split=None)
     `seeds` are given, so the worker's start overlaps them), then bricks handed over until
     neither region has one the other sent it, then joined. Returns (vertices, normals,
     triangles, counters, bricks of each region)."""
-    from sim.surface import tables
-
     lt, et = tables.LOOP_TABLE, tables.EDGE_TABLE
     own = seeds is None
     if own:
@@ -811,9 +811,6 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray,
     threads: 1, 2, or None for two on big surfaces (PARALLEL_MIN_CELLS) when the machine has
     two cores; the mesh is the same surface either way (vertex order differs), and the same for
     the same threads."""
-    from sim.mesh import Mesh
-    from sim.surface import api, tables
-
     if threads not in (None, 1, 2):
         raise ValueError(f"threads must be 1 or 2, got {threads!r}")
     fa = api.field_args(balls, transform, (0.0, 0.0, 0.0), h,
@@ -828,4 +825,4 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray,
     c = cnt.tolist()  # Python ints at once (NumPy scalars cost a microsecond each)
     stats = api.ExtractStats(c[N_EVALS] + c[N_CORNERS], c[N_CORNERS],
                              c[WORK_BYTES] + idx.starts.nbytes + idx.items.nbytes)
-    return Mesh(verts, norms, tris), stats
+    return Mesh.of_checked(verts, norms, tris), stats
