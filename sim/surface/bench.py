@@ -16,6 +16,7 @@ buffers are not visible from Python, so this is a lower bound); scikit-image: tr
 """
 from __future__ import annotations
 
+import gc
 import math
 import time
 import tracemalloc
@@ -137,12 +138,19 @@ def _measure(contenders: dict, reps_budget_s: float, min_reps: int, max_reps: in
     # a new seeded order each repetition: with a fixed rotation each contender would always run
     # after the same one (and inherit its cache state: skimage's big arrays cost the next ~20%)
     rng = np.random.default_rng(2012)
-    for rep in range(reps):
-        order = [names[i] for i in rng.permutation(len(names))]
-        for name in order:
-            t = time.perf_counter()
-            contenders[name]()
-            times[name].append(time.perf_counter() - t)
+    # the garbage collector off while timing, as timeit does: its passes (every ~700 allocations,
+    # and then over every object of the process) would land on whichever contender ran then
+    gc.collect()
+    gc.disable()
+    try:
+        for rep in range(reps):
+            order = [names[i] for i in rng.permutation(len(names))]
+            for name in order:
+                t = time.perf_counter()
+                contenders[name]()
+                times[name].append(time.perf_counter() - t)
+    finally:
+        gc.enable()
     return {name: dict(ms=1e3 * float(np.median(times[name])), tris=first[name][0], bytes=first[name][1],
                        reps=reps) for name in names}
 
@@ -238,15 +246,16 @@ def run(args) -> int:
     doc = "\n".join([
         "## surface: metaball surface extraction (ms per surface, with normals)",
         "",
-        f"`{command}` on {benchdoc.machine_line()}. Medians of interleaved repetitions in one process;",
-        "the machine was shared with other jobs, so absolute times vary; the ratios come from the same run.",
+        f"`{command}` on {benchdoc.machine_line()}. Medians of interleaved repetitions in one process",
+        "(garbage collector off while timing, as timeit); the machine was shared with other jobs, so",
+        "absolute times vary; the ratios come from the same run.",
         "Field: Wyvill, R = 1, q = 1, T0 = 0.5. Peers: numba full-grid float32 field (each ball only",
         "inside its support) + VTK vtkFlyingEdges3D (normals on) or + scikit-image marching_cubes (Lewiner).",
         "Ours: surface-following marching cubes (sim.surface.extract), vertices refined onto the",
         "analytic surface, analytic normals; \"bricks\": the default method=\"marching\" (sim.surface.bricks, the flood over",
         f"bricks of {BRICK}^3 cells, dense corner values per brick from the balls reaching it, vertex ids shared",
-        "through per-face records; two threads, each flooding one half of space (cut at the brick plane nearest the",
-        "estimated surface's median x) into its own rows of one set of mesh buffers, on surfaces of at least",
+        "through per-face records; two threads, each flooding one half of space (cut across x, y or z at the brick",
+        "plane that best halves the estimated surface) into its own rows of one set of mesh buffers, on surfaces of at least",
         f"{PARALLEL_MIN_CELLS} estimated cells (the area of the union of the balls' iso-spheres over h^2), as",
         "extract() does by default on a machine with two cores; brick corners in float32, as the peers' grids;",
         "\"bricks 1 thread\": the same with threads=1); \"cells\": the",

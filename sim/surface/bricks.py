@@ -389,14 +389,15 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
 def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
                  frec, nf_in, fhead_in, ekeys, eax, eval_, ne_in, verts, norms, nv_in, tris, nt_in,
                  centres, ncen_in, vals, xy, rowbits, masks, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
-                 lo_i, hi_i, handoff, nh_in, seam, ns_in):
+                 sa, lo_i, hi_i, handoff, nh_in, seam, ns_in):
     """Process queued bricks until the queue is empty or a buffer could overflow in the next
     brick (the caller grows it). The queue is the brick records from head on: bricks are
     flooded breadth first, in the order they were found; a brick's record keeps its six face
-    records and the vertex and triangle counts when it began (columns 6, 7). Only bricks with lo_i <= I < hi_i belong to this region: a
+    records and the vertex and triangle counts when it began (columns 6, 7). Only bricks whose
+    index along axis sa (0, 1, 2: x, y, z) is in lo_i .. hi_i - 1 belong to this region: a
     neighbour beyond goes to `handoff` (its key), and each new vertex on an edge in the region's
-    bounding planes x = lo_i * B * h or hi_i * B * h goes to `seam` (key, axis, vertex id), so
-    two regions can be joined. A face record is needed only until both bricks of its face have
+    bounding planes (index lo_i * B or hi_i * B along sa) goes to `seam` (key, axis, vertex id),
+    so two regions can be joined. A face record is needed only until both bricks of its face have
     read it: the second frees it onto a list threaded through the records' first slot (head
     fhead), so face records take the flood's front, not the whole surface. Returns (head,
     n_records, face records used, first free face record, n_edge_line_edges,
@@ -442,6 +443,7 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
         head += 1
         I, J, K = unpack(brkey[rec])
         i0, j0, k0 = I * B, J * B, K * B
+        b_along = I if sa == 0 else (J if sa == 1 else K)  # along the regions' split axis
         # field on the brick's corners (float32, as the peers' grids: the signs and the start
         # of each vertex's refinement need no more; the seeds sum the same way)
         for c in range(N3):
@@ -579,7 +581,8 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
             d = 1 if (fc & 1) else -1
             ni, nj, nk = I + d if ax == 0 else I, J + d if ax == 1 else J, K + d if ax == 2 else K
             nrec_n = -1
-            if ni < lo_i or ni >= hi_i:
+            n_along = ni if sa == 0 else (nj if sa == 1 else nk)
+            if n_along < lo_i or n_along >= hi_i:
                 handoff[nh] = pack(ni, nj, nk)
                 nh += 1
             elif abs(ni * B) <= COORD_LIMIT and abs(nj * B) <= COORD_LIMIT and abs(nk * B) <= COORD_LIMIT:
@@ -671,7 +674,9 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
                         ev[3 * q + ax] = vid
                         if vid != nv + npend:
                             continue
-                        if ax != 0 and ((a == 0 and I == lo_i) or (a == B and I == hi_i - 1)):
+                        c_along = a if sa == 0 else (bb if sa == 1 else cc)
+                        if ax != sa and ((c_along == 0 and b_along == lo_i)
+                                         or (c_along == B and b_along == hi_i - 1)):
                             seam[ns, 0] = pack(i0 + a, j0 + bb, k0 + cc)
                             seam[ns, 1] = ax
                             seam[ns, 2] = vid
@@ -895,12 +900,12 @@ def _corner_field(kind, packed, cand, nc, h, i, j, k):
 
 
 @njit(cache=True)
-def _seed_identity(fa, reach):
+def _seed_identity(fa, reach, axis):
     """_seed without a transform, and cheaper: a ball whose nearest corner is inside seeds its
-    component from the first crossings on the rays along +x and -x from that corner; only the
-    other balls scan their three whole lines. The field is summed with the corner formula of
-    _brick_batch (same float32 terms in the same order, so a seed brick's own corners show the
-    same signs). Returns (keys, evaluations)."""
+    component from the first crossings on the rays along +axis and -axis (0, 1, 2: x, y, z)
+    from that corner; only the other balls scan their three whole lines. The field is summed
+    with the corner formula of _brick_batch (same float32 terms in the same order, so a seed
+    brick's own corners show the same signs). Returns (keys, evaluations)."""
     kind, packed = fa[0], fa[1]
     T0 = fa[6]
     h = fa[12]
@@ -919,28 +924,37 @@ def _seed_identity(fa, reach):
         ci = int(math.floor(cx / h + 0.5))  # the nearest corner (see marching.seed_and_flood)
         cj = int(math.floor(cy / h + 0.5))
         ck = int(math.floor(cz / h + 0.5))
-        # the balls whose support reaches the x line through that corner (the others add 0)
+        # the balls whose support reaches the ray's line through that corner (the others add 0)
         nc = 0
         for ob in range(nb):
-            dy, dz = cj * h - packed[ob, 1], ck * h - packed[ob, 2]
-            if dy * dy + dz * dz < packed[ob, 5]:
+            dx, dy, dz = ci * h - packed[ob, 0], cj * h - packed[ob, 1], ck * h - packed[ob, 2]
+            if axis == 0:
+                across = dy * dy + dz * dz
+            elif axis == 1:
+                across = dx * dx + dz * dz
+            else:
+                across = dx * dx + dy * dy
+            if across < packed[ob, 5]:
                 cand[nc] = ob
                 nc += 1
         evals += 1
         if _corner_field(kind, packed, cand, nc, h, ci, cj, ck) > T0:
-            # the nearest corner is inside: the first crossing on the ray along +x from it
+            # the nearest corner is inside: the first crossing on the ray along +axis from it
             # seeds its component (the field is 0 beyond every support, and T0 > 0), and the
-            # first along -x too, so that both halves of a two-thread split get seeds
-            i = ci + 1
-            while _corner_field(kind, packed, cand, nc, h, i, cj, ck) > T0:
-                i += 1
-            evals += i - ci
-            keys, queue, top = _add_key(keys, queue, top, pack((i - 1) // B, cj // B, ck // B))
-            i = ci - 1
-            while _corner_field(kind, packed, cand, nc, h, i, cj, ck) > T0:
-                i -= 1
-            evals += ci - i
-            keys, queue, top = _add_key(keys, queue, top, pack(i // B, cj // B, ck // B))
+            # first along -axis too, so that both halves of a two-thread split across that
+            # axis get seeds
+            di, dj, dk = (1 if axis == 0 else 0), (1 if axis == 1 else 0), (1 if axis == 2 else 0)
+            for sign in (1, -1):
+                i, j, k = ci + sign * di, cj + sign * dj, ck + sign * dk
+                steps = 1
+                while _corner_field(kind, packed, cand, nc, h, i, j, k) > T0:
+                    i, j, k = i + sign * di, j + sign * dj, k + sign * dk
+                    steps += 1
+                evals += steps
+                if sign < 0:  # the crossed edge's lower corner is the outside one
+                    i, j, k = i + di, j + dj, k + dk
+                keys, queue, top = _add_key(keys, queue, top,
+                                            pack((i - di) // B, (j - dj) // B, (k - dk) // B))
             continue
         # else the three whole lines, for components that hold no ball's nearest corner
         n = int(reach[b] / h) + 2
@@ -1001,9 +1015,10 @@ def _seed_identity(fa, reach):
 
 
 @njit(cache=True)
-def seed_keys(fa, reach):
-    """The seed bricks (keys, each once) of sim.surface.marching's axis scans, and the field
-    evaluations they took."""
+def seed_keys(fa, reach, axis):
+    """The seed bricks (keys, each once) of sim.surface.marching's axis scans (without a
+    transform, the inside balls' rays along `axis`: _seed_identity), and the field evaluations
+    they took."""
     if fa[7] == KIND_IDENTITY:
-        return _seed_identity(fa, reach)
+        return _seed_identity(fa, reach, axis)
     return _seed(fa, reach)

@@ -70,13 +70,13 @@ def _iso_radii(fa):
 def _surface_samples(fa, xs, ws):
     """Area of the union of each ball's own iso-sphere (m^2), from AREA_SAMPLES lattice points
     per sphere tested against the spheres that overlap it (all pairs tested first: ~1 ms at
-    1,000 balls, small next to their extraction). When xs and ws have room (AREA_SAMPLES per
-    ball), the x coordinate (m, in mesh space: through the transform's inverse) and area (m^2)
-    of each exposed point go there. Returns (area,
+    1,000 balls, small next to their extraction). When xs (3, n) and ws have room
+    (AREA_SAMPLES per ball), the coordinates (m, in mesh space: through the transform's
+    inverse) and area (m^2) of each exposed point go there. Returns (area,
     points written)."""
     packed = fa[1]
     n = packed.shape[0]
-    keep = xs.shape[0] >= AREA_SAMPLES * n
+    keep = xs.shape[1] >= AREA_SAMPLES * n
     r = _iso_radii(fa)
     golden = math.pi * (3.0 - math.sqrt(5.0))
     unit = np.empty((AREA_SAMPLES, 3))
@@ -115,7 +115,7 @@ def _surface_samples(fa, xs, ws):
                 if covered:
                     exposed -= 1
                 elif keep:
-                    xs[m_out] = inverse_point(fa[7], fa[8], x, y, z)[0]  # in mesh space
+                    xs[0, m_out], xs[1, m_out], xs[2, m_out] = inverse_point(fa[7], fa[8], x, y, z)
                     ws[m_out] = share
                     m_out += 1
         area += share * exposed
@@ -127,48 +127,50 @@ def surface_cells(fa):
     """Estimated surface area of the balls in cells of h^2: the area of the union of each
     ball's own iso-sphere (_surface_samples). Only sizes the first buffers (they grow if
     short); blending changes the true area by some percent."""
-    none = np.empty(0)
-    return int(_surface_samples(fa, none, none)[0] / (fa[12] * fa[12]))
+    return int(_surface_samples(fa, np.empty((3, 0)), np.empty(0))[0] / (fa[12] * fa[12]))
 
 
 @njit(cache=True, nogil=True)
 def _split_from_samples(fa, xs, ws, m, area):
-    """split_plane from _surface_samples' exposed points xs[:m], ws[:m] (total `area`): their
-    areas summed per brick column, then the plane whose share below is nearest one half."""
+    """split_plane from _surface_samples' exposed points xs[:, :m], ws[:m] (total `area`): for
+    each axis their areas summed per brick slab, and the brick plane whose share below is
+    nearest one half; the axis whose plane comes nearest (x first on a tie)."""
     n = fa[1].shape[0]
     width = BRICK * fa[12]
     if m == 0 or area <= 0.0:
         mid = 0.0
         for b in range(n):
             mid += inverse_point(fa[7], fa[8], fa[1][b, 0], fa[1][b, 1], fa[1][b, 2])[0] / n
-        return int(math.floor(mid / width + 0.5)), 0.5
-    lo = hi = int(math.floor(xs[0] / width))
-    for t in range(m):
-        col = int(math.floor(xs[t] / width))
-        lo = min(lo, col)
-        hi = max(hi, col)
-    column = np.zeros(hi - lo + 1)
-    for t in range(m):
-        column[int(math.floor(xs[t] / width)) - lo] += ws[t]
-    # plane lo + c has the columns before c below it
-    best, best_share, below = lo, 0.0, 0.0
-    for c in range(hi - lo + 2):
-        share = below / area
-        if abs(share - 0.5) < abs(best_share - 0.5):
-            best, best_share = lo + c, share
-        if c <= hi - lo:
-            below += column[c]
-    return best, best_share
+        return 0, int(math.floor(mid / width + 0.5)), 0.5
+    best_axis, best, best_share = 0, 0, -1.0
+    for axis in range(3):
+        lo = hi = int(math.floor(xs[axis, 0] / width))
+        for t in range(m):
+            slab = int(math.floor(xs[axis, t] / width))
+            lo = min(lo, slab)
+            hi = max(hi, slab)
+        slabs = np.zeros(hi - lo + 1)
+        for t in range(m):
+            slabs[int(math.floor(xs[axis, t] / width)) - lo] += ws[t]
+        # plane lo + c has the slabs before c below it
+        below = 0.0
+        for c in range(hi - lo + 2):
+            share = below / area
+            if abs(share - 0.5) < abs(best_share - 0.5):
+                best_axis, best, best_share = axis, lo + c, share
+            if c <= hi - lo:
+                below += slabs[c]
+    return best_axis, best, best_share
 
 
 @njit(cache=True, nogil=True)
 def split_plane(fa):
-    """The brick plane x = split * B * h that best halves the estimated surface (the exposed
-    points of _surface_samples, by area, per brick column), so that two regions get about
-    equal shares, and the share of the estimate below it (0.5 when there is none). Returns
-    (split, share)."""
+    """The axis (0, 1, 2: x, y, z) and brick plane (index along it: at split * B * h) that best
+    halve the estimated surface (the exposed points of _surface_samples, by area, per brick
+    slab), so that two regions get about equal shares, and the share of the estimate below it
+    (0.5 when there is none). Returns (axis, split, share)."""
     n = fa[1].shape[0]
-    xs = np.empty(AREA_SAMPLES * n)
+    xs = np.empty((3, AREA_SAMPLES * n))
     ws = np.empty(AREA_SAMPLES * n)
     area, m = _surface_samples(fa, xs, ws)
     return _split_from_samples(fa, xs, ws, m, area)
@@ -177,17 +179,22 @@ def split_plane(fa):
 @njit(cache=True, nogil=True)
 def _vertex_capacity(fa, cells):
     """First vertex capacity of a mesh of `cells` estimated surface cells: 1.6 per cell (1.35
-    to 1.5 measured), plus 12 (h / r)^2 per cell for the centre vertices of coarse cube sizes
-    (r: the balls' mean iso-sphere radius; measured up to 3 vertices per cell in all at
-    r = 2.5 h, none above r = 10 h). Growing mid-flood cost up to 10% at coarse sizes."""
+    to 1.5 measured), plus 12 (h / r)^2 per cell (at most 2, tapering to 0 from r = 8 h to 10 h)
+    for the centre vertices of coarse cube sizes (r: the balls' mean iso-sphere radius;
+    measured on the bench's 1, 2 and 20 balls: 0.8 to 1.3 centres per cell at r = 2.5 h, 0.3 to
+    1.0 at 5 h, 0.1 to 0.3 at 6.7 h, at most 0.02 at 10 h). Growing mid-flood cost up to 10% at
+    coarse sizes; spare rows are memory too."""
     r = _iso_radii(fa)
     total, n = 0.0, 0
     for b in range(r.shape[0]):
         if r[b] > 0.0:
             total += r[b]
             n += 1
-    coarse = 0.0 if n == 0 else 12.0 * (fa[12] * n / total) ** 2
-    return int((1.6 + min(coarse, 2.0)) * cells) + 64
+    coarse = 0.0
+    if n > 0:
+        x = total / (n * fa[12])  # r / h
+        coarse = min(12.0 / (x * x), 2.0) * min(1.0, max(0.0, (10.0 - x) / 2.0))
+    return int((1.6 + coarse) * cells) + 64
 
 
 @njit(cache=True, nogil=True)
@@ -211,9 +218,9 @@ def new_region(fa, est_cells, verts, norms, tris, v_start, t_start, seam_rows):
     entries, the first free face record, v_start, t_start, then the six counters."""
     B = BRICK
     # measured on the bench workloads (Wyvill, 1 to 20 balls, h = 0.2 to 0.02): bricks 1.35 to
-    # 1.45 x est_cells / B^2, face records in use at once 0.5 to 1.2 x bricks (the flood's
-    # front), edge-line edges about the bricks, vertices 1.35 to 1.5 x est_cells (more with
-    # centres at coarse h), triangles 2 x vertices
+    # 1.45 x est_cells / B^2, face records in use at once 0.2 to 0.45 x bricks (the flood's
+    # front; up to all of them below 20 bricks), edge-line edges about the bricks, vertices
+    # 1.35 to 1.5 x est_cells (more with centres at coarse h), triangles 2 x vertices
     est_bricks = int(1.5 * est_cells / (B * B)) + 8
     cap = 64
     while cap < 2 * est_bricks:
@@ -223,7 +230,7 @@ def new_region(fa, est_cells, verts, norms, tris, v_start, t_start, seam_rows):
     bval = np.zeros(cap, np.int32)
     brkey = np.empty(est_bricks, np.int64)
     brec = np.empty((est_bricks, 8), np.int32)
-    frec = np.empty((3 * est_bricks // 4 + 8, 2 * B * (B - 1)), np.int32)
+    frec = np.empty((est_bricks // 2 + 8, 2 * B * (B - 1)), np.int32)
     ecap = 256
     while ecap < 2 * est_bricks:
         ecap *= 2
@@ -261,9 +268,10 @@ def _room_for_bricks(bkeys, bax, bval, brkey, brec, nrec, need):
 
 
 @njit(cache=True, nogil=True)
-def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
-    """Run the brick flood of region lo_i <= I < hi_i from the seed bricks (keys) it does not
-    know yet, until its queue is empty. Returns the updated state; its handoff list holds the
+def flood_region(fa, loop_t, edge_t, st, seeds, sa, lo_i, hi_i):
+    """Run the brick flood of the region of bricks whose index along axis sa (I, J or K for
+    sa = 0, 1, 2) is in lo_i .. hi_i - 1 from the seed bricks (keys) it does not know yet,
+    until its queue is empty. Returns the updated state; its handoff list holds the
     neighbour bricks beyond the region that the surface enters (this call's only)."""
     (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
      handoff, seam, cnt) = st
@@ -277,7 +285,7 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
                                                      seeds.shape[0])
     for t in range(seeds.shape[0]):
         key = seeds[t]
-        if unpack(key)[0] < lo_i or unpack(key)[0] >= hi_i:
+        if unpack(key)[sa] < lo_i or unpack(key)[sa] >= hi_i:
             continue
         s = _probe(bkeys, key)
         if bkeys[s] == EMPTY:
@@ -308,7 +316,7 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
             fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec, head, frec, nf, fhead,
             ekeys, eax, eval_, ne, verts, norms, nv, tris, nt, centres, ncen,
             vals, xy, rowbits, masks, ev, ccx, d2x, d2y, d2z, pend, pp, counters,
-            lo_i, hi_i, handoff, nh, seam, ns)
+            sa, lo_i, hi_i, handoff, nh, seam, ns)
         if head == nrec:
             break
         bkeys, bax, bval, brkey, brec = _room_for_bricks(bkeys, bax, bval, brkey, brec, nrec, 6)
@@ -341,20 +349,19 @@ def flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i):
 
 @njit(cache=True, nogil=True)
 def flood_new_region(fa, reach, loop_t, edge_t, est_cells, seeds, own_seeds, verts, norms, tris,
-                     v_lo, v_hi, t_lo, t_hi, lo_i, hi_i):
+                     v_lo, v_hi, t_lo, t_hi, sa, lo_i, hi_i):
     """A bounded region's new_region, writing its mesh into rows v_lo:v_hi of verts and norms
     and t_lo:t_hi of tris (shared buffers: the other region has the rest; ids are rows of the
-    whole buffers), and its first
-    flood_region, from the seeds of seed_keys (own_seeds: computed here, so that the two
-    threads seed at once) or else from `seeds`. One call (each call with the state tuple costs
-    ~10 us of boxing)."""
+    whole buffers), and its first flood_region (bricks lo_i .. hi_i - 1 along axis sa), from
+    the seeds of seed_keys (own_seeds: computed here, so that the two threads seed at once) or
+    else from `seeds`. One call (each call with the state tuple costs ~10 us of boxing)."""
     seed_evals = 0
     if own_seeds:
-        seeds, seed_evals = seed_keys(fa, reach)
+        seeds, seed_evals = seed_keys(fa, reach, sa)
     st = new_region(fa, est_cells, verts[:v_hi], norms[:v_hi], tris[:t_hi], v_lo, t_lo,
                     4 * BRICK * (BRICK + 1))
     st[15][STATE + N_EVALS] += seed_evals  # both regions seed: both count it
-    return flood_region(fa, loop_t, edge_t, st, seeds, lo_i, hi_i)
+    return flood_region(fa, loop_t, edge_t, st, seeds, sa, lo_i, hi_i)
 
 
 @njit(cache=True, nogil=True)
@@ -441,7 +448,7 @@ def _renumber(tris, t_lo, t_hi, v_split, first_move, tail_new, twin_bits, keys, 
 
 
 @njit(cache=True)
-def _seam_twins(st0, st1, split_i):
+def _seam_twins(st0, st1, sa, split_i):
     """Region 1's vertices on the plane between the regions that region 0 made for the same
     edges (both computed them from the same corner values and balls, bit for bit): (their ids
     in region 1, in region 0, count)."""
@@ -457,7 +464,7 @@ def _seam_twins(st0, st1, split_i):
     mask = cap - 1
     for t in range(c0[8]):
         key = seam0[t, 0]
-        if unpack(key)[0] != plane:
+        if unpack(key)[sa] != plane:
             continue
         s = (home_slot(key, mask) + seam0[t, 1]) & mask
         while keys[s] != EMPTY:
@@ -470,7 +477,7 @@ def _seam_twins(st0, st1, split_i):
     n = 0
     for t in range(c1[8]):
         key = seam1[t, 0]
-        if unpack(key)[0] != plane:
+        if unpack(key)[sa] != plane:
             continue
         ax = seam1[t, 1]
         s = (home_slot(key, mask) + ax) & mask
@@ -484,7 +491,7 @@ def _seam_twins(st0, st1, split_i):
 
 
 @njit(cache=True)
-def _join_in_place(st0, st1, split_i, verts, norms, tris, v_split, t_split, old, new, nd):
+def _join_in_place(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split, old, new, nd):
     """join_regions when both regions kept the rows they were given: region 1's rows stay where
     they are but for the last ones, which move down into the holes (the rows between region
     0's last and region 1's first, and the rows of region 1's seam twins); only the triangles
@@ -549,7 +556,7 @@ def _join_in_place(st0, st1, split_i, verts, norms, tris, v_split, t_split, old,
     t_tail = max(nt, t_split)
     scan_end = min(t_moved, t_tail)
     for r in range(nrec):
-        if unpack(brkey[r])[0] != split_i:
+        if unpack(brkey[r])[sa] != split_i:
             continue
         hi = brec[r + 1, 7] if r + 1 < nrec else et1
         _renumber(tris, brec[r, 7], min(hi, scan_end), v_split, first_move, tail_new, twin_bits,
@@ -562,22 +569,22 @@ def _join_in_place(st0, st1, split_i, verts, norms, tris, v_split, t_split, old,
 
 
 @njit(cache=True, nogil=True)
-def join_regions(st0, st1, split_i, verts, norms, tris, v_split, t_split):
-    """One mesh from region 0 (I < split_i) and region 1 (I >= split_i): region 1's triangles
-    take region 0's ids for the vertices on the plane between them (_seam_twins), so the mesh
-    is closed across it. verts, norms, tris: the buffers both were given (region 0 the rows
-    below v_split and t_split, region 1 the rest; ids are rows). When neither region grew
-    buffers of its own, _join_in_place; else region 1's part is copied after region 0's, into
-    region 0's buffers, grown if short (each row moves to a lower or the same row, in order, so
-    nothing is overwritten before it is read when both are the given ones). Returns (vertices,
-    normals, triangles, bytes allocated here)."""
+def join_regions(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split):
+    """One mesh from region 0 (bricks below split_i along axis sa) and region 1 (the rest):
+    region 1's triangles take region 0's ids for the vertices on the plane between them
+    (_seam_twins), so the mesh is closed across it. verts, norms, tris: the buffers both were
+    given (region 0 the rows below v_split and t_split, region 1 the rest; ids are rows). When
+    neither region grew buffers of its own, _join_in_place; else region 1's part is copied
+    after region 0's, into region 0's buffers, grown if short (each row moves to a lower or the
+    same row, in order, so nothing is overwritten before it is read when both are the given
+    ones). Returns (vertices, normals, triangles, bytes allocated here)."""
     c0, c1 = st0[15], st1[15]
     n0, nt0, e1, et1 = c0[4], c0[5], c1[4], c1[5]
-    old, new, nd = _seam_twins(st0, st1, split_i)
+    old, new, nd = _seam_twins(st0, st1, sa, split_i)
     extra = old.nbytes + new.nbytes
     if (st0[9].shape[0] == v_split and st0[11].shape[0] == t_split
             and st1[9].shape[0] == verts.shape[0] and st1[11].shape[0] == tris.shape[0]):
-        nv, nt, more = _join_in_place(st0, st1, split_i, verts, norms, tris, v_split, t_split,
+        nv, nt, more = _join_in_place(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split,
                                       old, new, nd)
         return verts[:nv], norms[:nv], tris[:nt], extra + more
     n1 = e1 - v_split
@@ -617,7 +624,7 @@ def join_regions(st0, st1, split_i, verts, norms, tris, v_split, t_split):
 
 
 @njit(cache=True, nogil=True)
-def finish_two(fa, st0, st1, split_i, verts, norms, tris, v_split, t_split):
+def finish_two(fa, st0, st1, sa, split_i, verts, norms, tris, v_split, t_split):
     """_region_counters of both and join_regions in one call: (vertices, normals, triangles,
     counters of both; work bytes with every mesh buffer alive at the join less the mesh: the
     shared ones, any a region grew for itself, any the join grew)."""
@@ -631,14 +638,14 @@ def finish_two(fa, st0, st1, split_i, verts, norms, tris, v_split, t_split):
         live += st1[9].nbytes + st1[10].nbytes
     if st1[11].shape[0] != tris.shape[0]:
         live += st1[11].nbytes
-    mv, mn, mt, grown = join_regions(st0, st1, split_i, verts, norms, tris, v_split, t_split)
+    mv, mn, mt, grown = join_regions(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split)
     cnt[WORK_BYTES] += live + grown - mv.shape[0] * 24 - mt.shape[0] * 12
     cnt[N_BRICKS] = st0[15][1] + st1[15][1]
     return mv, mn, mt, cnt
 
 
 @njit(cache=True, nogil=True)
-def hand_over_or_join(fa, st0, st1, new0, new1, split_i, verts, norms, tris, v_split, t_split):
+def hand_over_or_join(fa, st0, st1, new0, new1, sa, split_i, verts, norms, tris, v_split, t_split):
     """After a round of both regions' floods: the bricks each must flood next (those the other
     handed over, from its list when new0 / new1 says it was refilled this round, that it has
     not met), or, when there are none, finish_two. One call for both (each costs ~10 us of
@@ -649,7 +656,7 @@ def hand_over_or_join(fa, st0, st1, new0, new1, split_i, verts, norms, tris, v_s
     s1 = unknown_bricks(st1[0], st0[13], st0[15][7]) if new0 else none
     if s0.shape[0] > 0 or s1.shape[0] > 0:
         return s0, s1, verts[:0], norms[:0], tris[:0], np.zeros(6, np.int64)
-    mv, mn, mt, cnt = finish_two(fa, st0, st1, split_i, verts, norms, tris, v_split, t_split)
+    mv, mn, mt, cnt = finish_two(fa, st0, st1, sa, split_i, verts, norms, tris, v_split, t_split)
     return s0, s1, mv, mn, mt, cnt
 
 
@@ -661,24 +668,25 @@ def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells, below):
     nothing is flooded: the caller runs two threads, and this returns their plan instead of a
     mesh: the shared mesh buffers (mesh_buffers) and, in place of the counters, the split brick
     plane (split_plane), the vertex row and the triangle row where region 1's part begins (the
-    rows split as the estimate is)."""
+    rows split as the estimate is) and the split axis."""
     # the estimate's exposed points kept for the split (they cost ~1 us more than the area)
-    xs = np.empty(AREA_SAMPLES * fa[1].shape[0])
+    xs = np.empty((3, AREA_SAMPLES * fa[1].shape[0]))
     ws = np.empty(AREA_SAMPLES * fa[1].shape[0])
     area, m = _surface_samples(fa, xs, ws)
     est = int(area / (fa[12] * fa[12])) if est_cells < 0 else est_cells
     if est >= below:
-        split, share = _split_from_samples(fa, xs, ws, m, area)
+        axis, split, share = _split_from_samples(fa, xs, ws, m, area)
         verts, norms, tris = mesh_buffers(fa, est)
         plan = np.zeros(6, np.int64)
         plan[0] = split
         plan[1] = int(share * verts.shape[0])
         plan[2] = int(share * tris.shape[0])
+        plan[3] = axis
         return est, verts, norms, tris, plan
-    seeds, seed_evals = seed_keys(fa, reach)
+    seeds, seed_evals = seed_keys(fa, reach, 0)
     verts, norms, tris = mesh_buffers(fa, est)
     st = new_region(fa, est, verts, norms, tris, 0, 0, 0)
-    st = flood_region(fa, loop_t, edge_t, st, seeds, -FAR, FAR)
+    st = flood_region(fa, loop_t, edge_t, st, seeds, 0, -FAR, FAR)
     cnt = finish_region(fa, st)
     cnt[N_EVALS] += seed_evals
     verts, norms, tris = region_mesh(st)
@@ -729,16 +737,26 @@ class _Worker:
 
 
 _WORKER = []
+_WORKER_MADE = threading.Lock()
 
 
 def _worker() -> _Worker:
     """The worker thread (created on first use; a forked child makes its own)."""
     if not _WORKER:
-        _WORKER.append(_Worker())
+        with _WORKER_MADE:
+            if not _WORKER:
+                _WORKER.append(_Worker())
     return _WORKER[0]
 
 
-os.register_at_fork(after_in_child=_WORKER.clear)
+def _forget_worker() -> None:
+    """In a forked child: the parent's worker thread is not there (nor a lock it held)."""
+    global _WORKER_MADE
+    _WORKER.clear()
+    _WORKER_MADE = threading.Lock()
+
+
+os.register_at_fork(after_in_child=_forget_worker)
 
 
 def _both(job0, job1):
@@ -764,38 +782,38 @@ def _auto_threshold() -> int:
     return PARALLEL_MIN_CELLS if _CORES >= 2 else FAR
 
 
-def _flood_two(fa, reach, est, plan, verts, norms, tris, seeds=None, split=None):
-    """Both regions (bricks I < split and I >= split; split from the plan of
-    brick_extract_kernel unless given) flooded at once into the shared mesh buffers, the second
-    on the worker thread (the kernels release the GIL; each computes the seeds itself unless
-    `seeds` are given, so the worker's start overlaps them), then bricks handed over until
-    neither region has one the other sent it, then joined. Returns (vertices, normals,
+def _flood_two(fa, reach, est, plan, verts, norms, tris, seeds=None, split=None, axis=0):
+    """Both regions (bricks below `split` along `axis` and the rest; both from the plan of
+    brick_extract_kernel unless split is given) flooded at once into the shared mesh buffers,
+    the second on the worker thread (the kernels release the GIL; each computes the seeds
+    itself unless `seeds` are given, so the worker's start overlaps them), then bricks handed
+    over until neither region has one the other sent it, then joined. Returns (vertices, normals,
     triangles, counters, bricks of each region)."""
     lt, et = tables.LOOP_TABLE, tables.EDGE_TABLE
     own = seeds is None
     if own:
         seeds = _NO_SEEDS
     if split is None:
-        split = int(plan[0])
+        split, axis = int(plan[0]), int(plan[3])
     v_split, t_split = int(plan[1]), int(plan[2])
     nv, nt = verts.shape[0], tris.shape[0]
     st0, st1 = _both(
         (flood_new_region, (fa, reach, lt, et, est // 2, seeds, own, verts, norms, tris,
-                            0, v_split, 0, t_split, -FAR, split)),
+                            0, v_split, 0, t_split, axis, -FAR, split)),
         (flood_new_region, (fa, reach, lt, et, est // 2, seeds, own, verts, norms, tris,
-                            v_split, nv, t_split, nt, split, FAR)))
+                            v_split, nv, t_split, nt, axis, split, FAR)))
     ran0 = ran1 = True
     while True:
-        s0, s1, mv, mn, mt, cnt = hand_over_or_join(fa, st0, st1, ran0, ran1, split, verts,
+        s0, s1, mv, mn, mt, cnt = hand_over_or_join(fa, st0, st1, ran0, ran1, axis, split, verts,
                                                     norms, tris, v_split, t_split)
         ran0, ran1 = len(s0) > 0, len(s1) > 0
         if ran0 and ran1:
-            st0, st1 = _both((flood_region, (fa, lt, et, st0, s0, -FAR, split)),
-                             (flood_region, (fa, lt, et, st1, s1, split, FAR)))
+            st0, st1 = _both((flood_region, (fa, lt, et, st0, s0, axis, -FAR, split)),
+                             (flood_region, (fa, lt, et, st1, s1, axis, split, FAR)))
         elif ran0:
-            st0 = flood_region(fa, lt, et, st0, s0, -FAR, split)
+            st0 = flood_region(fa, lt, et, st0, s0, axis, -FAR, split)
         elif ran1:
-            st1 = flood_region(fa, lt, et, st1, s1, split, FAR)
+            st1 = flood_region(fa, lt, et, st1, s1, axis, split, FAR)
         else:
             return mv, mn, mt, cnt, (int(st0[15][1]), int(st1[15][1]))
 

@@ -224,10 +224,10 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
     reference = extract(balls, h, threads=1)
     fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
     est = regions.surface_cells(fa)
-    seeds, _ = bricks.seed_keys(fa, reach)
+    seeds, _ = bricks.seed_keys(fa, reach, 0)
     one = regions.flood_region(fa, tables.LOOP_TABLE, tables.EDGE_TABLE,
                                regions.new_region(fa, est, *regions.mesh_buffers(fa, est), 0, 0, 0),
-                               seeds, -regions.FAR, regions.FAR)
+                               seeds, 0, -regions.FAR, regions.FAR)
     found = one[3][:one[15][1]]  # the keys of every brick the surface crosses
     split = int(np.floor(np.median(balls.centers[:, 0]) / (B * h) + 0.5))
     brick_i = (found >> 42) - (1 << 20)
@@ -239,8 +239,9 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
 
 
 def _two_regions(fa, reach, est, rows=None, check_regions=False, **kw):
-    """The two-thread extraction step by step (brick_extract_kernel's plan, _flood_two), with the shared buffers' vertex rows split at `rows` (vertices, triangles)
-    instead of the plan's when given."""
+    """The two-thread extraction step by step (brick_extract_kernel's plan, _flood_two), with
+    the shared buffers' vertex rows split at `rows` (vertices, triangles) instead of the plan's
+    when given."""
     from sim.mesh import Mesh
     from sim.surface import regions
 
@@ -275,25 +276,69 @@ def test_two_regions_join_in_their_shared_buffers_or_in_their_own():
         checks.assert_closed(mesh)
         assert _triangle_keys(mesh) == reference, rows
     ones = extract(balls, h, threads=1)
-    split, share = regions.split_plane(fa)
-    below = (ones.vertices[:, 0] < split * regions.BRICK * h).mean()
-    assert abs(share - below) < 0.15 and abs(plan[1] / nv - share) < 1e-3
+    axis, split, share = regions.split_plane(fa)
+    below = (ones.vertices[:, axis] < split * regions.BRICK * h).mean()
+    assert abs(share - below) < 0.15 and abs(plan[1] / nv - share) < 1e-3 and plan[3] == axis
 
 
-def test_split_plane_halves_the_estimated_surface():
-    """Three balls on the left and one on the right: the plane lies inside the left group
-    (about half the area on each side), not at the balls' median; one ball: through it."""
+@pytest.mark.parametrize("make, h", [(checks.twenty_balls, 0.05), (checks.two_balls, 0.03)])
+def test_regions_split_along_each_axis_give_the_one_thread_mesh(make, h):
+    """Two regions cut across x, y or z (at the brick plane nearest the balls' median): the
+    same triangles as one thread, closed across the plane."""
+    from sim.surface import api, regions
+
+    balls = make()
+    reach = balls.support_radii()
+    fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
+    est = regions.surface_cells(fa)
+    reference = _triangle_keys(extract(balls, h, threads=1))
+    for axis in range(3):
+        split = int(np.floor(np.median(balls.centers[:, axis]) / (regions.BRICK * h) + 0.5))
+        mesh = _two_regions(fa, reach, est, split=split, axis=axis)
+        checks.assert_closed(mesh)
+        assert _triangle_keys(mesh) == reference, axis
+
+
+@pytest.mark.parametrize("centres", [
+    [[-3, 0, 0], [-1, 0, 0], [1, 0, 0], [3, 0, 0]],
+    [[-3, 0, 0], [-1, 0, 0], [1, 0, 0]],
+    [[0.0, 1.0, 0.5]],
+    None,
+])
+def test_split_plane_halves_the_estimated_surface(centres):
+    """The split (axis, brick plane) puts about half of the estimated surface below it, and
+    about that share of the mesh's vertices; four balls in a row along x split between the
+    middle two, on x (one half exactly; x first on a tie)."""
     from sim.surface import api, regions
 
     h = 0.05
-    width = regions.BRICK * h
-    balls = Balls(np.array([[-2.0, 0, 0], [-2.0, 2.0, 0], [-2.0, -2.0, 0], [2.0, 0, 0]]),
-                  np.ones(4), np.ones(4))
-    split, share = regions.split_plane(api.field_args(balls, None, (0.0, 0.0, 0.0), h))
-    assert abs(split * width - (-2.0)) <= width and 0.3 < share < 0.7
-    one = Balls(np.array([[1.3, 0, 0]]), np.ones(1), np.ones(1))
-    split, share = regions.split_plane(api.field_args(one, None, (0.0, 0.0, 0.0), h))
-    assert abs(split * width - 1.3) <= width / 2 + 1e-9 and 0.3 < share < 0.7
+    balls = checks.twenty_balls() if centres is None else Balls(
+        np.array(centres, float), np.ones(len(centres)), np.ones(len(centres)))
+    axis, split, share = regions.split_plane(api.field_args(balls, None, (0.0, 0.0, 0.0), h))
+    below = (extract(balls, h, threads=1).vertices[:, axis] < split * regions.BRICK * h).mean()
+    assert 0.35 < share < 0.65 and abs(below - share) < 0.1
+    if centres is not None and len(centres) == 4:  # a plane in the gap between the middle two
+        assert (axis, share) == (0, 0.5) and abs(split * regions.BRICK * h) < 0.5
+
+
+def _two_thread_triangles(balls, h, queue):
+    queue.put(len(extract(balls, h, threads=2).triangles))
+
+
+def test_a_forked_child_makes_its_own_worker():
+    """After the parent has used its worker thread, a forked child (which has no such thread)
+    extracts with two threads all the same."""
+    import multiprocessing
+
+    balls = checks.twenty_balls()
+    expected = len(extract(balls, 0.1, threads=2).triangles)
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_two_thread_triangles, args=(balls, 0.1, queue))
+    child.start()
+    got = queue.get(timeout=120)
+    child.join(timeout=60)
+    assert child.exitcode == 0 and got == expected
 
 
 def test_the_worker_hands_back_errors_and_serves_one_caller_at_a_time():
