@@ -35,11 +35,12 @@ import math
 import numpy as np
 from numba import njit
 
-from sim.fields.cull import field_at, field_grad_at
+from sim.fields.cull import field_at
 from sim.fields.density import BLINN, WYVILL, density, density_ds
 from sim.surface.bits import popcount, trailing_zeros
-from sim.surface.cells import (CENTRE_TOL, COORD_LIMIT, EMPTY, NEWTON_TOL, bracketed_step, home_slot,
-                                newton_step, pack, unpack)
+from sim.surface.cells import (CENTRE_TOL, COORD_LIMIT, EMPTY, NEWTON_TOL, bracketed_step,
+                                field_grad_world, home_slot, newton_step, pack, project_to_surface,
+                                unpack)
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
 # cells per brick edge, a compile-time constant of the kernels (their loops over a brick's
@@ -326,7 +327,9 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
     """Centre vertices centres[c_lo:c_hi] (at most CHUNK) onto the surface along the unit
     direction held in their normal rows, within h, with their analytic normals: _newton's steps,
     rules and tolerance (CENTRE_TOL), with the field of the candidate balls ccx[:, :nc]
-    evaluated for all of them at once (_field_batch). Returns the field evaluations."""
+    evaluated for all of them at once (_field_batch); one the steps did not bring onto the
+    surface goes there along the gradient (cells.project_to_surface). Returns the field
+    evaluations."""
     kind, T0 = fa[0], fa[6]
     h = fa[12]
     PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
@@ -369,6 +372,11 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
         v = centres[c_lo + u]
         gx, gy, gz = PGX[u], PGY[u], PGZ[u]
         gl = math.sqrt(gx * gx + gy * gy + gz * gz)
+        if not abs(PF[u] - T0) <= 0.05 * gl * h:  # not reached along the mean normal
+            PX[u], PY[u], PZ[u], PF[u], gx, gy, gz, ne_ = project_to_surface(
+                kind, fa[1], fa[2], fa[3], fa[4], fa[5], T0, fa[7], fa[8], h, PX[u], PY[u], PZ[u])
+            evals += ne_
+            gl = math.sqrt(gx * gx + gy * gy + gz * gz)
         along = gx * UX[u] + gy * UY[u] + gz * UZ[u]
         if gl > 0.0 and (abs(PF[u] - T0) <= 0.05 * gl * h or -along >= 0.0):
             nx, ny, nz = -gx / gl, -gy / gl, -gz / gl
@@ -813,20 +821,16 @@ def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
     """Newton steps on f = T0 from p along the unit direction u, kept within [lo_s, hi_s] (m)
     of p (on an edge, a span of h, as a bracket: cells.bracketed_step), until a step is below
     NEWTON_TOL * h (CENTRE_TOL * h off an edge; at most 4 evaluations), the field through the
-    culling index (and the transform). Returns (x, y, z, nx, ny, nz, evaluations): the normal
-    is -grad f / |grad f| where Newton converged, else oriented towards the outside (sign: +1
-    when u points from inside to out), as in cells.flood."""
+    culling index (and the transform); off an edge, a point the steps did not bring onto the
+    surface goes there along the gradient (cells.project_to_surface). Returns (x, y, z, nx, ny,
+    nz, evaluations): the normal is -grad f / |grad f| where Newton converged, else oriented
+    towards the outside (sign: +1 when u points from inside to out), as in cells.flood."""
     f = gx = gy = gz = 0.0
     evals = 0
     on_edge = hi_s - lo_s < 1.5 * h  # an edge spans h, a centre's range 2h
     for _it in range(4):
-        if tkind == KIND_IDENTITY:
-            f, gx, gy, gz = field_grad_at(kind, packed, meta, dims, starts, items, px, py, pz)
-        else:
-            X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22 = apply(tkind, tparams, px, py, pz)
-            f, gx, gy, gz = field_grad_at(kind, packed, meta, dims, starts, items, X, Y, Z)
-            gx, gy, gz = (j00 * gx + j10 * gy + j20 * gz, j01 * gx + j11 * gy + j21 * gz,
-                          j02 * gx + j12 * gy + j22 * gz)
+        f, gx, gy, gz = field_grad_world(kind, packed, meta, dims, starts, items, tkind, tparams,
+                                         px, py, pz)
         evals += 1
         slope = gx * ux + gy * uy + gz * uz
         lo_s, hi_s, step, stop = newton_step(f - T0, slope, lo_s, hi_s, on_edge, sign > 0.0)
@@ -839,6 +843,10 @@ def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
         hi_s -= step
         if abs(step) < (NEWTON_TOL if on_edge else CENTRE_TOL) * h:
             break
+    if not on_edge and not abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h:
+        px, py, pz, f, gx, gy, gz, ne_ = project_to_surface(
+            kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz)
+        evals += ne_
     gl = math.sqrt(gx * gx + gy * gy + gz * gz)
     along = gx * ux + gy * uy + gz * uz
     converged = abs(f - T0) <= 0.05 * gl * h  # within about h / 20 of the surface

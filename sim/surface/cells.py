@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
-from sim.fields.cull import field_at
+from sim.fields.cull import field_at, field_grad_at
 from sim.fields.density import density, density_ds
 from sim.surface.transform import KIND_IDENTITY, apply
 
@@ -204,6 +204,45 @@ def bracketed_step(df, slope, lo_s, hi_s, inside_below):
         if lo_s <= newton <= hi_s:
             step = newton
     return lo_s, hi_s, step
+
+
+@njit(cache=True, inline="always")
+def field_grad_world(kind, packed, meta, dims, starts, items, tkind, tparams, x, y, z):
+    """Field and its gradient (1/m) at the mesh-space point (x, y, z): the field at T(p) through
+    the culling index, its gradient through T's Jacobian (sim.surface.transform)."""
+    if tkind == KIND_IDENTITY:
+        return field_grad_at(kind, packed, meta, dims, starts, items, x, y, z)
+    X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22 = apply(tkind, tparams, x, y, z)
+    f, gx, gy, gz = field_grad_at(kind, packed, meta, dims, starts, items, X, Y, Z)
+    return (f, j00 * gx + j10 * gy + j20 * gz, j01 * gx + j11 * gy + j21 * gz,
+            j02 * gx + j12 * gy + j22 * gz)
+
+
+@njit(cache=True)
+def project_to_surface(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz):
+    """A centre vertex whose Newton steps along its loop's mean normal (kept within h) did not
+    reach the surface, as in a strongly bent loop at a coarse h (hypothesis found a Blinn case
+    left 0.07 off in field value): steps along the gradient, p -= (f - T0) grad f / |grad f|^2,
+    each at most h long, until p is within about h / 20 of the surface (as `converged` in the
+    floods), at most 8. Returns (x, y, z, f, gx, gy, gz, evaluations)."""
+    f, gx, gy, gz = field_grad_world(kind, packed, meta, dims, starts, items, tkind, tparams,
+                                     px, py, pz)
+    evals = 1
+    for _it in range(8):
+        g2 = gx * gx + gy * gy + gz * gz
+        if g2 == 0.0 or abs(f - T0) <= 0.05 * math.sqrt(g2) * h:
+            break
+        s = -(f - T0) / g2
+        length = abs(s) * math.sqrt(g2)
+        if length > h:
+            s *= h / length
+        px += s * gx
+        py += s * gy
+        pz += s * gz
+        f, gx, gy, gz = field_grad_world(kind, packed, meta, dims, starts, items, tkind, tparams,
+                                         px, py, pz)
+        evals += 1
+    return px, py, pz, f, gx, gy, gz, evals
 
 
 @njit(cache=True, inline="always")
@@ -484,6 +523,11 @@ def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, c
                     hi_s -= step
                     if abs(step) < (NEWTON_TOL if on_edge else CENTRE_TOL) * h:
                         break
+                reached = abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h
+                if not on_edge and not reached:
+                    px, py, pz, f, gx, gy, gz, ne_ = project_to_surface(
+                        kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz)
+                    evals += ne_
                 verts[vid, 0] = px
                 verts[vid, 1] = py
                 verts[vid, 2] = pz

@@ -1,9 +1,9 @@
 """The brick flood of sim.surface.bricks run by regions: one thread, or two (method "marching").
 
 Two threads (extract_bricks(threads=2), the default for big surfaces on two cores): space is
-cut at the brick plane x = split * B * h nearest the median of the estimated surface
-(split_plane); each thread floods its half from the seeds there (the kernels release the GIL)
-into its own rows of one set of mesh buffers, split as the estimate is. A neighbour across the
+cut across x, y or z at the brick plane that best halves the estimated surface (split_plane);
+each thread floods its half from the seeds there (the kernels release the GIL) into its own
+rows of one set of mesh buffers, split as the estimate is. A neighbour across the
 plane is handed over instead of queued, and handed-over bricks the other half has not met are
 flooded in further rounds, so a surface reaching a half only through the plane is found too.
 Both halves compute the vertices on the plane from the same corner values and balls, bit for
@@ -421,16 +421,6 @@ def region_mesh(st):
     return st[9][:cnt[4]], st[10][:cnt[4]], st[11][:cnt[5]]
 
 
-@njit(cache=True, inline="always")
-def _map_find(keys, key):
-    """Slot of key in an open-addressing int64 table (EMPTY: free)."""
-    mask = keys.shape[0] - 1
-    s = home_slot(key, mask)
-    while keys[s] != EMPTY and keys[s] != key:
-        s = (s + 1) & mask
-    return s
-
-
 @njit(cache=True)
 def _renumber(tris, t_lo, t_hi, v_split, first_move, tail_new, twin_bits, keys, vals):
     """Triangles t_lo:t_hi renumbered: an id from first_move on to tail_new[id - first_move];
@@ -444,7 +434,7 @@ def _renumber(tris, t_lo, t_hi, v_split, first_move, tail_new, twin_bits, keys, 
             elif v >= v_split:
                 b = v - v_split
                 if (twin_bits[b >> 6] >> np.uint64(b & 63)) & np.uint64(1):
-                    tris[t, c] = vals[_map_find(keys, v)]
+                    tris[t, c] = vals[_probe(keys, v)]
 
 
 @njit(cache=True)
@@ -516,7 +506,7 @@ def _join_in_place(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split, 
     for d in range(nd):
         b = old[d] - v_split
         twin_bits[b >> 6] |= np.uint64(1) << np.uint64(b & 63)
-        s = _map_find(keys, old[d])
+        s = _probe(keys, old[d])
         keys[s] = old[d]
         vals[s] = new[d]
         if old[d] >= first_move:

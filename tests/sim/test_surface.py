@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from sim.fields import Balls
@@ -254,8 +254,34 @@ def inside_radius(ball: Balls) -> float:
     return float(r[np.argmin(inside)]) if inside[0] else 0.0
 
 
+BENT_LOOP = ([(-0.28125, -0.1796875, -0.125), (1.0, -1.125, 0.0), (-1.0625, 0.046875, 0.0),
+              (0.25, -1.0, -0.9765625), (0.0, 0.0, 1.0), (0.0, 0.0, 1.0)],
+             [0.875, 1.359375, 1.375, 0.796875, 1.0, 0.5],
+             [0.96875, 0.9375, 1.11328125, 1.0, 1.0, 1.0], "blinn", 0.5, 0.2)
+
+
+@pytest.mark.parametrize("method", ["marching", "pages", "octree"])
+@pytest.mark.parametrize("transformed", [False, True])
+def test_a_strongly_bent_loop_gets_its_centre_on_the_surface(method, transformed):
+    """BENT_LOOP (found by hypothesis): a coarse Blinn surface where one loop's centre vertex,
+    moved along the loop's mean normal, stays about h from the surface; it goes there along the
+    gradient instead, in every method and through a transform (there the field is at T(p))."""
+    centers, radii, q, density, threshold, h = BENT_LOOP
+    balls = Balls(np.array(centers), np.array(radii), np.array(q), density=density, threshold=threshold)
+    transform = PointTransform.affine(np.diag([1.05, 0.97, 1.0]), (0.01, 0.0, 0.0)) if transformed else None
+    mesh = extract(balls, h, method=method, transform=transform)
+    points = mesh.vertices.astype(np.float64)
+    if transformed:
+        points = transform.apply(points)[0]
+    assert np.abs(field_reference(balls, points) - threshold).max() < 0.01
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(ball_sets)
+# found by hypothesis: a bent loop's centre vertex that Newton along the loop's mean normal
+# left 0.07 off in field value (now projected along the gradient)
+@example((*BENT_LOOP, "marching"))
+@example((*BENT_LOOP, "octree"))
 def test_random_configurations_are_closed_with_outward_normals(config):
     centers, radii, q, density, threshold, h, method = config
     balls = Balls(np.array(centers), np.array(radii), np.array(q), density=density, threshold=threshold)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from sim.fields import Balls
@@ -162,6 +162,9 @@ ball_sets = st.integers(1, 6).flatmap(lambda n: st.tuples(
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(ball_sets)
+# found by hypothesis: a bent loop's centre vertex that Newton along the loop's mean normal
+# left 0.07 off in field value (now projected along the gradient)
+@example(checks.BENT_LOOP)
 def test_random_configurations_are_closed_with_outward_normals(config):
     centers, radii, q, density, threshold, h = config
     balls = Balls(np.array(centers), np.array(radii), np.array(q), density=density, threshold=threshold)
