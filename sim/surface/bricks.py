@@ -63,13 +63,6 @@ def _grow1(a, used, need):
 
 
 @njit(cache=True)
-def _grow3(a, used, need):
-    b = np.empty((max(a.shape[0] + a.shape[0] // 2, used + need), 3), a.dtype)
-    b[:used] = a[:used]
-    return b
-
-
-@njit(cache=True)
 def _rehash(keys, axes, vals):
     """An (key, axis) -> value table at twice the capacity (EMPTY keys are free slots)."""
     cap = 2 * keys.shape[0]
@@ -147,9 +140,11 @@ def _seed(fa, reach):
 
 
 @njit(cache=True)
-def _grow2(a, used, need):
+def _grow_kept(a, lo, used, need):
+    """a (rows, columns) grown by half (or to used + need rows), rows lo:used kept (a region of
+    two starts at row lo; the rows below belong to the other)."""
     b = np.empty((max(a.shape[0] + a.shape[0] // 2, used + need), a.shape[1]), a.dtype)
-    b[:used] = a[:used]
+    b[lo:used] = a[lo:used]
     return b
 
 

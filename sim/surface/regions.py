@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from sim.surface.bricks import (BRICK, CHUNK, N_BRICKS, N_CORNERS, N_EVALS, N_TRIS, N_VERTS, WORK_BYTES,
-                                _brick_batch, _grow1, _grow2, _grow3, _probe, _refine_centres, _rehash,
+                                _brick_batch, _grow1, _grow_kept, _probe, _refine_centres, _rehash,
                                 seed_keys)
 from sim.fields.density import S_MAX, density
 from sim.mesh import Mesh
@@ -248,22 +248,13 @@ def new_region(fa, est_cells, verts, norms, tris, v_start, t_start, seam_rows):
 
 
 @njit(cache=True, nogil=True)
-def _grow_rows(a, lo, used, need):
-    """a (rows, 3) grown by half (or to used + need rows), rows lo:used kept (a region's rows
-    start at lo; those below belong to the other region)."""
-    b = np.empty((max(a.shape[0] + a.shape[0] // 2, used + need), 3), a.dtype)
-    b[lo:used] = a[lo:used]
-    return b
-
-
-@njit(cache=True, nogil=True)
 def _room_for_bricks(bkeys, bax, bval, brkey, brec, nrec, need):
     """The brick table and records grown so that `need` more bricks fit."""
     while (nrec + need) * 2 > bkeys.shape[0]:
         bkeys, bax, bval = _rehash(bkeys, bax, bval)
     if nrec + need > brkey.shape[0]:
         brkey = _grow1(brkey, nrec, need)
-        brec = _grow2(brec, nrec, need)
+        brec = _grow_kept(brec, 0, nrec, need)
     return bkeys, bax, bval, brkey, brec
 
 
@@ -321,20 +312,20 @@ def flood_region(fa, loop_t, edge_t, st, seeds, sa, lo_i, hi_i):
             break
         bkeys, bax, bval, brkey, brec = _room_for_bricks(bkeys, bax, bval, brkey, brec, nrec, 6)
         if nf + 6 > frec.shape[0]:
-            frec = _grow2(frec, nf, 6)
+            frec = _grow_kept(frec, 0, nf, 6)
         if (ne + 12 * B) * 2 > ekeys.shape[0]:
             ekeys, eax, eval_ = _rehash(ekeys, eax, eval_)
         if nv + need_v > verts.shape[0]:
-            verts = _grow_rows(verts, cnt[10], nv, need_v)
-            norms = _grow_rows(norms, cnt[10], nv, need_v)
+            verts = _grow_kept(verts, cnt[10], nv, need_v)
+            norms = _grow_kept(norms, cnt[10], nv, need_v)
         if nt + need_t > tris.shape[0]:
-            tris = _grow_rows(tris, cnt[11], nt, need_t)
+            tris = _grow_kept(tris, cnt[11], nt, need_t)
         if ncen + need_c > centres.shape[0]:
             centres = _grow1(centres, ncen, need_c)
         if bounded and nh + 6 > handoff.shape[0]:
             handoff = _grow1(handoff, nh, 6)
         if bounded and ns + 2 * B * N > seam.shape[0]:
-            seam = _grow3(seam, ns, 2 * B * N)
+            seam = _grow_kept(seam, 0, ns, 2 * B * N)
     cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6], cnt[7], cnt[8], cnt[9] = (
         head, nrec, nf, ne, nv, nt, ncen, nh, ns, fhead)
     for c in range(6):
@@ -593,12 +584,12 @@ def join_regions(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split):
     if st0[11].shape[0] != t_split:
         tris = st0[11]
     if nv > verts.shape[0]:
-        verts = _grow3(verts, n0, nv - n0)
-        norms = _grow3(norms, n0, nv - n0)
+        verts = _grow_kept(verts, 0, n0, nv - n0)
+        norms = _grow_kept(norms, 0, n0, nv - n0)
         extra += verts.nbytes + norms.nbytes
     nt1 = et1 - t_split
     if nt0 + nt1 > tris.shape[0]:
-        tris = _grow3(tris, nt0, nt1)
+        tris = _grow_kept(tris, 0, nt0, nt1)
         extra += tris.nbytes
     v1, n1_, t1 = st1[9], st1[10], st1[11]
     for v in range(n1):
@@ -659,13 +650,11 @@ def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells, below):
     mesh: the shared mesh buffers (mesh_buffers) and, in place of the counters, the split brick
     plane (split_plane), the vertex row and the triangle row where region 1's part begins (the
     rows split as the estimate is) and the split axis."""
-    # the estimate's exposed points kept for the split (they cost ~1 us more than the area)
-    xs = np.empty((3, AREA_SAMPLES * fa[1].shape[0]))
-    ws = np.empty(AREA_SAMPLES * fa[1].shape[0])
-    area, m = _surface_samples(fa, xs, ws)
-    est = int(area / (fa[12] * fa[12])) if est_cells < 0 else est_cells
+    est = surface_cells(fa) if est_cells < 0 else est_cells
     if est >= below:
-        axis, split, share = _split_from_samples(fa, xs, ws, m, area)
+        # the split samples the estimate again, keeping its points: keeping them every time
+        # cost 1 us (1 ball) to 7 us (20 balls) on every one-thread extraction
+        axis, split, share = split_plane(fa)
         verts, norms, tris = mesh_buffers(fa, est)
         plan = np.zeros(6, np.int64)
         plan[0] = split
