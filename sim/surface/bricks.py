@@ -39,8 +39,8 @@ from sim.fields.cull import field_at
 from sim.fields.density import BLINN, WYVILL, density, density_ds
 from sim.surface.bits import popcount, trailing_zeros
 from sim.surface.cells import (CENTRE_TOL, COORD_LIMIT, EMPTY, NEWTON_TOL, bracketed_step,
-                                field_grad_world, home_slot, newton_step, pack, project_to_surface,
-                                unpack)
+                                field_grad_world, home_slot, lands_on_surface, newton_step, pack,
+                                project_to_surface, unpack)
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
 # cells per brick edge, a compile-time constant of the kernels (their loops over a brick's
@@ -328,7 +328,7 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
     kind, T0 = fa[0], fa[6]
     h = fa[12]
     PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
-    UX, UY, UZ, PHI = pp[15], pp[16], pp[17], pp[18]
+    UX, UY, UZ, PHI, LANDED = pp[15], pp[16], pp[17], pp[18], pp[19]
     n = c_hi - c_lo
     for u in range(n):
         v = centres[c_lo + u]
@@ -340,6 +340,7 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
         UZ[u] = norms[v, 2]
         PLO[u] = -h
         PHI[u] = h
+        LANDED[u] = 0.0
     evals = 0
     nleft = n
     for it in range(4):
@@ -362,18 +363,24 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
             if abs(step) >= CENTRE_TOL * h:
                 todo[m] = p
                 m += 1
+            elif lands_on_surface(PF[p] - T0, slope, step,
+                                  PGX[p] * PGX[p] + PGY[p] * PGY[p] + PGZ[p] * PGZ[p], h):
+                LANDED[p] = 1.0
         nleft = m
     for u in range(n):
         v = centres[c_lo + u]
         gx, gy, gz = PGX[u], PGY[u], PGZ[u]
         gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-        if not abs(PF[u] - T0) <= 0.05 * gl * h:  # not reached along the mean normal
+        # within about h / 20 of the surface: the last step landed there, or its start was there
+        reached = LANDED[u] != 0.0 or abs(PF[u] - T0) <= 0.05 * gl * h
+        if not reached:  # not reached along the mean normal
             PX[u], PY[u], PZ[u], PF[u], gx, gy, gz, ne_ = project_to_surface(
                 kind, fa[1], fa[2], fa[3], fa[4], fa[5], T0, fa[7], fa[8], h, PX[u], PY[u], PZ[u])
             evals += ne_
             gl = math.sqrt(gx * gx + gy * gy + gz * gz)
+            reached = abs(PF[u] - T0) <= 0.05 * gl * h
         along = gx * UX[u] + gy * UY[u] + gz * UZ[u]
-        if gl > 0.0 and (abs(PF[u] - T0) <= 0.05 * gl * h or -along >= 0.0):
+        if gl > 0.0 and (reached or -along >= 0.0):
             nx, ny, nz = -gx / gl, -gy / gl, -gz / gl
         elif gl > 0.0:
             nx, ny, nz = gx / gl, gy / gl, gz / gl
@@ -823,6 +830,7 @@ def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
     f = gx = gy = gz = 0.0
     evals = 0
     on_edge = hi_s - lo_s < 1.5 * h  # an edge spans h, a centre's range 2h
+    landed = False
     for _it in range(4):
         f, gx, gy, gz = field_grad_world(kind, packed, meta, dims, starts, items, tkind, tparams,
                                          px, py, pz)
@@ -837,15 +845,18 @@ def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
         lo_s -= step
         hi_s -= step
         if abs(step) < (NEWTON_TOL if on_edge else CENTRE_TOL) * h:
+            landed = lands_on_surface(f - T0, slope, step, gx * gx + gy * gy + gz * gz, h)
             break
-    if not on_edge and not abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h:
+    # within about h / 20 of the surface: the last step landed there, or its start was there
+    reached = landed or abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h
+    if not on_edge and not reached:
         px, py, pz, f, gx, gy, gz, ne_ = project_to_surface(
             kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz)
         evals += ne_
+        reached = abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h
     gl = math.sqrt(gx * gx + gy * gy + gz * gz)
     along = gx * ux + gy * uy + gz * uz
-    converged = abs(f - T0) <= 0.05 * gl * h  # within about h / 20 of the surface
-    if gl > 0.0 and (converged or -along * sign >= 0.0):
+    if gl > 0.0 and (reached or -along * sign >= 0.0):
         return px, py, pz, -gx / gl, -gy / gl, -gz / gl, evals
     if gl > 0.0:
         return px, py, pz, gx / gl, gy / gl, gz / gl, evals

@@ -218,6 +218,16 @@ def field_grad_world(kind, packed, meta, dims, starts, items, tkind, tparams, x,
             j02 * gx + j12 * gy + j22 * gz)
 
 
+@njit(cache=True, inline="always")
+def lands_on_surface(df, slope, step, g2, h):
+    """Whether a step of `step` m from a point where f - T0 = df, the derivative along the step's
+    direction is slope (1/m) and |grad f|^2 = g2 (1/m^2) lands within about h / 20 of the
+    surface to first order: Newton's own step does (the refinement then stops without evaluating
+    the field there); a step cut short by its range does not."""
+    r = df + slope * step
+    return r * r <= 0.0025 * g2 * h * h
+
+
 @njit(cache=True)
 def project_to_surface(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz):
     """A centre vertex whose Newton steps along its loop's mean normal (kept within h) did not
@@ -482,6 +492,7 @@ def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, c
                 lo_s = plim[w, 0]
                 hi_s = plim[w, 1]
                 on_edge = hi_s - lo_s < 1.5 * h  # an edge spans h, a centre's range 2h
+                landed = False
                 for _it in range(4):
                     X, Y, Z = px, py, pz
                     j00 = j11 = j22 = 1.0
@@ -522,22 +533,24 @@ def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, c
                     lo_s -= step
                     hi_s -= step
                     if abs(step) < (NEWTON_TOL if on_edge else CENTRE_TOL) * h:
+                        landed = lands_on_surface(f - T0, slope, step, gx * gx + gy * gy + gz * gz, h)
                         break
-                reached = abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h
+                reached = landed or abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h
                 if not on_edge and not reached:
                     px, py, pz, f, gx, gy, gz, ne_ = project_to_surface(
                         kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz)
                     evals += ne_
+                    reached = abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h
                 verts[vid, 0] = px
                 verts[vid, 1] = py
                 verts[vid, 2] = pz
                 gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-                # -grad f is the outward normal wherever Newton converged. Where it could not
-                # (the field jumps, as Nishimura's does at R/3) the gradient says nothing about
-                # the crossing: orient it towards the outside end of the edge instead
+                # -grad f is the outward normal wherever Newton converged (within about h / 20
+                # of the surface). Where it could not (the field jumps, as Nishimura's does at
+                # R/3) the gradient says nothing about the crossing: orient it towards the
+                # outside end of the edge instead
                 along = gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]
-                converged = abs(f - T0) <= 0.05 * gl * h  # within about h / 20 of the surface
-                if gl > 0.0 and (converged or -along * pout[w] >= 0.0):
+                if gl > 0.0 and (reached or -along * pout[w] >= 0.0):
                     norms[vid, 0] = -gx / gl
                     norms[vid, 1] = -gy / gl
                     norms[vid, 2] = -gz / gl

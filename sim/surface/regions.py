@@ -296,7 +296,7 @@ def flood_region(fa, loop_t, edge_t, st, seeds, sa, lo_i, hi_i):
     d2z = np.empty(N, np.float32)
     ccx = np.empty((6, fa[1].shape[0]))
     pend = np.empty((2, CHUNK), np.int64)
-    pp = np.empty((19, CHUNK))
+    pp = np.empty((20, CHUNK))
     eoff = np.empty(12, np.int64)
     for e in range(12):
         c = edge_t[e, 0]
