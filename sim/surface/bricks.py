@@ -62,6 +62,38 @@ def _grow1(a, used, need):
     return b
 
 
+@njit(cache=True, inline="always")
+def _loop_bounds(loop_t, rowbits, masks):
+    """Centre vertices and triangles the cells of one brick (inside bits of its corner rows
+    rowbits, mixed cells masks[3]) can make at most: a loop of n > 3 vertices a centre and n
+    triangles, a loop of 3 one triangle. Returns (centres, triangles)."""
+    B = BRICK
+    N = B + 1
+    n_c = n_t = 0
+    for lk in range(B):
+        for lj in range(B):
+            ra = rowbits[lj + lk * N]
+            rb = rowbits[lj + 1 + lk * N]
+            rc = rowbits[lj + (lk + 1) * N]
+            rd = rowbits[lj + 1 + (lk + 1) * N]
+            mixed = masks[3, lj + lk * B]
+            while mixed != 0:
+                li = trailing_zeros(mixed)
+                mixed &= mixed - 1
+                cube = (((ra >> li) & 3) | (((rb >> li) & 3) << 2) | (((rc >> li) & 3) << 4)
+                        | (((rd >> li) & 3) << 6))
+                pos = 1
+                for _lp in range(loop_t[cube, 0]):
+                    n = loop_t[cube, pos]
+                    pos += n + 1
+                    if n > 3:
+                        n_c += 1
+                        n_t += n
+                    else:
+                        n_t += 1
+    return n_c, n_t
+
+
 @njit(cache=True)
 def _rehash(keys, axes, vals):
     """An (key, axis) -> value table at twice the capacity (EMPTY keys are free slots)."""
@@ -144,7 +176,10 @@ def _grow_kept(a, lo, used, need):
     """a (rows, columns) grown by half (or to used + need rows), rows lo:used kept (a region of
     two starts at row lo; the rows below belong to the other)."""
     b = np.empty((max(a.shape[0] + a.shape[0] // 2, used + need), a.shape[1]), a.dtype)
-    b[lo:used] = a[lo:used]
+    # through flat views (a is C-contiguous): numba's copy of 2-D row slices took 2.5 to 4x
+    # longer here at 5,000 to 20,000 rows
+    c = a.shape[1]
+    b.reshape(-1)[lo * c:used * c] = a.reshape(-1)[lo * c:used * c]
     return b
 
 
@@ -549,10 +584,15 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
         max_t = min(12 * n_mixed, 4 * n_cross)
         if nv + n_cross + max_c > verts.shape[0] or nt + max_t > tris.shape[0] \
                 or ncen + max_c > centres.shape[0]:
-            need_v, need_t, need_c = n_cross + max_c, max_t, max_c
-            corners -= N3
-            head -= 1
-            break
+            # near the end of a buffer: the brick's own loops bound it closer (a growth copies
+            # the buffers: ~10 us at 1,000 vertices)
+            max_c, max_t = _loop_bounds(loop_t, rowbits, masks)
+            if nv + n_cross + max_c > verts.shape[0] or nt + max_t > tris.shape[0] \
+                    or ncen + max_c > centres.shape[0]:
+                need_v, need_t, need_c = n_cross + max_c, max_t, max_c
+                corners -= N3
+                head -= 1
+                break
         # where this brick's vertices and triangles begin (its triangles are one run: the join
         # of two regions finds through these the triangles that can hold a given vertex)
         brec[rec, 6] = nv
