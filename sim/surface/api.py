@@ -149,7 +149,7 @@ def extract(balls: Balls, cube_size: float, method: str = "marching", max_depth:
     max_depth: octree depth (the root cube spans the balls' supports). transform: evaluate the
     field at transform(p) (the droplet deformation), see sim.surface.transform. threads
     (marching only): 1, 2, or None for two threads on big surfaces when the machine has two cores
-    (sim.surface.regions.PARALLEL_MIN_CELLS, surface_work); the same surface either way.
+    (sim.surface.regions.PARALLEL_MIN_CELLS); the same surface either way.
     """
     return extract_with_stats(balls, cube_size, method, max_depth, transform, threads)[0]
 

@@ -28,7 +28,7 @@ from sim.fields import Balls
 from sim.fields.density import density
 from sim.surface import extract, extract_with_stats
 from sim.surface.bricks import BRICK
-from sim.surface.regions import CANDIDATE_WORK, PARALLEL_MIN_CELLS
+from sim.surface.regions import PARALLEL_MIN_CELLS
 
 CUBE_SIZES = (0.2, 0.1, 0.075, 0.05, 0.03, 0.02)
 QUICK_CUBE_SIZES = (0.1, 0.05)
@@ -256,8 +256,7 @@ def run(args) -> int:
         f"bricks of {BRICK}^3 cells, dense corner values per brick from the balls reaching it, vertex ids shared",
         "through per-face records; two threads, each flooding one half of space (cut across x, y or z at the brick",
         "plane that best halves the estimated surface) into its own rows of one set of mesh buffers, on surfaces of at least",
-        f"{PARALLEL_MIN_CELLS} estimated cells of work (the area of the union of the balls' iso-spheres over h^2, a cell",
-        f"counting 1 + {CANDIDATE_WORK} for each further ball reaching it), as",
+        f"{PARALLEL_MIN_CELLS} estimated cells (the area of the union of the balls' iso-spheres over h^2), as",
         "extract() does by default on a machine with two cores; brick corners in float32, as the peers' grids;",
         "\"bricks 1 thread\": the same with threads=1); \"cells\": the",
         "former default, method=\"pages\", the cell flood with the paged corner hash (sim.surface.cells).",

@@ -29,18 +29,15 @@ from sim.surface import api, tables
 from sim.surface.cells import COORD_LIMIT, EMPTY, home_slot, unpack
 from sim.surface.transform import KIND_IDENTITY, inverse_point
 
-# surfaces of at least this much estimated work (surface_work: cells, a cell that more balls
-# reach counting more) are extracted by two threads (when asked for None and the machine has
-# two cores): below it the hand-over costs more than it saves. Interleaved runs on the 2-core
-# VM, two threads' time over one's: 20 balls at h = 0.075 (5,300 cells) 0.69x to 0.94x, 1 ball
-# at 0.02 (7,900) 0.61x to 1.01x; 1 ball at 0.03 (3,500) 0.74x to 1.16x, 0.84x to 1.16x, 20
-# balls at 0.1 (3,000 cells, 5,600 work) 0.70x to 1.15x, 0.77x to 0.92x, 0.84x to 1.00x, 2
-# balls at 0.05 (2,300) 0.81x to 1.22x, 0.77x to 1.20x; 20 balls at 0.2 (750) 1.00x to 1.31x
+# surfaces of at least this many estimated cells (surface_cells) are extracted by two threads
+# (when asked for None and the machine has two cores): below it the hand-over costs more than
+# it saves. Interleaved runs on the 2-core VM, two threads' time over one's: 20 balls at h = 0.075
+# (5,300 cells) 0.69x to 0.94x, 1 ball at 0.02 (7,900) 0.61x to 1.01x; 1 ball at 0.03 (3,500)
+# 0.74x to 1.16x, 20 balls at 0.1 (3,000) 0.70x to 1.15x, 2 balls at 0.05 (2,300) 0.81x to 1.22x.
+# After the process has slept 5 ms (as a frame loop may), two threads were 1.10x to 1.31x slower
+# than one on every such surface here, 20 balls at h = 0.05 too: the first milliseconds after a
+# sleep run slower on both cores, and the worker had woken within 0.1 ms
 PARALLEL_MIN_CELLS = 5000
-# extra work of a cell per further ball reaching it (the brick's corners and vertices are summed
-# over its candidate balls): 20 balls at h = 0.1 took about 1.5x to 2x the time per cell of 1
-# ball at 0.03, with 12 balls' supports reaching each iso-sphere against 1
-CANDIDATE_WORK = 0.08
 
 FAR = 1 << 40  # region bound meaning "no bound"
 STATE = 12  # the region's counts before its six counters in `cnt`
@@ -78,9 +75,8 @@ def _surface_samples(fa, xs, ws):
     per sphere tested against the spheres that overlap it (all pairs tested first: ~1 ms at
     1,000 balls, small next to their extraction). When xs (3, n) and ws have room
     (AREA_SAMPLES per ball), the coordinates (m, in mesh space: through the transform's
-    inverse) and area (m^2) of each exposed point go there. Returns (area, points written,
-    work: the area weighted by 1 + CANDIDATE_WORK per further ball whose support reaches the
-    sphere (m^2))."""
+    inverse) and area (m^2) of each exposed point go there. Returns (area,
+    points written)."""
     packed = fa[1]
     n = packed.shape[0]
     keep = xs.shape[1] >= AREA_SAMPLES * n
@@ -95,21 +91,16 @@ def _surface_samples(fa, xs, ws):
         unit[k, 2] = z
     near = np.empty(n, np.int64)
     area = 0.0
-    busy = 0.0
     m_out = 0
     for b in range(n):
         if r[b] == 0.0:
             continue
         m = 0
-        reaching = 0  # balls whose support reaches this ball's iso-sphere (it too)
         for o in range(n):
             dx, dy, dz = packed[o, 0] - packed[b, 0], packed[o, 1] - packed[b, 1], packed[o, 2] - packed[b, 2]
-            d2 = dx * dx + dy * dy + dz * dz
-            if o != b and r[o] > 0.0 and d2 < (r[b] + r[o]) ** 2:
+            if o != b and r[o] > 0.0 and dx * dx + dy * dy + dz * dz < (r[b] + r[o]) ** 2:
                 near[m] = o
                 m += 1
-            if d2 < (r[b] + math.sqrt(packed[o, 5])) ** 2:
-                reaching += 1
         share = 4.0 * math.pi * r[b] * r[b] / AREA_SAMPLES
         exposed = AREA_SAMPLES
         if m > 0 or keep:
@@ -131,8 +122,7 @@ def _surface_samples(fa, xs, ws):
                     ws[m_out] = share
                     m_out += 1
         area += share * exposed
-        busy += share * exposed * (1.0 + CANDIDATE_WORK * (reaching - 1))
-    return area, m_out, busy
+    return area, m_out
 
 
 @njit(cache=True, nogil=True)
@@ -140,16 +130,7 @@ def surface_cells(fa):
     """Estimated surface area of the balls in cells of h^2: the area of the union of each
     ball's own iso-sphere (_surface_samples). Only sizes the first buffers (they grow if
     short); blending changes the true area by some percent."""
-    return surface_work(fa)[0]
-
-
-@njit(cache=True, nogil=True)
-def surface_work(fa):
-    """surface_cells and the estimated work of the extraction in the same cells: a cell that
-    more balls reach costs more (CANDIDATE_WORK). Returns (cells, work)."""
-    area, _, busy = _surface_samples(fa, np.empty((3, 0)), np.empty(0))
-    h2 = fa[12] * fa[12]
-    return int(area / h2), int(busy / h2)
+    return int(_surface_samples(fa, np.empty((3, 0)), np.empty(0))[0] / (fa[12] * fa[12]))
 
 
 @njit(cache=True, nogil=True)
@@ -194,7 +175,7 @@ def split_plane(fa):
     n = fa[1].shape[0]
     xs = np.empty((3, AREA_SAMPLES * n))
     ws = np.empty(AREA_SAMPLES * n)
-    area, m, _ = _surface_samples(fa, xs, ws)
+    area, m = _surface_samples(fa, xs, ws)
     return _split_from_samples(fa, xs, ws, m, area)
 
 
@@ -668,14 +649,14 @@ def hand_over_or_join(fa, st0, st1, new0, new1, sa, split_i, verts, norms, tris,
 @njit(cache=True, nogil=True)
 def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells, below):
     """The whole one-thread extraction in one call (a call with the region tuple costs ~10 us
-    of boxing), with the surface estimate and its work (surface_work) when est_cells < 0 (else
-    both est_cells). Returns (estimate, work, vertices, normals, triangles, counters). When
-    the work is `below` or more, nothing is flooded: the caller runs two threads, and this returns their plan instead of a
+    of boxing), with the surface estimate (surface_cells) when est_cells < 0. Returns
+    (estimate, vertices, normals, triangles, counters). When the estimate is `below` or more,
+    nothing is flooded: the caller runs two threads, and this returns their plan instead of a
     mesh: the shared mesh buffers (mesh_buffers) and, in place of the counters, the split brick
     plane (split_plane), the vertex row and the triangle row where region 1's part begins (the
     rows split as the estimate is) and the split axis."""
-    est, work = surface_work(fa) if est_cells < 0 else (est_cells, est_cells)
-    if work >= below:
+    est = surface_cells(fa) if est_cells < 0 else est_cells
+    if est >= below:
         # the split samples the estimate again, keeping its points: keeping them every time
         # cost 1 us (1 ball) to 7 us (20 balls) on every one-thread extraction
         axis, split, share = split_plane(fa)
@@ -685,7 +666,7 @@ def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells, below):
         plan[1] = int(share * verts.shape[0])
         plan[2] = int(share * tris.shape[0])
         plan[3] = axis
-        return est, work, verts, norms, tris, plan
+        return est, verts, norms, tris, plan
     seeds, seed_evals = seed_keys(fa, reach, 0)
     verts, norms, tris = mesh_buffers(fa, est)
     st = new_region(fa, est, verts, norms, tris, 0, 0, 0)
@@ -693,7 +674,7 @@ def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells, below):
     cnt = finish_region(fa, st)
     cnt[N_EVALS] += seed_evals
     verts, norms, tris = region_mesh(st)
-    return est, work, verts, norms, tris, cnt
+    return est, verts, norms, tris, cnt
 
 
 class _Worker:
@@ -779,7 +760,7 @@ _CORES = os.cpu_count() or 1  # read once: os.cpu_count() costs ~20 us a call he
 
 
 def _auto_threshold() -> int:
-    """The estimated work (surface_work) from which threads=None uses two threads: PARALLEL_MIN_CELLS
+    """The estimated surface cells from which threads=None uses two threads: PARALLEL_MIN_CELLS
     on machines with at least two cores (big surfaces repay the hand-over, about 0.1 ms),
     never on one core."""
     return PARALLEL_MIN_CELLS if _CORES >= 2 else FAR
@@ -838,9 +819,9 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray,
                         api.SAG_TOLERANCE if sag_tolerance is None else sag_tolerance)
     # one call estimates and, unless two threads are due, extracts
     below = FAR if threads == 1 else (0 if threads == 2 else _auto_threshold())
-    est, work, verts, norms, tris, cnt = brick_extract_kernel(fa, reach, tables.LOOP_TABLE,
-                                                              tables.EDGE_TABLE, -1, below)
-    if work >= below:  # cnt is the plan of the two regions
+    est, verts, norms, tris, cnt = brick_extract_kernel(fa, reach, tables.LOOP_TABLE,
+                                                        tables.EDGE_TABLE, -1, below)
+    if est >= below:  # cnt is the plan of the two regions
         verts, norms, tris, cnt, _ = _flood_two(fa, reach, est, cnt, verts, norms, tris)
     idx = balls.index()
     c = cnt.tolist()  # Python ints at once (NumPy scalars cost a microsecond each)

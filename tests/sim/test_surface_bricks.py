@@ -248,7 +248,7 @@ def _two_regions(fa, reach, est, rows=None, check_regions=False, **kw):
     from sim.mesh import Mesh
     from sim.surface import regions
 
-    _, _, verts, norms, tris, plan = regions.brick_extract_kernel(
+    _, verts, norms, tris, plan = regions.brick_extract_kernel(
         fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, est, 0)
     if rows is not None:
         plan = plan.copy()
@@ -271,8 +271,8 @@ def test_two_regions_join_in_their_shared_buffers_or_in_their_own():
     fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
     est = regions.surface_cells(fa)
     reference = _triangle_keys(extract(balls, h, threads=1))
-    _, _, verts, _, tris, plan = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE,
-                                                              tables.EDGE_TABLE, est, 0)
+    _, verts, _, tris, plan = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE,
+                                                           tables.EDGE_TABLE, est, 0)
     nv, nt = len(verts), len(tris)
     for rows in (None, (1, 2), (nv - 1, nt - 2), (0, 0), (nv, nt)):
         mesh = _two_regions(fa, reach, est, rows=rows)
@@ -413,9 +413,9 @@ def test_mesh_buffers_grown_mid_flood_give_the_same_mesh():
     est = regions.surface_cells(fa)
     a = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, est, regions.FAR)
     b = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, 1, regions.FAR)
-    for x, y in zip(a[2:5], b[2:5]):
+    for x, y in zip(a[1:4], b[1:4]):
         np.testing.assert_array_equal(x, y)
-    assert b[5][4] == a[5][4] > 0  # triangles
+    assert b[4][4] == a[4][4] > 0  # triangles
 
 
 def test_surface_cells_estimates_the_union_of_the_iso_spheres():
@@ -434,21 +434,3 @@ def test_surface_cells_estimates_the_union_of_the_iso_spheres():
     assert abs(cells([[0, 0, 0], [0.1, 0, 0]], [2.0, 0.5]) - 4 * math.pi * 1.0**2 / h**2) <= 1
     union = 2 * (math.pi - 2 * math.pi * 0.5 * 0.1) / h**2
     assert abs(cells([[0, 0, 0], [0.8, 0, 0]], [1.0, 1.0]) - union) < 0.05 * union
-
-
-def test_surface_work_counts_a_cell_more_for_each_further_ball_reaching_it():
-    """The two-thread decision's estimate: one ball's work is its cells; two balls 0.8 apart
-    (each support reaches the other's iso-sphere) weigh each cell 1 + CANDIDATE_WORK; two balls
-    3 apart (supports of 1 do not reach) do not."""
-    from sim.surface import api, regions
-
-    def cells_and_work(centres):
-        balls = Balls(np.array(centres, float), np.ones(len(centres)), np.ones(len(centres)))
-        return regions.surface_work(api.field_args(balls, None, (0.0, 0.0, 0.0), 0.05))
-
-    one, one_work = cells_and_work([[0, 0, 0]])
-    assert one_work == one
-    near, near_work = cells_and_work([[0, 0, 0], [0.8, 0, 0]])
-    assert abs(near_work - near * (1 + regions.CANDIDATE_WORK)) <= 1
-    far, far_work = cells_and_work([[0, 0, 0], [3.0, 0, 0]])
-    assert far_work == far and abs(far - 2 * one) <= 1
