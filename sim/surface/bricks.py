@@ -63,25 +63,38 @@ def _grow1(a, used, need):
 
 
 @njit(cache=True, inline="always")
+def _cell_rows(rowbits, lj, lk):
+    """The inside bits of the four corner rows (along x) of the brick's cells (., lj, lk):
+    rows (lj, lk), (lj + 1, lk), (lj, lk + 1), (lj + 1, lk + 1)."""
+    N = BRICK + 1
+    return (rowbits[lj + lk * N], rowbits[lj + 1 + lk * N], rowbits[lj + (lk + 1) * N],
+            rowbits[lj + 1 + (lk + 1) * N])
+
+
+@njit(cache=True, inline="always")
+def _cell_case(ra, rb, rc, rd, li):
+    """The marching-cubes case of cell li of the rows of _cell_rows: corner c = (x, y, z) bits
+    0, 1 from row (lj, lk), 2, 3 from (lj + 1, lk), 4, 5 from (lj, lk + 1), 6, 7 from
+    (lj + 1, lk + 1)."""
+    return (((ra >> li) & 3) | (((rb >> li) & 3) << 2) | (((rc >> li) & 3) << 4)
+            | (((rd >> li) & 3) << 6))
+
+
+@njit(cache=True, inline="always")
 def _loop_bounds(loop_t, rowbits, masks):
     """Centre vertices and triangles the cells of one brick (inside bits of its corner rows
     rowbits, mixed cells masks[3]) can make at most: a loop of n > 3 vertices a centre and n
     triangles, a loop of 3 one triangle. Returns (centres, triangles)."""
     B = BRICK
-    N = B + 1
     n_c = n_t = 0
     for lk in range(B):
         for lj in range(B):
-            ra = rowbits[lj + lk * N]
-            rb = rowbits[lj + 1 + lk * N]
-            rc = rowbits[lj + (lk + 1) * N]
-            rd = rowbits[lj + 1 + (lk + 1) * N]
+            ra, rb, rc, rd = _cell_rows(rowbits, lj, lk)
             mixed = masks[3, lj + lk * B]
             while mixed != 0:
                 li = trailing_zeros(mixed)
                 mixed &= mixed - 1
-                cube = (((ra >> li) & 3) | (((rb >> li) & 3) << 2) | (((rc >> li) & 3) << 4)
-                        | (((rd >> li) & 3) << 6))
+                cube = _cell_case(ra, rb, rc, rd, li)
                 pos = 1
                 for _lp in range(loop_t[cube, 0]):
                     n = loop_t[cube, pos]
@@ -773,19 +786,13 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
         first_centre = ncen
         for lk in range(B):
             for lj in range(B):
-                ra = rowbits[lj + lk * N]
-                rb = rowbits[lj + 1 + lk * N]
-                rc = rowbits[lj + (lk + 1) * N]
-                rd = rowbits[lj + 1 + (lk + 1) * N]
+                ra, rb, rc, rd = _cell_rows(rowbits, lj, lk)
                 mixed = masks[3, lj + lk * B]
                 while mixed != 0:
                     li = trailing_zeros(mixed)
                     mixed &= mixed - 1
                     base3 = 3 * (li + lj * N + lk * NN)
-                    # corner c = (x, y, z) bits: 0, 1 from row (lj, lk), 2, 3 from (lj + 1, lk),
-                    # 4, 5 from (lj, lk + 1), 6, 7 from (lj + 1, lk + 1)
-                    cube = (((ra >> li) & 3) | (((rb >> li) & 3) << 2) | (((rc >> li) & 3) << 4)
-                            | (((rd >> li) & 3) << 6))
+                    cube = _cell_case(ra, rb, rc, rd, li)
                     nloops = loop_t[cube, 0]
                     pos = 1
                     for lp in range(nloops):

@@ -402,6 +402,23 @@ def test_field_batch_matches_the_numpy_reference(kind):
                                rtol=1e-10, atol=1e-10)
 
 
+@pytest.mark.parametrize("h, most", [(0.2, 1.3), (0.1, 1.15)])
+def test_centre_vertices_reach_the_surface_by_their_own_newton_steps(h, most):
+    """At coarse cube sizes many loops get a centre vertex; Newton along the loop's mean normal
+    puts it on the surface, and a last step that lands there (not one cut short) counts as
+    reached, without the gradient projection's further evaluations: 1.22 and 1.09 field
+    evaluations per vertex beyond the corners at h = 0.2 and 0.1 (a check on the field before
+    the last step sent most centres to the projection: 1.61 and 1.31). The vertices are on
+    the sphere all the same."""
+    from sim.surface import extract_with_stats
+
+    balls = checks.one_ball()
+    mesh, stats = extract_with_stats(balls, h, threads=1)
+    assert (stats.field_evals - stats.corners) / len(mesh.vertices) <= most
+    r = np.linalg.norm(mesh.vertices - balls.centers[0], axis=1)
+    assert np.abs(r - R_SURFACE).max() < 1e-4
+
+
 def test_mesh_buffers_grown_mid_flood_give_the_same_mesh():
     """Started with the smallest buffers (an estimate of 1 cell), the flood stops whenever a
     brick lacks room, grows them and goes on: the same mesh as with the usual estimate."""
