@@ -40,7 +40,7 @@ from sim.fields.density import BLINN, WYVILL, density, density_ds
 from sim.surface.bits import popcount, trailing_zeros
 from sim.surface.cells import (CENTRE_TOL, COORD_LIMIT, EMPTY, NEWTON_TOL, bracketed_step,
                                 field_grad_world, home_slot, lands_on_surface, newton_step, pack,
-                                project_to_surface, unpack)
+                                settle_on_surface, unpack)
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
 # cells per brick edge, a compile-time constant of the kernels (their loops over a brick's
@@ -417,16 +417,11 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
         nleft = m
     for u in range(n):
         v = centres[c_lo + u]
-        gx, gy, gz = PGX[u], PGY[u], PGZ[u]
+        PX[u], PY[u], PZ[u], PF[u], gx, gy, gz, reached, ne_ = settle_on_surface(
+            kind, fa[1], fa[2], fa[3], fa[4], fa[5], T0, fa[7], fa[8], h, PX[u], PY[u], PZ[u],
+            PF[u], PGX[u], PGY[u], PGZ[u], LANDED[u] != 0.0, False)
+        evals += ne_
         gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-        # within about h / 20 of the surface: the last step landed there, or its start was there
-        reached = LANDED[u] != 0.0 or abs(PF[u] - T0) <= 0.05 * gl * h
-        if not reached:  # not reached along the mean normal
-            PX[u], PY[u], PZ[u], PF[u], gx, gy, gz, ne_ = project_to_surface(
-                kind, fa[1], fa[2], fa[3], fa[4], fa[5], T0, fa[7], fa[8], h, PX[u], PY[u], PZ[u])
-            evals += ne_
-            gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-            reached = abs(PF[u] - T0) <= 0.05 * gl * h
         along = gx * UX[u] + gy * UY[u] + gz * UZ[u]
         if gl > 0.0 and (reached or -along >= 0.0):
             nx, ny, nz = -gx / gl, -gy / gl, -gz / gl
@@ -894,13 +889,10 @@ def _newton(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h,
         if abs(step) < (NEWTON_TOL if on_edge else CENTRE_TOL) * h:
             landed = lands_on_surface(f - T0, slope, step, gx * gx + gy * gy + gz * gz, h)
             break
-    # within about h / 20 of the surface: the last step landed there, or its start was there
-    reached = landed or abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h
-    if not on_edge and not reached:
-        px, py, pz, f, gx, gy, gz, ne_ = project_to_surface(
-            kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz)
-        evals += ne_
-        reached = abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h
+    px, py, pz, f, gx, gy, gz, reached, ne_ = settle_on_surface(
+        kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz, f, gx, gy, gz,
+        landed, on_edge)
+    evals += ne_
     gl = math.sqrt(gx * gx + gy * gy + gz * gz)
     along = gx * ux + gy * uy + gz * uz
     if gl > 0.0 and (reached or -along * sign >= 0.0):

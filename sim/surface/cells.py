@@ -228,6 +228,23 @@ def lands_on_surface(df, slope, step, g2, h):
     return r * r <= 0.0025 * g2 * h * h
 
 
+@njit(cache=True, inline="always")
+def settle_on_surface(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz,
+                      f, gx, gy, gz, landed, on_edge):
+    """The end of a vertex's Newton steps at (px, py, pz) (m), f and its gradient from the
+    last evaluation (before the last step): reached when the last step landed on the surface
+    (lands_on_surface) or its start was within about h / 20 of it; a centre (not on_edge) that
+    is not goes there along the gradient (project_to_surface). Returns (x, y, z, f, gx, gy, gz,
+    reached, evaluations)."""
+    reached = landed or abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h
+    evals = 0
+    if not on_edge and not reached:
+        px, py, pz, f, gx, gy, gz, evals = project_to_surface(
+            kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz)
+        reached = abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h
+    return px, py, pz, f, gx, gy, gz, reached, evals
+
+
 @njit(cache=True)
 def project_to_surface(kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz):
     """A centre vertex whose Newton steps along its loop's mean normal (kept within h) did not
@@ -535,12 +552,10 @@ def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, c
                     if abs(step) < (NEWTON_TOL if on_edge else CENTRE_TOL) * h:
                         landed = lands_on_surface(f - T0, slope, step, gx * gx + gy * gy + gz * gz, h)
                         break
-                reached = landed or abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h
-                if not on_edge and not reached:
-                    px, py, pz, f, gx, gy, gz, ne_ = project_to_surface(
-                        kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz)
-                    evals += ne_
-                    reached = abs(f - T0) <= 0.05 * math.sqrt(gx * gx + gy * gy + gz * gz) * h
+                px, py, pz, f, gx, gy, gz, reached, ne_ = settle_on_surface(
+                    kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz,
+                    f, gx, gy, gz, landed, on_edge)
+                evals += ne_
                 verts[vid, 0] = px
                 verts[vid, 1] = py
                 verts[vid, 2] = pz
