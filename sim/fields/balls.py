@@ -67,11 +67,23 @@ class Balls:
         return p
 
     def index(self):
-        """The ball-culling index (sim.fields.cull.BallIndex), built once per Balls."""
+        """The ball-culling index (sim.fields.cull.BallIndex), built once per Balls: the grid,
+        or for a few balls (cull.WHOLE_MAX_BALLS) the one cell listing them all."""
         idx = self._cache.get("index")
+        if idx is None:
+            from sim.fields.cull import WHOLE_MAX_BALLS, BallIndex
+
+            idx = self.whole_index() if len(self) <= WHOLE_MAX_BALLS else BallIndex.build(self)
+            self._cache["index"] = idx
+        return idx
+
+    def whole_index(self):
+        """The one-cell index listing every ball (sim.fields.cull.BallIndex.whole), for kernels
+        that seldom evaluate the field through an index; built once per Balls."""
+        idx = self._cache.get("whole_index")
         if idx is None:
             from sim.fields.cull import BallIndex
 
-            idx = BallIndex.build(self)
-            self._cache["index"] = idx
+            idx = BallIndex.whole(self)
+            self._cache["whole_index"] = idx
         return idx

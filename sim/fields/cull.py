@@ -3,12 +3,15 @@ whose support reaches into that cell (grown by a margin), so that a field evalua
 a handful of candidates instead of every ball.
 
 The grid covers only the union of supports, so its size depends on the balls, not on the cube
-size; points outside it have no candidates (the field there is 0 by construction).
+size; points outside it have no candidates (the field there is 0 by construction). For a few
+balls (WHOLE_MAX_BALLS) the grid is a single cell listing every ball (BallIndex.whole): the
+same candidates wherever a ball reaches, without the cost of building a grid.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -16,6 +19,10 @@ from numba import njit
 from sim.fields.density import density, density_ds
 
 MAX_CELLS = 1 << 18
+# up to this many balls, Balls.index() is the one-cell index (BallIndex.whole): a field
+# evaluation then tests each ball's distance, about what the grid's lists save at so few balls,
+# and the index costs nothing to make instead of ~55 us (1 ball) for the grid
+WHOLE_MAX_BALLS = 8
 
 
 @njit(cache=True)
@@ -104,6 +111,21 @@ class BallIndex:
         starts, items = build_index(packed, lo, cell, dims, margin)
         meta = np.array([lo[0], lo[1], lo[2], 1.0 / cell, cell, margin])
         return BallIndex(meta, dims, starts, items)
+
+    @staticmethod
+    def whole(balls) -> "BallIndex":
+        """The index of one cell spanning all space (1/cell = 0: every point is in it) that
+        lists every ball in order: a field evaluation through it sums the same balls, in the same
+        order, as through build's grid, so the same bits (outside every support each ball adds
+        nothing, where the grid has no cell). A margin of 0 tells the octree to test every ball
+        itself. Shared between Balls of the same count (no kernel writes an index)."""
+        return _whole_of(len(balls))
+
+
+@lru_cache(maxsize=64)
+def _whole_of(n: int) -> BallIndex:
+    return BallIndex(np.array([0.0, 0.0, 0.0, 0.0, math.inf, 0.0]), np.ones(3, np.int64),
+                     np.array([0, n], np.int32), np.arange(n, dtype=np.int32))
 
 
 @njit(cache=True, inline="always")

@@ -41,9 +41,10 @@ def _transform_args(transform: PointTransform | None) -> tuple[int, np.ndarray]:
 
 
 def field_args(balls: Balls, transform: PointTransform | None, origin, h: float,
-               sag_tolerance: float = SAG_TOLERANCE) -> tuple:
-    """The `fa` tuple of sim.surface.cells for these balls, transform, grid origin and cube size."""
-    idx = balls.index()
+               sag_tolerance: float = SAG_TOLERANCE, index=None) -> tuple:
+    """The `fa` tuple of sim.surface.cells for these balls, transform, grid origin and cube size
+    (with the balls' culling index, or `index`: a sim.fields.cull.BallIndex of the balls)."""
+    idx = balls.index() if index is None else index
     tkind, tparams = _transform_args(transform)
     return (int(balls.kind), balls.packed(), idx.meta, idx.dims, idx.starts, idx.items,
             float(balls.threshold), tkind, tparams, float(origin[0]), float(origin[1]),

@@ -815,15 +815,19 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray,
     the same threads."""
     if threads not in (None, 1, 2):
         raise ValueError(f"threads must be 1 or 2, got {threads!r}")
+    # without a transform the kernels cull by their own candidate lists and go through the index
+    # only for a centre vertex that its Newton steps left off the surface: the one-cell index,
+    # which costs no grid (~0.3 ms and 60 KiB at 20 balls)
+    identity = transform is None or transform.kind == KIND_IDENTITY
+    idx = balls.whole_index() if identity else balls.index()
     fa = api.field_args(balls, transform, (0.0, 0.0, 0.0), h,
-                        api.SAG_TOLERANCE if sag_tolerance is None else sag_tolerance)
+                        api.SAG_TOLERANCE if sag_tolerance is None else sag_tolerance, idx)
     # one call estimates and, unless two threads are due, extracts
     below = FAR if threads == 1 else (0 if threads == 2 else _auto_threshold())
     est, verts, norms, tris, cnt = brick_extract_kernel(fa, reach, tables.LOOP_TABLE,
                                                         tables.EDGE_TABLE, -1, below)
     if est >= below:  # cnt is the plan of the two regions
         verts, norms, tris, cnt, _ = _flood_two(fa, reach, est, cnt, verts, norms, tris)
-    idx = balls.index()
     c = cnt.tolist()  # Python ints at once (NumPy scalars cost a microsecond each)
     stats = api.ExtractStats(c[N_EVALS] + c[N_CORNERS], c[N_CORNERS],
                              c[WORK_BYTES] + idx.starts.nbytes + idx.items.nbytes)

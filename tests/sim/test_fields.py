@@ -100,6 +100,27 @@ def test_ball_index_lists_every_ball_reaching_each_cell():
         assert got == expected
 
 
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("n", [1, 3, 30])
+def test_one_cell_index_gives_the_grid_field_bit_for_bit(kind, n):
+    """BallIndex.whole (every ball in one cell) and build's grid sum the same balls in the same
+    order wherever a ball reaches; outside both, the field is 0."""
+    from sim.fields.kernels import field_gradient_points
+
+    rng = np.random.default_rng(11 + n)
+    balls = random_balls(rng, n, kind, spread=2.0)
+    pts = rng.uniform(-5.0, 5.0, (4000, 3))
+    grid, one = BallIndex.build(balls), BallIndex.whole(balls)
+    assert one.starts.tolist() == [0, n] and one.items.tolist() == list(range(n))
+    got = [field_gradient_points(balls.kind, balls.packed(), i.meta, i.dims, i.starts, i.items, pts)
+           for i in (grid, one)]
+    np.testing.assert_array_equal(got[0][0], got[1][0])
+    np.testing.assert_array_equal(got[0][1], got[1][1])
+    assert 0 < np.count_nonzero(got[0][0]) < len(pts)
+    # a few balls get the one-cell index, many the grid
+    assert balls.index().starts.shape[0] == (2 if n <= 8 else grid.starts.shape[0])
+
+
 def test_points_outside_every_support_give_zero():
     balls = Balls(np.zeros((1, 3)), np.ones(1), np.ones(1))
     f, g = field_and_gradient(balls, np.array([[5.0, 0, 0], [0, -1.0001, 0], [0, 0, 100.0]]))

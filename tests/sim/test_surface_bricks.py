@@ -67,6 +67,16 @@ def test_same_mesh_as_the_cell_flood(make, h):
     assert a.volume() == pytest.approx(b.volume(), rel=1e-9)
 
 
+def test_no_culling_grid_is_built_without_a_transform():
+    """The brick flood culls by its own candidate lists: for 20 balls it takes the one-cell
+    index (sim.fields.cull.BallIndex.whole), which costs no grid, and counts it in its memory."""
+    balls = checks.twenty_balls()
+    mesh, stats = extract_with_stats(balls, 0.1)
+    assert "index" not in balls._cache and len(mesh.triangles) > 0
+    idx = balls.whole_index()
+    assert idx.starts.shape[0] == 2 and stats.work_bytes > idx.starts.nbytes + idx.items.nbytes
+
+
 def test_separate_components_are_all_found():
     balls = Balls(np.array([[0.0, 0, 0], [3.0, 0, 0], [0, 5.0, 1.0]]), np.array([1.0, 0.6, 1.2]), np.ones(3))
     mesh = extract(balls, 0.05, method="bricks")
