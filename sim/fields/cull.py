@@ -4,8 +4,9 @@ a handful of candidates instead of every ball.
 
 The grid covers only the union of supports, so its size depends on the balls, not on the cube
 size; points outside it have no candidates (the field there is 0 by construction). For a few
-balls (WHOLE_MAX_BALLS) the grid is a single cell listing every ball (BallIndex.whole): the
-same candidates wherever a ball reaches, without the cost of building a grid.
+balls (WHOLE_MAX_BALLS), and for kernels that seldom evaluate through an index, the index is
+one cell spanning all space that lists every ball (BallIndex.whole): the same field, without
+the cost of building a grid.
 """
 from __future__ import annotations
 
