@@ -78,12 +78,8 @@ class Balls:
         return idx
 
     def whole_index(self):
-        """The one-cell index listing every ball (sim.fields.cull.BallIndex.whole), for kernels
-        that seldom evaluate the field through an index; built once per Balls."""
-        idx = self._cache.get("whole_index")
-        if idx is None:
-            from sim.fields.cull import BallIndex
+        """The one-cell index listing every ball (sim.fields.cull.BallIndex.whole, shared by all
+        Balls of this count), for kernels that seldom evaluate the field through an index."""
+        from sim.fields.cull import BallIndex
 
-            idx = BallIndex.whole(self)
-            self._cache["whole_index"] = idx
-        return idx
+        return BallIndex.whole(self)
