@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,7 @@ from rig.imu_model import ACCEL_COUNTS_PER_G, GYRO_COUNTS_PER_DPS, SensorErrors,
 from rig.script import TiltScript, load_script
 from rig.trajectory import gravity_from_euler
 
-TRAJECTORY = Path(__file__).resolve().parent / "data" / "accuracy.yaml"
+TRAJECTORY = Path(str(resources.files("rig") / "data" / "accuracy.yaml"))
 
 # (name, start s, end s) of rig/data/accuracy.yaml, contiguous.
 SEGMENTS = (

@@ -21,7 +21,7 @@ from rig.accuracy import SEGMENTS, RawRun
 from rig.script import TiltScript
 
 ROOT = Path(__file__).resolve().parent.parent
-CYCLES_SRC = ROOT / "tests" / "firmware" / "filter_cycles"
+CYCLES_SRC = ROOT / "firmware" / "filter_cycles"
 CYCLES_BUILD = ROOT / "firmware" / "build" / "filter-cycles"
 SHAKING = "shaking 1.5 g, 5-10 Hz"
 CPU_HZ = 16_000_000
@@ -223,7 +223,7 @@ def run(args) -> int:
         used = cycles["accelerometer used"]
         parts.append(
             f"- Cost on the ATmega328P at 16 MHz (avr-gcc -Os, cycles counted by Timer1 in simavr over "
-            f"2400 updates; `tests/firmware/filter_cycles/`): "
+            f"2400 updates; `firmware/filter_cycles/`): "
             + "; ".join(f"{k}: mean {m:,.0f}, max {x:,} cycles" for k, (m, x, _n) in cycles.items())
             + f". The common case ({used[0]:,.0f} cycles = {used[0] / CPU_HZ * 1e3:.2f} ms) takes "
             f"{used[0] * 200 / CPU_HZ * 100:.1f} % of the CPU at 200 Hz, {used[0] * 1000 / CPU_HZ * 100:.0f} % at 1000 Hz."

@@ -7,13 +7,14 @@ import re
 import statistics
 import subprocess
 import time
+from importlib import resources
 
 from rig import benchdoc
 from rig.board import ELF, START_BYTE, BoardOptions, EmulatedBoard, FrameReader, ensure_built
 from rig.errors import Failure
 from rig.protocol import Ack, Command, CommandId, Decoder, Sample, encode
 
-SCRIPT = benchdoc.DOC.parent.parent / "tests" / "firmware" / "data" / "still_biased.yaml"
+SCRIPT = resources.files("rig") / "data" / "firmware" / "still_biased.yaml"
 FLASH_MAX, RAM_MAX = 30720, 1536
 
 
@@ -89,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         "of the 2 KB).",
         "",
         "Emulated board (`tilt-emu`, libsimavr 1.6, the same .elf) against real time, Python reading the pty "
-        "(script `tests/firmware/data/still_biased.yaml`, wall time from the first host byte; goal >= 5x at speed 0):",
+        "(script `rig/data/firmware/still_biased.yaml`, wall time from the first host byte; goal >= 5x at speed 0):",
         "",
         "| configuration | emulated s | wall s | emulated / real | AVR CPU awake |",
         "|---|---|---|---|---|",

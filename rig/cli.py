@@ -12,8 +12,10 @@ import sys
 
 from rig import __version__
 from rig.errors import BadInput, Failure
+from sim.errors import SimInputError
+from viewer.errors import ViewerFailure, ViewerInputError
 
-# Subcommand name -> module. A module that does not exist yet is left out of the CLI.
+# Subcommand name -> module.
 COMMANDS = {
     "run": "rig.commands.run",
     "demo": "rig.commands.demo",
@@ -31,11 +33,7 @@ COMMANDS = {
 def _load_commands() -> dict:
     modules = {}
     for name, module_name in COMMANDS.items():
-        try:
-            modules[name] = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc:
-            if exc.name != module_name:
-                raise
+        modules[name] = importlib.import_module(module_name)
     return modules
 
 
@@ -54,6 +52,11 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     return parser, modules
 
 
+def _fail(command: str, exc: Exception, code: int) -> int:
+    print(f"droplet-rig {command}: error: {exc}", file=sys.stderr)
+    return code
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
     parser, modules = build_parser()
@@ -63,9 +66,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(modules[args.command].run(args) or 0)
-    except (BadInput, Failure) as exc:
-        print(f"droplet-rig {args.command}: error: {exc}", file=sys.stderr)
-        return exc.exit_code
+    except (BadInput, SimInputError, ViewerInputError) as exc:
+        return _fail(args.command, exc, 2)
+    except (Failure, ViewerFailure) as exc:
+        return _fail(args.command, exc, 1)
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:

@@ -1,7 +1,7 @@
 """Where the tilt comes from: a board found on USB, a named port, a trace, or the emulated board.
 
 `open_source()` returns an open, started `Link` and what it reads from. With no board plugged
-in, the bundled thesis route (sim/routes/traces) plays through the emulated board running the
+in, the bundled thesis route (rig/routes/traces) plays through the emulated board running the
 real firmware (or, if the firmware is not built, through `replay://` of the synthesized script).
 """
 from __future__ import annotations
@@ -39,7 +39,7 @@ class Source:
 
 def route_trace(name: str) -> Path:
     """Path of the bundled tilt trace of thesis route `name` (a, b, c or d)."""
-    path = Path(str(resources.files("sim.routes") / "traces" / f"{name}.yaml"))
+    path = Path(str(resources.files("rig.routes") / "traces" / f"{name}.yaml"))
     if not path.exists():
         raise BadInput(f"no bundled route {name!r} (have: a, b, c, d)")
     return path

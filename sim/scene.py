@@ -72,13 +72,3 @@ class Scene:
                 return s
         raise KeyError(name)
 
-
-def load_scene(path_or_name) -> Scene:
-    """Load a level from a YAML file path, or a bundled level by name ("thesis").
-
-    Errors raise sim.scene_file.SceneError (a rig.errors.BadInput) whose message starts with
-    `file:line:`.
-    """
-    from sim.scene_file import read_scene
-
-    return read_scene(path_or_name)

@@ -20,12 +20,13 @@ degrees (converted to radians here). Format:
 from __future__ import annotations
 
 import math
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from rig.errors import BadInput
+from sim.errors import SimInputError
 
 DEFAULT_COLORS = {
     "floor": (0.55, 0.57, 0.60),
@@ -35,7 +36,7 @@ DEFAULT_COLORS = {
 }
 
 
-class SceneError(BadInput):
+class SceneError(SimInputError):
     """A scene file that cannot be used; the message starts with `file:line:`."""
 
 
@@ -298,11 +299,11 @@ def scene_path(path_or_name: str | Path) -> Path:
     """A bundled scene's file for a bare name ("thesis"), else the path itself."""
     p = Path(path_or_name)
     if p.suffix == "" and len(p.parts) == 1:
-        return Path(__file__).resolve().parent / "scenes" / f"{p.name}.yaml"
+        return Path(str(resources.files("sim.scenes") / f"{p.name}.yaml"))
     return p
 
 
-def read_scene(path_or_name: str | Path):
+def load_scene(path_or_name: str | Path):
     """Load a Scene from a file path or a bundled scene's name; SceneError names file and line."""
     path = scene_path(path_or_name)
     try:

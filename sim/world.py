@@ -20,7 +20,8 @@ import struct
 import numpy as np
 
 from sim.physics import Body, Event
-from sim.scene import Scene, load_scene
+from sim.scene import Scene
+from sim.scene_file import load_scene
 
 __all__ = ["Event", "World", "warm"]
 

@@ -32,7 +32,7 @@ def pytest_addoption(parser):
 # unplug=[(a, b)], who_am_i=..., eeprom=...)` configures the emulated board; tests marked `emulator_only`
 # need the emulator's powers (unplugging the sensor, a clone's WHO_AM_I, scripted motion, byte
 # comparisons) and are skipped on real hardware.
-DEFAULT_BOARD_SCRIPT = Path(__file__).resolve().parent / "firmware" / "data" / "still_biased.yaml"
+DEFAULT_BOARD_SCRIPT = Path(__file__).resolve().parent.parent / "rig" / "data" / "firmware" / "still_biased.yaml"
 
 
 def pytest_configure(config):

@@ -1,10 +1,10 @@
 """Entry points for the daemon: show FrameStates in a window, or render them headless to files.
 
 A frames source is an iterator of FrameState, or a callable returning the next FrameState
-(None or StopIteration ends it). Without a board, `keyboard_tilt()` gives the tilt source the
-window feeds from the arrow keys and the mouse; the daemon polls it for TiltSamples:
+(None or StopIteration ends it). The window reports the tilt keys and drags to a `TiltControls`
+listener (rig.manual.ManualTilt turns them into TiltSamples; the viewer reads no port):
 
-    tilt = viewer.app.keyboard_tilt()
+    tilt = rig.manual.ManualTilt()
     def frames():
         world.step(tilt.poll())
         return FrameState(world.scene, world.meshes(), world.droplet_position, world.gravity_board, hud)
@@ -16,21 +16,26 @@ import math
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Protocol
 
-from rig.errors import Failure
+from viewer.errors import ViewerFailure
 from viewer.camera import Camera
 from viewer.context import create_headless, create_window, display_available
 from viewer.frame import FrameState
-from viewer.input import ManualTilt
 from viewer.renderer import Renderer
 from viewer.video import VIDEO_SUFFIXES, VideoWriter, save_png
 
 FrameSource = Iterator[FrameState] | Callable[[], FrameState | None]
 
 
-def keyboard_tilt(**kwargs) -> ManualTilt:
-    """The tilt source for running without a board (arrow keys, WASD, mouse drag in the window)."""
-    return ManualTilt(**kwargs)
+class TiltControls(Protocol):
+    """What the window tells a tilt listener: held direction keys, drags, 'level', the camera."""
+
+    def key_down(self, direction: str) -> None: ...
+    def key_up(self, direction: str) -> None: ...
+    def drag(self, dx: float, dy: float) -> None: ...
+    def level(self) -> None: ...
+    def set_screen_axes(self, right, away) -> None: ...
 
 
 def _puller(source: FrameSource) -> Callable[[], FrameState | None]:
@@ -107,7 +112,7 @@ def render_headless(source: FrameSource, out: str | Path, size: tuple[int, int] 
             last = image
             count += 1
         if count == 0:
-            raise Failure(f"{out}: the frames source gave no frame to render")
+            raise ViewerFailure(f"{out}: the frames source gave no frame to render")
         if writer is None:
             save_png(last, out)
         else:
@@ -124,7 +129,7 @@ class WindowControls:
     TILT_KEYS = {"left": "left", "right": "right", "up": "up", "down": "down",
                  "a": "left", "d": "right", "w": "up", "s": "down"}
 
-    def __init__(self, renderer: Renderer, tilt: ManualTilt | None) -> None:
+    def __init__(self, renderer: Renderer, tilt: TiltControls | None) -> None:
         self.renderer = renderer
         self.tilt = tilt
         self.quit = False
@@ -187,19 +192,19 @@ def _key_names(keys) -> dict:
 
 
 def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: str = "Droplet Rig",
-               tilt: ManualTilt | None = None, backend: str | None = None, max_frames: int | None = None,
+               tilt: TiltControls | None = None, backend: str | None = None, max_frames: int | None = None,
                snapshot_dir: str | Path = ".", vsync: bool = False, camera: Camera | None = None,
                on_frame: Callable | None = None, max_fps: float | None = 120.0) -> int:
     """Show the frames of `source` in a resizable window until it ends, Esc, or max_frames.
 
-    tilt: the ManualTilt the arrow keys / WASD / left-drag drive (None: no manual tilt).
+    tilt: the TiltControls the arrow keys / WASD / left-drag drive (None: no manual tilt).
     P writes a PNG snapshot into snapshot_dir; H shows the key bindings. on_frame(window,
     renderer, controls) is called once each frame is in the window's back buffer, before the swap.
     max_fps caps the loop (sleeping the rest of the frame) so it leaves the CPU to the sim; None: no cap. Returns the number of frames shown;
-    Failure if no window can be opened (use render_headless then).
+    ViewerFailure if no window can be opened (use render_headless then).
     """
     if not display_available():
-        raise Failure("no display for a window (DISPLAY unset or DROPLET_HEADLESS=1): use render_headless")
+        raise ViewerFailure("no display for a window (DISPLAY unset or DROPLET_HEADLESS=1): use render_headless")
     window = create_window(size, title, backend, vsync)
     ctx = window.ctx
     renderer = Renderer(ctx, window.buffer_size, camera=camera)
@@ -259,10 +264,10 @@ def run(source: FrameSource, out: str | Path | None = None, size: tuple[int, int
     if out is None and display_available():
         return run_window(source, size=size or (1280, 720), **kwargs)
     if out is None:
-        raise Failure("no display (or DROPLET_HEADLESS=1) and no output file given: pass a .mp4, .gif or .png path")
+        raise ViewerFailure("no display (or DROPLET_HEADLESS=1) and no output file given: pass a .mp4, .gif or .png path")
     allowed = {k: v for k, v in kwargs.items() if k in ("fps", "max_frames", "draw_hud", "camera")}
     return render_headless(source, out, size=size or (640, 480), **allowed)
 
 
-__all__ = ["run", "run_window", "render_headless", "keyboard_tilt", "FrameClock", "WindowControls",
+__all__ = ["run", "run_window", "render_headless", "TiltControls", "FrameClock", "WindowControls",
            "VIDEO_SUFFIXES"]

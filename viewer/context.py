@@ -5,18 +5,18 @@ import os
 
 import moderngl
 
-from rig.errors import Failure
+from viewer.errors import ViewerFailure
 
 GL_REQUIRE = 330
 WINDOW_BACKENDS = ("pyglet", "glfw")
 
 
 def create_headless() -> moderngl.Context:
-    """A standalone EGL context (no display needed); Failure with the reason if there is none."""
+    """A standalone EGL context (no display needed); ViewerFailure with the reason if there is none."""
     try:
         return moderngl.create_context(standalone=True, backend="egl", require=GL_REQUIRE)
     except Exception as exc:  # glcontext raises plain Exception with the EGL reason
-        raise Failure(f"cannot create a headless OpenGL context (EGL): {exc}; "
+        raise ViewerFailure(f"cannot create a headless OpenGL context (EGL): {exc}; "
                       "install libegl1 libgl1 (scripts/install-system-packages.sh)") from exc
 
 
@@ -34,13 +34,13 @@ def display_available() -> bool:
 
 def create_window(size: tuple[int, int] = (1280, 720), title: str = "Droplet Rig", backend: str | None = None,
                   vsync: bool = False):
-    """Open a resizable moderngl-window window (pyglet, else glfw); Failure if none opens."""
+    """Open a resizable moderngl-window window (pyglet, else glfw); ViewerFailure if none opens."""
     import moderngl_window as mglw
 
     if headless_forced():
-        raise Failure("DROPLET_HEADLESS is set: not opening a window")
+        raise ViewerFailure("DROPLET_HEADLESS is set: not opening a window")
     if not display_available():
-        raise Failure("no display (DISPLAY is not set): render headless instead")
+        raise ViewerFailure("no display (DISPLAY is not set): render headless instead")
     errors = []
     for name in ([backend] if backend else WINDOW_BACKENDS):
         try:
@@ -49,4 +49,4 @@ def create_window(size: tuple[int, int] = (1280, 720), title: str = "Droplet Rig
             return window
         except Exception as exc:  # pyglet/glfw raise their own types when no display or no library
             errors.append(f"{name}: {exc}")
-    raise Failure("cannot open a window: " + "; ".join(errors))
+    raise ViewerFailure("cannot open a window: " + "; ".join(errors))

@@ -2,11 +2,11 @@
 from __future__ import annotations
 
 from functools import lru_cache
-from pathlib import Path
+from importlib import resources
 
 import moderngl
 
-SHADER_DIR = Path(__file__).resolve().parent / "shaders"
+SHADER_DIR = resources.files("viewer") / "shaders"
 
 
 @lru_cache(maxsize=None)

@@ -7,19 +7,20 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from rig.errors import BadInput, Failure
+from viewer.errors import ViewerFailure
+from viewer.errors import ViewerInputError
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """'WxH' (e.g. '1280x720') to (w, h) pixels; BadInput naming the argument otherwise."""
+    """'WxH' (e.g. '1280x720') to (w, h) pixels; ViewerInputError naming the argument otherwise."""
     m = re.fullmatch(r"\s*(\d{1,5})\s*[xX]\s*(\d{1,5})\s*", str(text))
     if not m:
-        raise BadInput(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 1280x720")
+        raise ViewerInputError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 1280x720")
     w, h = int(m.group(1)), int(m.group(2))
     if not (16 <= w <= 8192 and 16 <= h <= 8192):
-        raise BadInput(f"--size {text!r}: width and height must be between 16 and 8192 pixels")
+        raise ViewerInputError(f"--size {text!r}: width and height must be between 16 and 8192 pixels")
     return w, h
 
 
@@ -41,7 +42,7 @@ class VideoWriter:
         self.path = Path(path)
         self.fps = float(fps)
         if not self.fps > 0:
-            raise BadInput(f"{self.path}: frame rate must be positive, got {fps}")
+            raise ViewerInputError(f"{self.path}: frame rate must be positive, got {fps}")
         self.kind = self.path.suffix.lower() if self.path.suffix.lower() in VIDEO_SUFFIXES else "png"
         self.count = 0
         self._size = None
@@ -58,7 +59,7 @@ class VideoWriter:
         if self._size is None:
             self._size = image.shape
         elif image.shape != self._size:
-            raise Failure(f"{self.path}: frame {self.count} is {image.shape}, the video is {self._size}")
+            raise ViewerFailure(f"{self.path}: frame {self.count} is {image.shape}, the video is {self._size}")
         if self.kind == "png":
             save_png(image, self.path / f"frame_{self.count:06d}.png")
         elif self.kind == ".gif":

@@ -13,11 +13,11 @@ BENCHMARKS = {
     "decoder": "rig.bench_decoder",
     "firmware": "rig.bench_firmware",
     "accuracy": "rig.bench_accuracy",
-    "surface": "sim.surface.bench",
-    "movement": "sim.bench",
-    "sinkin": "sim.bench",
-    "statics": "sim.bench",
-    "render": "viewer.bench",
+    "surface": "rig.bench_surface",
+    "movement": "rig.bench_sim",
+    "sinkin": "rig.bench_sim",
+    "statics": "rig.bench_sim",
+    "render": "rig.bench_render",
 }
 
 

@@ -17,11 +17,12 @@ HELP = "run the rig: board (or trace, emulated board, bundled route) -> droplet 
 
 def parse_size(text: str) -> tuple[int, int]:
     """'WxH' -> (w, h) pixels, as an argparse type (viewer.video.parse_size checks it)."""
+    from viewer.errors import ViewerInputError
     from viewer.video import parse_size as viewer_parse_size
 
     try:
         return viewer_parse_size(text)
-    except BadInput as exc:
+    except ViewerInputError as exc:
         raise argparse.ArgumentTypeError(f"size must be WxH: {exc}") from None
 
 
@@ -143,10 +144,11 @@ def _render_files(args, session) -> tuple[int, list[Path]]:
 
 def _run_manual(args, world, log) -> int:
     """Window with keyboard/mouse tilt through the same TiltSample path a board feeds."""
-    from viewer.app import keyboard_tilt, run_window
+    from rig.manual import ManualTilt
+    from viewer.app import run_window
     from viewer.frame import FrameState
 
-    tilt = keyboard_tilt()
+    tilt = ManualTilt()
 
     def pull():
         world.step(tilt.poll())

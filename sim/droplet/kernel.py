@@ -19,7 +19,7 @@ from sim.contact.search import lower_step_by_step, match_height
 from sim.movement.following import following_step
 from sim.movement.interpolation import I_FORM, I_HELD, N_STATE, interpolation_step  # noqa: F401
 from sim.droplet.tables import FOLLOW_SLOPE_STEP
-from sim.shape.yu_kernel import extra_term
+from sim.surface.yu_transform import extra_term
 
 FOLLOWING, INTERPOLATION = 0, 1
 METHODS = {"following": FOLLOWING, "interpolation": INTERPOLATION}

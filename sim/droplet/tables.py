@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from sim.fields.density import DENSITY_CODES, density
-from sim.shape.yu_kernel import deform_local, extra_term
+from sim.surface.yu_transform import deform_local, extra_term
 
 BALL_Q = 0.5
 FOLLOW_SLOPE_STEP = math.radians(5.0)

@@ -1,7 +1,7 @@
 """Drop stale numba caches of sim.fields and sim.surface.
 
 numba checks only the defining file of a cached function, not the files of the functions it
-calls; the surface kernels call sim.fields (density, culling) and the droplet's YU kernel. So
+calls; the surface kernels call sim.fields (density, culling). So
 when any of those sources changed since the caches were written (size or mtime), the cached
 kernels of both packages are removed and compiled afresh on first use. Runs at the import of
 sim.fields, before any kernel is loaded.
@@ -13,13 +13,12 @@ from pathlib import Path
 
 _SIM = Path(__file__).resolve().parent.parent
 _PACKAGES = (_SIM / "fields", _SIM / "surface")
-_EXTRA = (_SIM / "shape" / "yu_kernel.py",)
 _RECORD = _SIM / "fields" / "__pycache__" / "kernel-sources.stamp"
 
 
 def sources_stamp() -> str:
     """Size and mtime of every source file the cached kernels are built from."""
-    files = [f for pkg in _PACKAGES for f in sorted(pkg.glob("*.py"))] + list(_EXTRA)
+    files = [f for pkg in _PACKAGES for f in sorted(pkg.glob("*.py"))]
     parts = []
     for f in files:
         try:

@@ -6,7 +6,7 @@ J^T grad f with J = c * frame^T @ Jd @ frame. c is the volume scale: Yu's map do
 volume, so c = (V_deformed / V_sphere)^(1/3) for the slope, from a table computed once
 (`volume_scale`), brings the deformed single ball back to the volume of its sphere.
 
-The kernel itself is sim.shape.yu_kernel.yu_apply (registered as kind YU in sim.surface.transform).
+The kernel itself is sim.surface.yu_transform.yu_apply (registered as kind YU in sim.surface.transform).
 Parameter vector (float64, N_PARAMS): origin (3), frame rows side, up, forward (9), radius R (m),
 slope (rad), extra term, volume scale c.
 """
@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from sim.shape.yu_kernel import deform_local, extra_term, yu_apply
+from sim.surface.yu_transform import deform_local, extra_term, yu_apply
 
 P_ORIGIN, P_FRAME, P_RADIUS, P_SLOPE, P_EXTRA, P_SCALE = 0, 3, 12, 13, 14, 15
 N_PARAMS = 16

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from sim.shape.yu_kernel import (  # noqa: F401  (re-exported: the kernels live beside the hook)
+from sim.surface.yu_transform import (  # noqa: F401  (re-exported: the kernels live beside the hook)
     EXTRA_AT_REST, EXTRA_FULL_SLOPE, EXTRA_MAX, MIN_SCALE, REST_SCALE, deform_local, extra_term, h_poly,
     h_poly_derivative,
 )

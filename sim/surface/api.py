@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -11,57 +10,12 @@ from sim.mesh import Mesh
 from sim.surface import cells, tables
 from sim.surface.cells import COORD_LIMIT
 from sim.surface.marching import check_range
-from sim.surface.transform import KIND_IDENTITY, PointTransform, bind_kernels
+from sim.surface.args import SAG_TOLERANCE, ExtractStats, field_args, world_reach  # noqa: F401 (re-exported)
+from sim.surface.transform import KIND_IDENTITY, PointTransform
 
 # "marching" is the brick flood (sim.surface.bricks; also "bricks"); "pages" the cell flood with
 # the paged corner hash (sim.surface.cells), kept for the benchmark and the comparison tests
 METHODS = ("marching", "octree", "bricks", "pages")
-# A loop of 4 or more crossings gets a centre vertex on the surface when its estimated sag
-# exceeds this fraction of the cube size (see cells._needs_centre).
-SAG_TOLERANCE = 0.04
-
-
-@dataclass(frozen=True)
-class ExtractStats:
-    """What one extraction used: field evaluations, corner slots in its pages, and the bytes of
-    its working buffers (block table, pages, queue, unused mesh-buffer capacity, ball index)."""
-
-    field_evals: int
-    corners: int
-    work_bytes: int
-
-
-_NO_PARAMS = np.zeros(1)  # the kernels' transform parameters without a transform (never written)
-
-
-def _transform_args(transform: PointTransform | None) -> tuple[int, np.ndarray]:
-    if transform is None:
-        return KIND_IDENTITY, _NO_PARAMS
-    return int(transform.kind), transform.params
-
-
-def field_args(balls: Balls, transform: PointTransform | None, origin, h: float,
-               sag_tolerance: float = SAG_TOLERANCE, index=None) -> tuple:
-    """The `fa` tuple of sim.surface.cells for these balls, transform, grid origin and cube size
-    (with the balls' culling index, or `index`: a sim.fields.cull.BallIndex of the balls)."""
-    idx = balls.index() if index is None else index
-    tkind, tparams = _transform_args(transform)
-    return (int(balls.kind), balls.packed(), idx.meta, idx.dims, idx.starts, idx.items,
-            float(balls.threshold), tkind, tparams, float(origin[0]), float(origin[1]),
-            float(origin[2]), float(h), float(sag_tolerance))
-
-
-def world_reach(balls: Balls, transform: PointTransform | None) -> tuple[np.ndarray, np.ndarray]:
-    """World-space centres (n, 3) and support radii (n,) of the balls, through the transform."""
-    support = balls.support_radii()
-    if transform is None or transform.kind == KIND_IDENTITY:
-        return balls.centers, support
-    centers = np.array([transform.inverse(c) for c in balls.centers])
-    _, jac = transform.apply(centers)
-    inv_norm = np.array([np.linalg.norm(np.linalg.inv(j), 2) for j in jac])
-    return centers, support * inv_norm
-
-
 def _extent(balls: Balls, transform: PointTransform | None):
     """World-space centres, support radii, the supports' box (lo, hi) and its largest absolute
     coordinate (a float) in m; cached on the balls when there is no transform (per-frame calls
@@ -105,7 +59,6 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
         raise ValueError(f"cube size must be positive, got {cube_size!r}")
     if max_depth is not None and not (isinstance(max_depth, (int, np.integer)) and 0 <= max_depth <= 16):
         raise ValueError(f"max depth must be an integer from 0 to 16, got {max_depth!r}")
-    bind_kernels()
     if len(balls) == 0:
         return Mesh.empty(), ExtractStats(0, 0, 0)
     centers, reach, lo, hi, far = _extent(balls, transform)
@@ -157,7 +110,6 @@ def extract(balls: Balls, cube_size: float, method: str = "marching", max_depth:
 
 def warm() -> None:
     """Compile (or load from the numba cache) every kernel used by extract."""
-    bind_kernels()
     b = Balls(np.array([[0.0, 0.0, 0.0], [0.7, 0.0, 0.0]]), np.ones(2), np.ones(2))
     affine = PointTransform.affine(np.eye(3) * 1.1, (0.1, 0.0, 0.0))
     for method in METHODS:

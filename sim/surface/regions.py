@@ -25,7 +25,8 @@ from sim.surface.bricks import (BRICK, CHUNK, N_BRICKS, N_CORNERS, N_EVALS, N_TR
                                 seed_keys)
 from sim.fields.density import S_MAX, density
 from sim.mesh import Mesh
-from sim.surface import api, tables
+from sim.surface.args import SAG_TOLERANCE, ExtractStats, field_args
+from sim.surface import tables
 from sim.surface.cells import COORD_LIMIT, EMPTY, home_slot, unpack
 from sim.surface.transform import KIND_IDENTITY, inverse_point
 
@@ -809,7 +810,7 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray,
                    sag_tolerance: float | None = None, threads: int | None = None):
     """Mesh and ExtractStats of the surface of `balls` at cube size h (m) by the brick flood.
 
-    reach: the balls' world-space support radii (m), from sim.surface.api.world_reach.
+    reach: the balls' world-space support radii (m), from sim.surface.args.world_reach.
     threads: 1, 2, or None for two on big surfaces (PARALLEL_MIN_CELLS) when the machine has
     two cores; the mesh is the same surface either way (vertex order differs), and the same for
     the same threads."""
@@ -820,8 +821,8 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray,
     # which costs no grid (~0.3 ms and 60 KiB at 20 balls)
     identity = transform is None or transform.kind == KIND_IDENTITY
     idx = balls.whole_index() if identity else balls.index()
-    fa = api.field_args(balls, transform, (0.0, 0.0, 0.0), h,
-                        api.SAG_TOLERANCE if sag_tolerance is None else sag_tolerance, idx)
+    fa = field_args(balls, transform, (0.0, 0.0, 0.0), h,
+                    SAG_TOLERANCE if sag_tolerance is None else sag_tolerance, idx)
     # one call estimates and, unless two threads are due, extracts
     below = FAR if threads == 1 else (0 if threads == 2 else _auto_threshold())
     est, verts, norms, tris, cnt = brick_extract_kernel(fa, reach, tables.LOOP_TABLE,
@@ -829,6 +830,6 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray,
     if est >= below:  # cnt is the plan of the two regions
         verts, norms, tris, cnt, _ = _flood_two(fa, reach, est, cnt, verts, norms, tris)
     c = cnt.tolist()  # Python ints at once (NumPy scalars cost a microsecond each)
-    stats = api.ExtractStats(c[N_EVALS] + c[N_CORNERS], c[N_CORNERS],
+    stats = ExtractStats(c[N_EVALS] + c[N_CORNERS], c[N_CORNERS],
                              c[WORK_BYTES] + idx.starts.nbytes + idx.items.nbytes)
     return Mesh.of_checked(verts, norms, tris), stats

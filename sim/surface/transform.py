@@ -6,40 +6,22 @@ the extracted surface is {p : f(T(p)) = T0} and its normals are J^T grad f with 
 Kinds: IDENTITY (0), AFFINE (1: T(p) = A p + b, params = A row-major (9) then b (3)) and YU (2:
 Yu's deformation, thesis section 2.2, implemented by the droplet code).
 
-How the droplet code registers YU: write `sim/shape/yu_kernel.py` defining
-
-    @numba.njit(cache=True)
-    def yu_apply(params, x, y, z):   # params: float64 (k,) array, x, y, z: world point (m)
-        ...
-        return X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22   # T(p) and J row-major
-
-importing only numpy, numba and math at module level, and build transforms with
-`PointTransform(KIND_YU, params)`. `bind_kernels()` (called by sim.surface.extract and warm
-before the first kernel call) imports it; until it exists, a YU transform is refused in Python.
-numba's cache does not notice edits of a called function in another file; sim.fields drops the
-cached kernels of sim.fields and sim.surface at import when any of their sources or
-yu_kernel.py changed (sim.fields.kernel_cache).
+The YU map lives beside this module (`sim.surface.yu_transform`: numpy, numba and math only),
+so the surface engine compiles it without importing the droplet code; `sim.shape` builds its
+parameters. numba's cache does not notice edits of a called function in another file, so
+sim.fields drops the cached kernels of sim.fields and sim.surface at import when any of their
+sources changed (sim.fields.kernel_cache).
 """
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
+from sim.surface.yu_transform import yu_apply as _yu_apply
+
 KIND_IDENTITY, KIND_AFFINE, KIND_YU = 0, 1, 2
-_YU_MODULE = "sim.shape.yu_kernel"
-
-
-@njit(cache=True)
-def _yu_unavailable(params, x, y, z):
-    """Stand-in until sim/shape/yu_kernel.py exists (PointTransform refuses YU before that)."""
-    return x, y, z, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
-
-
-_yu_apply = _yu_unavailable
-YU_AVAILABLE = False
 
 
 @njit(cache=True, inline="always")
@@ -104,10 +86,6 @@ class PointTransform:
         object.__setattr__(self, "params", p)
         if self.kind == KIND_AFFINE and len(p) != 12:
             raise ValueError("an AFFINE transform needs 12 parameters (A row-major, then b)")
-        if self.kind == KIND_YU:
-            bind_kernels()
-            if not YU_AVAILABLE:
-                raise ValueError(f"kind YU needs {_YU_MODULE}.yu_apply, which is not installed")
         if self.kind not in (KIND_IDENTITY, KIND_AFFINE, KIND_YU):
             raise ValueError(f"unknown transform kind {self.kind}")
 
@@ -131,24 +109,4 @@ class PointTransform:
         return np.array(inverse_point(self.kind, self.params, *map(float, point)))
 
 
-_bound = False
-
-
-def bind_kernels() -> None:
-    """Import the droplet code's YU kernel if present, before any kernel here is compiled."""
-    global _bound, _yu_apply, YU_AVAILABLE
-    if _bound:
-        return
-    _bound = True
-    try:
-        module = importlib.import_module(_YU_MODULE)
-    except ModuleNotFoundError as exc:
-        if exc.name is None or not _YU_MODULE.startswith(exc.name):
-            raise
-        module = None
-    if module is not None:
-        _yu_apply = module.yu_apply
-        YU_AVAILABLE = True
-
-
-__all__ = ["PointTransform", "KIND_IDENTITY", "KIND_AFFINE", "KIND_YU", "apply", "inverse_point", "bind_kernels"]
+__all__ = ["PointTransform", "KIND_IDENTITY", "KIND_AFFINE", "KIND_YU", "apply", "inverse_point"]

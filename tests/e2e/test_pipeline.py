@@ -12,8 +12,8 @@ import pytest
 
 from rig import sources
 from rig.daemon import Session
-from sim.routes.autopilot import check_drive
-from sim.routes.catalog import ROUTES
+from rig.routes.autopilot import check_drive
+from rig.routes.catalog import ROUTES
 from sim.world import World
 
 pytestmark = pytest.mark.skipif(not sources.emulator_built(), reason="emulated board not built (make firmware)")

@@ -15,6 +15,7 @@ from rig.protocol import (Ack, AckResult, Command, CommandId, Decoder, Hello, Sa
                           Status, StatusFlag, encode)
 
 DATA = __import__("pathlib").Path(__file__).resolve().parent / "data"
+STILL_BIASED = DATA.parent.parent.parent / "rig" / "data" / "firmware" / "still_biased.yaml"
 ACCEPTED_WHO_AM_I = {0x68, 0x70, 0x98}
 
 
@@ -214,7 +215,7 @@ def test_sensor_unplugged_and_replugged(emulated_board):
 def test_unplug_fault_of_the_script():
     from rig.script import Fault, load_script
 
-    script = load_script(DATA / "still_biased.yaml")
+    script = load_script(STILL_BIASED)
     script.faults = [Fault(at=2.0, kind="unplug", duration=0.5)]
     with board_link(script) as link:
         frames = link.samples_until(3.0)
@@ -278,10 +279,10 @@ def test_two_runs_byte_identical_even_with_a_slow_reader():
 @pytest.mark.emulator_only
 def test_level_calibration_survives_a_power_cycle_in_eeprom(tmp_path):
     eeprom = tmp_path / "eeprom.bin"
-    with board_link(DATA / "still_biased.yaml", eeprom=eeprom) as link:
+    with board_link(STILL_BIASED, eeprom=eeprom) as link:
         assert not of(link.samples_until(2.5), Status)[0].flags & StatusFlag.ACCEL_CAL_VALID
         assert link.command(CommandId.LEVEL)[0].result == AckResult.OK
-    with board_link(DATA / "still_biased.yaml", eeprom=eeprom) as link:
+    with board_link(STILL_BIASED, eeprom=eeprom) as link:
         frames = link.samples_until(4.0)
         assert of(frames, Status)[0].flags & StatusFlag.ACCEL_CAL_VALID
         samples = of(frames, Sample)
@@ -289,7 +290,7 @@ def test_level_calibration_survives_a_power_cycle_in_eeprom(tmp_path):
         # calibrated from the first sample: the start-up fast gain settles on the true level
         assert mean(tilt_error_deg(s) for s in samples if s.t >= 3.0) < 0.1
         assert link.command(CommandId.ACCEL_CAL_CLEAR)[0].result == AckResult.OK
-    with board_link(DATA / "still_biased.yaml", eeprom=eeprom) as link:
+    with board_link(STILL_BIASED, eeprom=eeprom) as link:
         frames = link.samples_until(1.0)
         assert not of(frames, Status)[0].flags & StatusFlag.ACCEL_CAL_VALID
         assert not of(frames, Sample)[-1].flags & SampleFlag.ACCEL_CALIBRATED
@@ -334,7 +335,7 @@ def test_250000_baud_build_carries_500_hz(tmp_path):
     proc = subprocess.run(["make", "-s", "-C", str(DATA.parent.parent.parent / "firmware"), f"BUILD={build}",
                            "UART_BAUD=250000", "firmware"], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    with board_link(DATA / "still_biased.yaml", firmware=build / "tilt.elf") as link:
+    with board_link(STILL_BIASED, firmware=build / "tilt.elf") as link:
         hello = link.read_until(lambda fs: len(fs) >= 1, 10)[0]
         assert hello.baud == 250000
         link.samples_until(0.5)

@@ -48,7 +48,7 @@ def test_board_command_runs_until_the_host_closes():
 
     from rig.protocol import Decoder, Hello, Sample
 
-    script = ELF.parent.parent.parent / "tests" / "firmware" / "data" / "still_biased.yaml"
+    script = ELF.parent.parent.parent / "rig" / "data" / "firmware" / "still_biased.yaml"
     proc = subprocess.Popen([sys.executable, "-m", "rig.cli", "board", "--trajectory", str(script),
                              "--speed", "0", "--who-am-i", "0x98"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

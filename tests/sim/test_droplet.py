@@ -210,7 +210,7 @@ def test_merge_keeps_the_volume_within_one_percent(method):
 
 
 def test_static_droplets_from_the_scene():
-    from sim.scene import load_scene
+    from sim.scene_file import load_scene
 
     scene = load_scene("thesis")
     statics = make_static_droplets(list(scene.static_droplets), scene)
@@ -236,7 +236,8 @@ def test_static_droplet_thesis_method_and_bad_input():
         StaticDroplet("c", [0, 0, 0], -1.0, UP, 1.0)
     with pytest.raises(ValueError):
         MovingDroplet(np.zeros(3), 0.5, method="hop")
-    from sim.scene import StaticDropletSpec, load_scene
+    from sim.scene import StaticDropletSpec
+    from sim.scene_file import load_scene
 
     scene = load_scene("thesis")
     with pytest.raises(ValueError, match="unknown solid"):
@@ -336,7 +337,7 @@ def test_following_volume_kernel_against_a_numpy_grid_count():
     from sim.droplet.tables import BALL_Q, following_volume
     from sim.shape.deform import volume_scale
     from sim.shape.yu import deform_local_ref
-    from sim.shape.yu_kernel import extra_term
+    from sim.surface.yu_transform import extra_term
 
     rho, delta, slope = 0.5, 0.3, math.radians(45)
     e, c = extra_term(slope), volume_scale(slope)

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from rig.errors import BadInput
-from sim.scene import load_scene
+from sim.errors import SimInputError
+from sim.scene_file import load_scene
 from sim.scene_file import SceneError, parse_scene
 
 
@@ -100,7 +100,7 @@ def test_bad_scene_names_file_and_line(text, line, words):
     message = str(info.value)
     assert message.startswith(f"level.yaml:{line}: "), message
     assert words in message
-    assert isinstance(info.value, BadInput)
+    assert isinstance(info.value, SimInputError)
 
 
 def test_bad_scene_file_on_disk(tmp_path):

@@ -8,7 +8,7 @@ import pytest
 
 from sim.physics import DRAG, Body
 from sim.physics_kernel import run_substeps
-from sim.scene import load_scene
+from sim.scene_file import load_scene
 
 G0 = 9.80665
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rig import protocol as P
-from sim.routes.autopilot import sample_for
+from rig.routes.autopilot import sample_for
 from sim.physics import Body
 from sim.world import World
 
@@ -142,7 +142,7 @@ def test_upside_down_board_loses_the_droplet_and_it_comes_back_at_the_start():
 HASH_SCRIPT = """
 import math, sys
 import numpy as np
-from sim.routes.autopilot import sample_for
+from rig.routes.autopilot import sample_for
 from sim.world import World
 w = World.from_scene("thesis")
 for i in range(600):

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from rig.errors import Failure
+from viewer.errors import ViewerFailure
 from viewer import context
 
 
@@ -32,5 +32,5 @@ def test_no_display_means_no_window(monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.delenv("DROPLET_HEADLESS", raising=False)
     assert not context.display_available()
-    with pytest.raises(Failure, match="no display"):
+    with pytest.raises(ViewerFailure, match="no display"):
         context.create_window((64, 64))

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from sim.scene import load_scene
+from sim.scene_file import load_scene
 from viewer.frame import FrameState
 from viewer.sample_level import sample_frame, sample_level
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from rig.errors import BadInput, Failure
+from viewer.errors import ViewerFailure, ViewerInputError
 from viewer.app import render_headless
 from viewer.sample_level import sample_frame
 from viewer.video import VideoWriter, parse_size, write
@@ -24,7 +24,7 @@ def test_parse_size():
     assert parse_size("1280x720") == (1280, 720)
     assert parse_size(" 640X480 ") == (640, 480)
     for bad in ("640", "x480", "0x10", "640x480x3", "99999x10"):
-        with pytest.raises(BadInput, match="--size"):
+        with pytest.raises(ViewerInputError, match="--size"):
             parse_size(bad)
 
 
@@ -51,7 +51,7 @@ def test_png_folder_gif_and_mp4(tmp_path):
 def test_frames_of_different_size_are_refused(tmp_path):
     w = VideoWriter(tmp_path / "x.gif")
     w.append(np.zeros((10, 10, 3), np.uint8))
-    with pytest.raises(Failure, match="frame 1"):
+    with pytest.raises(ViewerFailure, match="frame 1"):
         w.append(np.zeros((12, 10, 3), np.uint8))
 
 
@@ -64,7 +64,7 @@ def test_render_headless_writes_video_and_snapshot(tmp_path, gl_context):
     png = render_headless(lambda: next(calls, None), tmp_path / "last.png", size=(160, 120))
     img = np.asarray(Image.open(png).convert("RGB"))
     assert img.shape == (120, 160, 3) and img.std() > 10
-    with pytest.raises(Failure, match="no frame"):
+    with pytest.raises(ViewerFailure, match="no frame"):
         render_headless(iter([]), tmp_path / "none.png", size=(32, 32))
 
 
@@ -73,7 +73,7 @@ def test_run_picks_headless_without_a_display(tmp_path, monkeypatch, gl_context)
 
     assert gl_context.error == "GL_NO_ERROR"
     monkeypatch.setenv("DROPLET_HEADLESS", "1")
-    with pytest.raises(Failure, match="no output file"):
+    with pytest.raises(ViewerFailure, match="no output file"):
         run(iter([sample_frame(subdivisions=1)]))
     frames = [sample_frame(subdivisions=1, pitch=0.2 * k) for k in range(2)]
     out = run(iter(frames), out=tmp_path / "x.gif", size=(96, 64), fps=5, draw_hud=False)

@@ -8,13 +8,14 @@ import sys
 import numpy as np
 import pyglet
 
-from viewer.app import keyboard_tilt, run_window
+from rig.manual import ManualTilt
+from viewer.app import run_window
 from viewer.sample_level import sample_frame
 from viewer.transforms import pitch_roll
 
 
 def main() -> int:
-    tilt = keyboard_tilt()
+    tilt = ManualTilt()
     got = {"samples": 0, "t_us": [], "sizes": [], "help": [], "window_matches_render": []}
     gravity = [np.array([0.0, 0.0, -1.0])]
 

@@ -8,10 +8,10 @@ import pytest
 
 from rig.imu_model import SensorErrors
 from rig.script import load_script
-from sim.routes import ROUTES, RouteFailed, check_drive, drive, drive_world, write_trace
-from sim.routes.autopilot import MAX_RATE_DEG_S, MAX_TILT_DEG, event_matches
-from sim.routes.catalog import Leg, Route
-from sim.routes.replay import replay, trace_path, trace_samples
+from rig.routes import ROUTES, RouteFailed, check_drive, drive, drive_world, write_trace
+from rig.routes.autopilot import MAX_RATE_DEG_S, MAX_TILT_DEG, event_matches
+from rig.routes.catalog import Leg, Route
+from rig.routes.replay import replay, trace_path, trace_samples
 from sim.world import World
 
 
@@ -59,7 +59,7 @@ def test_written_trace_replays_to_the_same_events(drives, name, tmp_path):
 
 @pytest.mark.parametrize("name", sorted(ROUTES))
 def test_bundled_trace_replays_to_its_milestones(name):
-    """sim/routes/traces/<route>.yaml (what `make demo` plays; regenerate: python -m sim.routes)."""
+    """rig/routes/traces/<route>.yaml (what `make demo` plays; regenerate: python -m rig.routes)."""
     world, problems = replay(name)
     assert problems == []
     assert load_script(trace_path(name)).keyframes[0].t == 0.0

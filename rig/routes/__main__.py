@@ -1,15 +1,15 @@
-"""Regenerate the bundled route traces: `python -m sim.routes [a b c d]`.
+"""Regenerate the bundled route traces: `python -m rig.routes [a b c d]`.
 
-Drives each route with the autopilot, writes sim/routes/traces/<route>.yaml, replays it through
+Drives each route with the autopilot, writes rig/routes/traces/<route>.yaml, replays it through
 the synthesised byte stream and prints the milestones with their device times.
 """
 from __future__ import annotations
 
 import sys
 
-from sim.routes.autopilot import drive, write_trace
-from sim.routes.catalog import ROUTES
-from sim.routes.replay import replay
+from rig.routes.autopilot import drive, write_trace
+from rig.routes.catalog import ROUTES
+from rig.routes.replay import replay
 
 
 def main(argv: list[str]) -> int:

@@ -221,7 +221,7 @@ def bench_statics(quick: bool) -> str:
     from sim.droplet import make_static_droplets
     from sim.droplet import static as static_mod
     from sim.droplet import tables
-    from sim.scene import load_scene
+    from sim.scene_file import load_scene
 
     scene = load_scene("thesis")
     reps = 3 if quick else 7

@@ -1,4 +1,5 @@
-"""Tilt without a board: arrow keys / WASD or a mouse drag tilt the level, producing the same
+"""Tilt without a board: arrow keys / WASD or a mouse drag in the viewer's window (reported to
+`ManualTilt`, a viewer.app.TiltControls) tilt the level, producing the same
 rig.protocol.TiltSample stream a board sends (gravity in Q14, raw accel/gyro counts, rising t_us).
 
 The clock of the samples is this process's monotonic clock (the stand-in for the board's clock);

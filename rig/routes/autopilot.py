@@ -23,7 +23,7 @@ import numpy as np
 from rig import protocol as P
 from rig.script import write_script
 from rig.trajectory import G0, Keyframe, Trajectory
-from sim.routes.catalog import ROUTES, Leg, Route
+from rig.routes.catalog import ROUTES, Leg, Route
 
 CONTROL_HZ = 20
 RATE_HZ = 200  # SAMPLE rate of the written trace
@@ -239,7 +239,7 @@ def drive(route, method: str | None = None):
 
 
 def write_trace(route, keyframes, path: Path | None = None) -> Path:
-    """Write the keyframes as the scripted trace sim/routes/traces/<route>.yaml (or `path`)."""
+    """Write the keyframes as the scripted trace rig/routes/traces/<route>.yaml (or `path`)."""
     route = ROUTES[route] if isinstance(route, str) else route
     path = Path(path) if path is not None else TRACES_DIR / f"{route.name}.yaml"
     frames = [{"t": k.t, "pitch": round(math.degrees(k.pitch), MILLIDEGREE),

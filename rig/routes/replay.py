@@ -13,8 +13,8 @@ import numpy as np
 from rig import protocol as P
 from rig.script import load_script
 from rig.synth import synthesize
-from sim.routes.autopilot import TRACES_DIR, check_drive
-from sim.routes.catalog import ROUTES, Route
+from rig.routes.autopilot import TRACES_DIR, check_drive
+from rig.routes.catalog import ROUTES, Route
 
 
 def trace_path(route) -> Path:
