@@ -2,35 +2,54 @@
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
-VENV_STAMP := $(VENV)/.installed
+RUN_STAMP  := $(VENV)/.installed-run
+TEST_STAMP := $(VENV)/.installed-test
 
-.PHONY: setup system venv firmware warm demo test bench clean
+.PHONY: setup system venv venv-test firmware warm warm-run demo test check lint bench clean
 
-setup: system venv firmware warm
+setup: system venv-test firmware warm
 
 system:
 	@bash scripts/install-system-packages.sh
 
-$(VENV_STAMP): pyproject.toml
+# `make demo` needs the package alone; `make test` adds the test tools and the benchmark peers.
+$(RUN_STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e .
+	@touch $@
+
+$(TEST_STAMP): $(RUN_STAMP)
 	$(BIN)/python -m pip install -q -e '.[test,bench]'
 	@touch $@
 
-venv: system $(VENV_STAMP)
+venv: system $(RUN_STAMP)
+
+venv-test: system $(TEST_STAMP)
 
 firmware: system
 	@if [ -f firmware/Makefile ]; then $(MAKE) --no-print-directory -C firmware all; fi
 
-# Compile the numba kernels into their on-disk cache so a fresh process starts without compiling.
-warm: venv
-	@$(BIN)/python -m rig.warm
+# Compile the numba kernels into their on-disk cache so a fresh process starts without compiling:
+# what `droplet-rig run` uses (warm-run), or everything the tests use (warm).
+warm-run: venv
+	@$(BIN)/python -m rig.warm --for run
 
-demo: setup
+warm: venv-test
+	@$(BIN)/python -m rig.warm --for all
+
+demo: system venv firmware warm-run
 	$(BIN)/droplet-rig run
 
-test: setup
+lint: venv-test
+	$(BIN)/ruff check .
+
+test: setup lint
 	$(BIN)/python -m pytest -n 2 -q
+
+# The quick subset (tests not marked slow), for the desk.
+check: setup lint
+	$(BIN)/python -m pytest -n 2 -q -m "not slow"
 
 bench: setup
 	$(BIN)/droplet-rig bench all

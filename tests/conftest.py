@@ -99,3 +99,22 @@ def xvfb_display():
     yield f":{number}"
     proc.terminate()
     proc.wait(timeout=10)
+
+
+# --- no serial reader outlives its test ------------------------------------------------------
+# pty numbers are reused: a Link left running (reconnect on) after its test's pty closed reopens
+# the same /dev/pts/N when a later test's server gets that number, holds its exclusive lock and
+# eats its bytes (seen as "/dev/pts/0: busy: another program has it open" in a record test).
+@pytest.fixture(autouse=True)
+def _no_leftover_link_threads():
+    import threading
+
+    before = {t.ident for t in threading.enumerate()}
+    yield
+    left = [t for t in threading.enumerate()
+            if t.ident not in before and t.is_alive() and t.name.startswith("link ")]
+    if left:
+        for t in left:
+            t.join(2.0)
+        left = [t for t in left if t.is_alive()]
+    assert not left, f"serial reader threads still running after the test: {[t.name for t in left]}"

@@ -1,4 +1,4 @@
-"""`droplet-rig demo`: the most complete real path until the daemon exists.
+"""`droplet-rig demo`: the serial path alone, checked against the truth (no simulation, no window).
 
 Synthesizes the bundled tilt script (rig/data/demo.yaml), plays it through the replay://
 serial port into the link's reader thread, decodes it and prints what came through: frames,
