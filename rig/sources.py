@@ -2,7 +2,8 @@
 
 `open_source()` returns an open, started `Link` and what it reads from. With no board plugged
 in, the bundled thesis route (rig/routes/traces) plays through the emulated board running the
-real firmware (or, if the firmware is not built, through `replay://` of the synthesized script).
+real firmware (or, if the firmware is not built, through `replay://` of the route's trace as the
+firmware sent it, rig/routes/traces/<route>.mcap).
 """
 from __future__ import annotations
 
@@ -134,8 +135,10 @@ def open_source(port: str | None, trace: Path | None, emulated: Path | None, rou
     if emulator_built():
         log(f"no board found: playing thesis route {route} on the emulated board")
         return from_emulated(path, speed, raw_sink)
-    log(f"no board found and the emulated board is not built (make firmware): replaying route {route}")
-    return from_trace(path, speed, raw_sink)
+    recorded = path.with_suffix(".mcap")
+    log(f"no board found and the emulated board is not built (make firmware): replaying route {route} "
+        "as the firmware sent it")
+    return from_trace(recorded if recorded.exists() else path, speed, raw_sink)
 
 
 def check_speed(speed: float) -> float:

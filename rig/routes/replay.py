@@ -53,12 +53,19 @@ def replay(route, path=None, method: str | None = None, sensor=None, filtered: b
 
     sensor, filtered: as for `trace_samples`.
     """
+    samples = trace_samples(path or trace_path(route), sensor=sensor, filtered=filtered)
+    return replay_samples(route, samples, method)
+
+
+def replay_samples(route, samples, method: str | None = None):
+    """Step a fresh world of a route's scene through SAMPLEs (from any source: a trace, a port);
+    returns (world, problems of its events and path against the route's milestones)."""
     from sim.world import World
 
     route = ROUTES[route] if isinstance(route, str) else route
     world = World.from_scene(route.scene, method=method or route.method)
     path_rows = [(0.0, *world.droplet_position)]
-    for sample in trace_samples(path or trace_path(route), sensor=sensor, filtered=filtered):
+    for sample in samples:
         world.step((sample,))
         if sample.t_us % 50_000 == 0:
             path_rows.append((sample.t_us * 1e-6, *world.droplet_position))
