@@ -50,23 +50,21 @@ def _physics() -> None:
     warm()
 
 
-def _shape_and_droplet_motion() -> None:
-    """Yu's map, the volume table and the moving droplet's step kernels (no surface)."""
+def _shape_tables() -> None:
+    """Yu's map, its volume table and the following technique's volume table (no surface)."""
     import numpy as np
 
-    from sim.droplet import MovingDroplet
+    from sim.droplet.tables import following_table
     from sim.shape import map_points, volume_table, yu_params
 
     volume_table()
     map_points(yu_params(np.zeros(3), np.eye(3), 1.0, 0.3), np.zeros((2, 3)))
-    for method in ("following", "interpolation"):
-        for sink in ("closed", "thesis"):
-            d = MovingDroplet(np.zeros(3), 0.5, method=method, sink_method=sink)
-            d.advance(0.01, np.zeros(3), np.array([0.1, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), 1.5, False,
-                      gravity=np.array([0.5, 0.0, -9.8]))
+    following_table("wyvill", 0.5)
 
 
-def _droplet_meshes() -> None:
+def _droplets() -> None:
+    """The moving droplet's step kernels of both methods and sink-ins, and the droplets' meshes
+    (the thesis's sink-in searches an extracted sphere: after the surface engine is cached)."""
     from sim.droplet import warm
 
     warm()
@@ -91,10 +89,10 @@ def _world() -> None:
 TARGETS = {
     "sim.surface (one and two threads)": (_surface_threads, 1, True),
     "sim.physics": (_physics, 1, True),
-    "sim.shape + droplet motion": (_shape_and_droplet_motion, 1, True),
+    "sim.shape tables": (_shape_tables, 1, True),
     "sim.fields (every density)": (_fields, 1, False),
     "sim.surface (octree)": (_surface_octree, 2, False),
-    "sim.droplet meshes": (_droplet_meshes, 2, True),
+    "sim.droplet": (_droplets, 2, True),
     "sim.world (a frame of the thesis level)": (_world, 2, True),
 }
 
