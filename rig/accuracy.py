@@ -38,6 +38,7 @@ CALIBRATIONS = ("six", "level", "none")
 STARTUP_S = 2.0          # start-up gyro average (s), given to every gyro-based filter
 CAL_POSE_S = 1.0         # length of each calibration pose (s)
 CAL_POSE_TILT_DEG = 1.5  # how far off the ideal pose the user holds the board
+FUSION_REJECTION_TIMEOUT_S = 5.0  # imufusion 1.3 takes the rejection timeout in seconds
 
 
 @dataclass
@@ -179,7 +180,7 @@ def run_fusion(run: RawRun, gain: float = 0.5) -> np.ndarray:
     ahrs.set_settings(imufusion.AhrsSettings(
         sample_rate=float(run.rate_hz), convention=imufusion.CONVENTION_NWU, gain=gain,
         gyroscope_range=500.0, acceleration_rejection=10.0, magnetic_rejection=0.0,
-        rejection_timeout=int(5 * run.rate_hz)))
+        rejection_timeout=FUSION_REJECTION_TIMEOUT_S))
     bias = imufusion.Bias()
     bias.set_settings(imufusion.BiasSettings(sample_rate=float(run.rate_hz), stationary_threshold=3.0,
                                              stationary_period=3.0))

@@ -21,7 +21,8 @@
 #define TF_KI_X_2P35 171798692LL    /* Ki = 0.005 rad/s^2, times 2^35 */
 #define TF_FAST_TIME_DIV 2u         /* fast gain for 1/2 s after an (re)initialisation */
 
-#define TF_LEARN_TIME_S 2u          /* start-up gyro average, s */
+#define TF_LEARN_TIME_S 2u          /* still stretch that ends the start-up learning, s */
+#define TF_SNAP_DIV 8u              /* a still stretch of 1/8 s (rounded up to 2^k samples) is used */
 #define TF_RECOVERY_TIME_S 2u       /* continuous rejection before the direction gate opens, s */
 #define TF_STILL_TIME_S 1u          /* still this long before the bias tracker runs, s */
 #define TF_STILL_TAU_S 8u           /* bias tracker time constant, s (Fusion: 0.02 Hz) */
@@ -34,8 +35,16 @@
  * sin^2(0.5 deg) with m x g in Q13 (the cross product resolves small angles, the dot does not). */
 #define TF_COS_GATE_Q29 528714636L
 #define TF_SIN2_RECOVERED_Q26 5111L
-/* Start-up learning restarts when a rate departs from the running mean by 3 deg/s (counts). */
+/* A still stretch (start-up) ends when a rate departs from the stretch's running mean by 3 deg/s
+ * or an accelerometer axis by 0.03 g (counts), or |a| leaves 0.9 .. 1.1 g. */
 #define TF_LEARN_MOTION_COUNTS 197
+#define TF_LEARN_ACCEL_COUNTS 246
+/* After the start-up: a board still for TF_STILL_TIME_S whose estimate is more than 2 deg off the
+ * accelerometer re-converges with the fast gain (sin^2(2 deg) with m x g in Q13). */
+#define TF_SIN2_DISAGREE_Q26 81737L
+#define TF_DISAGREE_TIME_DIV 4u     /* ... for 1/4 s */
+/* Renormalisation: a second Newton step when |1 - |g|^2| exceeds 2^-11 (Q28). */
+#define TF_NEWTON_AGAIN_Q28 131072L
 /* Still: every bias-corrected rate within 127 counts (1.94 deg/s). */
 #define TF_STILL_COUNTS 127L
 /* Bias clamp: +-4096 counts (62.5 deg/s); keeps the theta arithmetic in range. */
@@ -119,11 +128,6 @@ static int32_t clamp32(int32_t v, int32_t lo, int32_t hi)
     return v < lo ? lo : (v > hi ? hi : v);
 }
 
-static int16_t sat16(int32_t v)
-{
-    return (int16_t)clamp32(v, -32767L, 32767L);
-}
-
 static uint16_t isqrt32(uint32_t v)
 {
     uint32_t bit = 1UL << 30, r = 0;
@@ -141,8 +145,9 @@ static uint16_t isqrt32(uint32_t v)
     return (uint16_t)r;
 }
 
-/* Start from one accelerometer sample: g = -a / |a| (init / reset only: 32-bit divisions). */
-static void init_from_accel(tf_filter *f, const int16_t a[3], uint32_t mag_sq)
+/* Start from an accelerometer reading: g = -a / |a|, then the running mean of the directions with
+ * weight 1/n from n = avg_n on (init, reset and a still stretch only: 32-bit divisions). */
+static void init_from_accel(tf_filter *f, const int16_t a[3], uint32_t mag_sq, uint16_t avg_n)
 {
     int32_t norm = isqrt32(mag_sq); /* |a| in counts, > 0 */
     uint8_t i;
@@ -152,7 +157,7 @@ static void init_from_accel(tf_filter *f, const int16_t a[3], uint32_t mag_sq)
         f->g_q30[i] = q * 32768L + (r * 32768L) / norm;
     }
     f->initialised = 1;
-    f->avg_n = 1;
+    f->avg_n = avg_n;
     f->fast_n = (uint16_t)(f->rate_hz / TF_FAST_TIME_DIV);
     f->reject_n = 0;
 }
@@ -171,6 +176,32 @@ static void bias_add(tf_filter *f, uint8_t i, int32_t whole, int32_t fraction)
     int32_t acc = fraction + f->bias_frac[i];
     f->bias_frac[i] = lo16(acc);
     f->bias_step[i] = clamp32(f->bias_step[i] + whole + hi16(acc), -f->bias_max, f->bias_max);
+}
+
+/* |g| back to 1: g += g (1 - |g|^2) / 2, one Newton step (the same factor on every component, so
+ * the direction is kept). |g|^2 comes from the full Q30 state (g = h 2^16 + l with h = hi16(g):
+ * g^2 / 2^32 = h^2 + 2 h l / 2^16, the l^2 / 2^32 < 1 left out) and the factor is applied in Q32,
+ * so that |g| ends within 10^-7 of 1 and the Q14 output within its rounding (at most sqrt(3)/2
+ * LSB) of 16384. Returns 1 - |g|^2 before the step, Q28. */
+static int32_t renormalise(tf_filter *f)
+{
+    int32_t n2 = 0, eps, d;
+    int16_t dh;
+    uint16_t dl;
+    uint8_t i;
+    for (i = 0; i < 3; i++) {
+        int16_t h = hi16(f->g_q30[i]);
+        n2 += mul_ss(h, h) + 2 * (int32_t)hi16(mul_su(h, lo16(f->g_q30[i]))); /* Q28 */
+    }
+    eps = clamp32(TF_Q30_ONE / 4 - n2, -(1L << 27), 1L << 27);
+    d = eps << 3; /* (1 - |g|^2) / 2 in Q32, as its two halves */
+    dh = hi16(d);
+    dl = lo16(d);
+    for (i = 0; i < 3; i++) {
+        int32_t g = f->g_q30[i];
+        f->g_q30[i] = g + mul_l16(g, dh) + hi16(mul_su(hi16(g), dl));
+    }
+    return eps;
 }
 
 void tf_set_rate(tf_filter *f, uint16_t rate_hz)
@@ -193,6 +224,8 @@ void tf_set_rate(tf_filter *f, uint16_t rate_hz)
     f->still_alpha16 = (int16_t)((65536L + (int32_t)(TF_STILL_TAU_S * rate_hz) / 2) /
                                  (int32_t)(TF_STILL_TAU_S * rate_hz));
     f->learn_target = (uint16_t)(TF_LEARN_TIME_S * rate_hz);
+    for (f->learn_snap = 1; f->learn_snap < rate_hz / TF_SNAP_DIV; f->learn_snap <<= 1)
+        ;
     /* the bias in rad/s stays: its angle per step scales with the step */
     if (old_rate >= TF_RATE_MIN_HZ && old_rate != rate_hz)
         for (i = 0; i < 3; i++)
@@ -209,12 +242,14 @@ void tf_init(tf_filter *f, uint16_t rate_hz)
         f->bias_frac[i] = 0;
         f->half_prev[i] = 0;
         f->learn_sum[i] = 0;
+        f->learn_acc[i] = 0;
     }
     f->g_q30[2] = -TF_Q30_ONE;
     f->rate_hz = 0;
     f->learn_n = 0;
     f->still_n = 0;
     f->reject_n = 0;
+    f->disagree_n = 0;
     f->fast_n = 0;
     f->avg_n = 0;
     f->initialised = 0;
@@ -231,10 +266,7 @@ void tf_reset(tf_filter *f)
     f->still_n = 0;
     f->reject_n = 0;
     f->recovering = 1;
-    if (f->learning) {
-        f->learn_n = 0;
-        f->learn_sum[0] = f->learn_sum[1] = f->learn_sum[2] = 0;
-    }
+    f->learn_n = 0;
     f->flags |= TF_FLAG_RECOVERING;
 }
 
@@ -253,24 +285,35 @@ void tf_set_gyro_bias(tf_filter *f, const int16_t bias_counts[3])
     f->still_n = 0;
 }
 
-/* Start-up gyro bias: mean of the samples since the board was last seen moving. The estimate in
- * use is refreshed at 1, 2, 4 ... 2^k samples (a shift) and at the end (one division). */
-static void learn_bias(tf_filter *f, const int16_t gyro[3])
+/* Start-up: the gyro bias from still stretches only. A stretch is the run of samples since the
+ * board was last seen moving (a rate off the stretch's running mean by 3 deg/s, an accelerometer
+ * axis off its mean by 0.03 g, or |a| off 1 g). From learn_snap samples (1/8 s) on, its gyro mean
+ * is the bias in use (refreshed at 2^k samples: a shift) and the estimate restarts from its mean
+ * accelerometer direction; a stretch of 2 s (one division) ends the learning. A stretch that
+ * breaks earlier leaves the bias of its last refresh. */
+static void learn_bias(tf_filter *f, const int16_t gyro[3], const int16_t accel[3], uint8_t mag_ok)
 {
     uint8_t i, k;
     uint16_t n = f->learn_n;
-    int32_t limit = mul_su(TF_LEARN_MOTION_COUNTS, n);
-    for (i = 0; i < 3; i++) {
-        int32_t dev = mul_su(gyro[i], n) - f->learn_sum[i];
-        if (n > 0 && (dev > limit || dev < -limit)) {
-            n = 0; /* moved: start the average again */
-            f->learn_sum[0] = f->learn_sum[1] = f->learn_sum[2] = 0;
-            break;
-        }
+    int32_t limit = mul_su(TF_LEARN_MOTION_COUNTS, n), limit_a = mul_su(TF_LEARN_ACCEL_COUNTS, n);
+    if (!mag_ok) {
+        f->learn_n = 0;
+        return;
     }
+    for (i = 0; i < 3 && n > 0; i++) {
+        int32_t dev = mul_su(gyro[i], n) - f->learn_sum[i];
+        int32_t dev_a = mul_su(accel[i], n) - f->learn_acc[i];
+        if (dev > limit || dev < -limit || dev_a > limit_a || dev_a < -limit_a)
+            n = 0; /* moved: this sample starts a new stretch */
+    }
+    if (n == 0)
+        for (i = 0; i < 3; i++)
+            f->learn_sum[i] = f->learn_acc[i] = 0;
     n++;
-    for (i = 0; i < 3; i++)
+    for (i = 0; i < 3; i++) {
         f->learn_sum[i] += gyro[i];
+        f->learn_acc[i] += accel[i];
+    }
     f->learn_n = n;
     if (n >= f->learn_target) {
         for (i = 0; i < 3; i++) {
@@ -279,13 +322,19 @@ static void learn_bias(tf_filter *f, const int16_t gyro[3])
             f->bias_step[i] = bias_to_step(f, q * 65536L + (r * 65536L) / n);
         }
         f->learning = 0;
-    } else if ((n & (n - 1u)) == 0) {
+    } else if (n >= f->learn_snap && (n & (n - 1u)) == 0) {
+        int16_t mean_a[3];
+        uint32_t mag_sq = 0;
         for (k = 0; (1u << k) < n; k++)
             ;
         for (i = 0; i < 3; i++) { /* mean * 2^16 = sum * 2^(16 - k), in two exact halves */
             int32_t q = clamp32(f->learn_sum[i] >> k, -TF_BIAS_MAX_COUNTS, TF_BIAS_MAX_COUNTS);
             f->bias_step[i] = bias_to_step(f, q * 65536L + (int32_t)(((uint32_t)f->learn_sum[i] << (16 - k)) & 0xFFFFu));
+            mean_a[i] = (int16_t)(f->learn_acc[i] >> k);
+            mag_sq += (uint32_t)mul_ss(mean_a[i], mean_a[i]);
         }
+        if (n == f->learn_snap) /* still and not accelerating: the mean direction is the tilt */
+            init_from_accel(f, mean_a, mag_sq, n);
     }
 }
 
@@ -300,7 +349,7 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
 
     if (!f->initialised) {
         if (mag_sq != 0 && (mag_ok || f->reject_n >= f->rate_hz / 2u)) {
-            init_from_accel(f, accel, mag_sq);
+            init_from_accel(f, accel, mag_sq, 1);
         } else {
             if (f->reject_n < 0xFFFFu)
                 f->reject_n++;
@@ -310,7 +359,7 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
         }
     }
     if (f->learning)
-        learn_bias(f, gyro);
+        learn_bias(f, gyro, accel, mag_ok);
 
     /* Gyro: trapezoid of this and the previous sample, bias removed: the angle of this step. */
     for (i = 0; i < 3; i++) {
@@ -333,7 +382,8 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
     if (mag_ok) {
         int16_t m[3], r_q14 = (int16_t)(mag_sq >> 12), y, y2, ry2;
         int32_t dot;
-        uint8_t gate_open = f->recovering || f->reject_n >= (uint16_t)(TF_RECOVERY_TIME_S * f->rate_hz);
+        uint8_t still_long = f->still_n >= (uint16_t)(TF_STILL_TIME_S * f->rate_hz);
+        uint8_t long_rejection = f->reject_n >= (uint16_t)(TF_RECOVERY_TIME_S * f->rate_hz);
         /* 1/|a| in 1/g, Q14: two Newton steps from 1 (|a| within 0.9 .. 1.1 g) */
         y = (int16_t)(24576 - (r_q14 >> 1));
         y2 = hi16(mul_ss(y, y) << 2);
@@ -342,13 +392,18 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
         for (i = 0; i < 3; i++) /* counts (Q13) * Q14 = Q27; Q15 = Q27 * 2^4 / 2^16, kept < 1 */
             m[i] = (int16_t)-round16(clamp32(mul_ss(accel[i], y), -TF_Q27_UNDER_ONE, TF_Q27_UNDER_ONE) << 4);
         dot = mul_ss(m[0], g14[0]) + mul_ss(m[1], g14[1]) + mul_ss(m[2], g14[2]); /* Q29 */
-        if (dot >= TF_COS_GATE_Q29 || gate_open) {
-            int16_t k = (f->learning || f->fast_n > 0 || gate_open) ? f->kp_fast13 : f->kp13;
-            int16_t e[3], avg_k = 0;
+        uint8_t disagree = 1;
+        if (dot >= TF_COS_GATE_Q29 || f->recovering || long_rejection) {
+            int16_t k, e[3], avg_k = 0;
             uint32_t e2;
+            uint8_t fast;
             e[0] = round16(mul_ss(m[1], g14[2]) - mul_ss(m[2], g14[1])); /* m x g, Q29 -> Q13 */
             e[1] = round16(mul_ss(m[2], g14[0]) - mul_ss(m[0], g14[2]));
             e[2] = round16(mul_ss(m[0], g14[1]) - mul_ss(m[1], g14[0]));
+            e2 = (uint32_t)mul_ss(e[0], e[0]) + (uint32_t)mul_ss(e[1], e[1]) + (uint32_t)mul_ss(e[2], e[2]);
+            disagree = dot < 0 || e2 > TF_SIN2_DISAGREE_Q26;
+            fast = f->recovering || long_rejection;
+            k = (f->learning || f->fast_n > 0 || fast) ? f->kp_fast13 : f->kp13;
             /* right after a start the estimate is the mean of the directions so far (weight 1/n)
              * until 1/n falls to the fast gain's share */
             if (f->avg_n > 0) {
@@ -364,15 +419,23 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
                 if (!f->learning)
                     bias_add(f, i, 0, -mul_ss(e[i], f->ki13));
             }
-            /* the gate stays open until the estimate agrees (sin^2 of the angle, from m x g) */
-            e2 = (uint32_t)mul_ss(e[0], e[0]) + (uint32_t)mul_ss(e[1], e[1]) + (uint32_t)mul_ss(e[2], e[2]);
-            f->recovering = saturated || (gate_open && (dot < 0 || e2 > TF_SIN2_RECOVERED_Q26));
+            /* re-converging until the estimate agrees (sin^2 of the angle, from m x g) */
+            f->recovering = saturated || (fast && (dot < 0 || e2 > TF_SIN2_RECOVERED_Q26));
             f->reject_n = 0;
         } else {
             flags |= TF_FLAG_ACCEL_REJECTED;
         }
+        /* still for 1 s and over 2 deg off the accelerometer (gated or not) for 1/4 s more, so not
+         * the start of a shake, which the gyro does not see: re-converge fast, gate open */
+        if (still_long && disagree) {
+            if (++f->disagree_n >= f->rate_hz / TF_DISAGREE_TIME_DIV)
+                f->recovering = 1;
+        } else {
+            f->disagree_n = 0;
+        }
     } else {
         flags |= TF_FLAG_ACCEL_REJECTED;
+        f->disagree_n = 0;
     }
     if ((flags & TF_FLAG_ACCEL_REJECTED) && f->reject_n < 0xFFFFu)
         f->reject_n++;
@@ -400,8 +463,7 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
      * g' = g + (1 - |theta|^2 / 6) (g x theta) + (g x theta) x theta / 2, then renormalise. */
     {
         uint32_t t2;
-        int16_t t6, delta;
-        int32_t n2;
+        int16_t t6;
         c[0] = mul_l16(theta[2], g14[1]) - mul_l16(theta[1], g14[2]); /* Q32 * Q14 / 2^16 = Q30 */
         c[1] = mul_l16(theta[0], g14[2]) - mul_l16(theta[2], g14[0]);
         c[2] = mul_l16(theta[1], g14[0]) - mul_l16(theta[0], g14[1]);
@@ -416,14 +478,11 @@ void tf_update(tf_filter *f, const int16_t accel[3], const int16_t gyro[3])
         f->g_q30[0] += c[0] - (mul_ss(c16[0], t6) >> 2) + ((mul_ss(c16[1], t16[2]) - mul_ss(c16[2], t16[1])) >> 3);
         f->g_q30[1] += c[1] - (mul_ss(c16[1], t6) >> 2) + ((mul_ss(c16[2], t16[0]) - mul_ss(c16[0], t16[2])) >> 3);
         f->g_q30[2] += c[2] - (mul_ss(c16[2], t6) >> 2) + ((mul_ss(c16[0], t16[1]) - mul_ss(c16[1], t16[0])) >> 3);
-        /* |g| back to 1: g += g (1 - |g|^2) / 2 (one Newton step; the same factor on every
-         * component, so the direction is untouched by the rounding of |g|^2) */
-        for (i = 0; i < 3; i++)
-            g14[i] = round16(f->g_q30[i]);
-        n2 = mul_ss(g14[0], g14[0]) + mul_ss(g14[1], g14[1]) + mul_ss(g14[2], g14[2]); /* Q28 */
-        delta = sat16(round16((TF_Q30_ONE / 4 - n2) << 3)); /* (1 - |g|^2) / 2, Q16 */
-        for (i = 0; i < 3; i++)
-            f->g_q30[i] += mul_l16(f->g_q30[i], delta);
+        {
+            int32_t eps = renormalise(f);
+            if (eps > TF_NEWTON_AGAIN_Q28 || eps < -TF_NEWTON_AGAIN_Q28)
+                renormalise(f); /* after a large step (a start, a snap): once more */
+        }
     }
 
     if (f->learning)

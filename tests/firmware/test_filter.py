@@ -26,12 +26,16 @@ def reference_filter(accel: np.ndarray, gyro: np.ndarray, rate_hz: int) -> np.nd
     rad_per_count = math.radians(1.0) / COUNTS_PER_DPS
     kp, kp_fast, ki = 0.5, 5.0, 0.005
     learn_target, recovery_n, still_needed = 2 * rate_hz, 2 * rate_hz, rate_hz
+    snap = 1
+    while snap < rate_hz // 8:
+        snap *= 2
     alpha = 1.0 / (8 * rate_hz)
     cos_gate = math.cos(math.radians(10.0))
+    sin2_disagree, sin2_recovered = math.sin(math.radians(2.0)) ** 2, math.sin(math.radians(0.5)) ** 2
     g = np.array([0.0, 0.0, -1.0])
     bias = np.zeros(3)
-    learn_sum, learn_n, learning = np.zeros(3), 0, True
-    initialised, recovering, reject_n, fast_n, still_n, avg_n = False, True, 0, 0, 0, 0
+    learn_sum, learn_acc, learn_n, learning = np.zeros(3), np.zeros(3), 0, True
+    initialised, recovering, reject_n, fast_n, still_n, avg_n, disagree_n = False, True, 0, 0, 0, 0, 0
     prev = None
     out = np.empty((len(accel), 3))
     for i in range(len(accel)):
@@ -46,14 +50,25 @@ def reference_filter(accel: np.ndarray, gyro: np.ndarray, rate_hz: int) -> np.nd
                 reject_n += 1
                 out[i] = g
                 continue
-        if learning:
-            if learn_n > 0 and np.any(np.abs(w * learn_n - learn_sum) > 197 * learn_n):
-                learn_sum, learn_n = np.zeros(3), 0
-            learn_sum = learn_sum + w
-            learn_n += 1
-            if learn_n >= learn_target or learn_n & (learn_n - 1) == 0:  # at 1, 2, 4 ... and the end
-                bias = learn_sum / learn_n
-            learning = learn_n < learn_target
+        if learning:  # still stretches only: 3 deg/s and 0.03 g from the stretch's running mean
+            if not mag_ok:
+                learn_n = 0
+            else:
+                if learn_n > 0 and (np.any(np.abs(w * learn_n - learn_sum) > 197 * learn_n)
+                                    or np.any(np.abs(a * learn_n - learn_acc) > 246 * learn_n)):
+                    learn_n = 0
+                if learn_n == 0:
+                    learn_sum, learn_acc = np.zeros(3), np.zeros(3)
+                learn_sum, learn_acc = learn_sum + w, learn_acc + a
+                learn_n += 1
+                if learn_n >= learn_target:
+                    bias = learn_sum / learn_n
+                    learning = False
+                elif learn_n >= snap and learn_n & (learn_n - 1) == 0:  # at 2^k from 1/8 s on
+                    bias = learn_sum / learn_n
+                    if learn_n == snap:  # the estimate restarts from the stretch's mean direction
+                        g = -learn_acc / np.linalg.norm(learn_acc)
+                        fast_n, reject_n, avg_n = rate_hz // 2, 0, learn_n
         if prev is None:
             prev = w
         theta = ((w + prev) / 2 - bias) * rad_per_count * dt
@@ -66,10 +81,14 @@ def reference_filter(accel: np.ndarray, gyro: np.ndarray, rate_hz: int) -> np.nd
         if mag_ok:
             m = -a / math.sqrt(mag_sq)
             dot = float(m @ g)
-            gate_open = recovering or reject_n >= recovery_n
-            if dot >= cos_gate or gate_open:
-                k = kp_fast if (learning or fast_n > 0 or gate_open) else kp
+            still_long = still_n >= still_needed
+            long_rejection = reject_n >= recovery_n
+            disagree = True
+            if dot >= cos_gate or recovering or long_rejection:
                 e = np.cross(m, g)
+                disagree = dot < 0 or float(e @ e) > sin2_disagree
+                fast = recovering or long_rejection
+                k = kp_fast if (learning or fast_n > 0 or fast) else kp
                 share = k * dt
                 if avg_n > 0:  # the mean of the directions so far, weight 1/n
                     avg_n += 1
@@ -80,8 +99,16 @@ def reference_filter(accel: np.ndarray, gyro: np.ndarray, rate_hz: int) -> np.nd
                 theta = theta + share * e
                 if not learning:
                     bias = bias - ki * dt * e / rad_per_count
-                recovering = saturated or (gate_open and (dot < 0 or float(e @ e) > math.sin(math.radians(0.5)) ** 2))
+                recovering = saturated or (fast and (dot < 0 or float(e @ e) > sin2_recovered))
                 reject_n, rejected = 0, False
+            if still_long and disagree:  # still, off by 2 deg for 1/4 s: re-converge fast
+                disagree_n += 1
+                if disagree_n >= rate_hz // 4:
+                    recovering = True
+            else:
+                disagree_n = 0
+        else:
+            disagree_n = 0
         if rejected:
             reject_n += 1
         fast_n = max(0, fast_n - 1)
@@ -181,9 +208,10 @@ def test_acceleration_far_from_one_g_is_rejected():
     assert accuracy.tilt_error_deg(f.gravity[None], before[None])[0] < 0.01
 
 
-def test_recovers_when_the_estimate_is_wrong():
-    """A wrong estimate (accelerometer disagrees by 60 deg, gyro silent) is gated off for 2 s, then
-    the gate opens (RECOVERING) and the estimate converges to the accelerometer."""
+def test_a_still_board_recovers_a_wrong_estimate_within_a_quarter_second():
+    """A wrong estimate (the accelerometer disagrees by 60 deg, gyro silent) on a board still for
+    over 1 s: gated for 1/4 s (not the start of a shake), then the gate opens (RECOVERING) and the
+    estimate converges to the accelerometer with the fast gain."""
     accel, gyro = still_samples(600)
     f = TiltFilter(200)
     f.run(accel, gyro)
@@ -191,13 +219,33 @@ def test_recovers_when_the_estimate_is_wrong():
     acc2, gyr2 = still_samples(1400, up=tuple(tilted), seed=2)
     q30, _q14, flags = f.run(acc2, gyr2)
     rejected = (flags & FLAG_ACCEL_REJECTED) != 0
+    assert rejected[:50].all() and not rejected[51:].any()
+    assert (flags[51:60] & FLAG_RECOVERING).all()
+    err = accuracy.tilt_error_deg(q30.astype(float) / 2**30, np.tile(-tilted, (len(q30), 1)))
+    assert err[49] > 55
+    assert err[50 + 200:].max() < 1.0  # within 1 s of the gate opening
+    assert err[50 + 800:].max() < 0.3
+    assert not (flags[-10:] & FLAG_RECOVERING).any()
+
+
+def test_a_moving_board_recovers_after_two_seconds_of_rejection():
+    """The same wrong estimate while the gyro says the board is not still (rates alternating by
+    +-3 deg/s about the bias, no net turn): the gate opens only after 2 s of rejection."""
+    accel, gyro = still_samples(600)
+    f = TiltFilter(200)
+    f.run(accel, gyro)
+    tilted = np.array([math.sin(math.radians(60)), 0.0, math.cos(math.radians(60))])
+    acc2, gyr2 = still_samples(1400, up=tuple(tilted), seed=2)
+    gyr2 = gyr2.copy()
+    gyr2[:, 1] += np.where(np.arange(len(gyr2)) % 2 == 0, 197, -197).astype(np.int16)
+    q30, _q14, flags = f.run(acc2, gyr2)
+    rejected = (flags & FLAG_ACCEL_REJECTED) != 0
     assert rejected[:399].all()
     assert (flags[400:420] & FLAG_RECOVERING).all()
+    assert not (flags[:400] & FLAG_STILL).any()
     err = accuracy.tilt_error_deg(q30.astype(float) / 2**30, np.tile(-tilted, (len(q30), 1)))
     assert err[399] > 55
-    assert err[400 + 200:].max() < 1.0  # within 1 s of the gate opening
-    assert err[400 + 800:].max() < 0.3
-    assert not (flags[-10:] & FLAG_RECOVERING).any()
+    assert err[400 + 200:].max() < 1.0
 
 
 def test_reset_restarts_from_the_next_accelerometer_sample():

@@ -49,8 +49,8 @@ int main(void)
         g[0] = (int16_t)(131 + (i >= 400 ? step * 30 : (phase & 3)));
         g[1] = (int16_t)(-197 + (i >= 400 ? (phase >> 4) : 0));
         g[2] = 98;
-        a[0] = phase;
-        a[1] = (int16_t)(-phase / 2);
+        a[0] = (int16_t)(i >= 400 ? phase : (phase & 3)); /* still while learning: a 2 s still stretch */
+        a[1] = (int16_t)(i >= 400 ? -phase / 2 : 0);
         a[2] = 8150;
         if (i >= 400 && (i & 3) == 3)
             a[2] = 11000; /* |a| = 1.35 g: rejected */
