@@ -312,10 +312,12 @@ class Decoder:
     _last_seq: int | None = None
     _t_offset: int = 0
     _last_t: int | None = None
+    _overlong: bool = False  # _pending is the kept tail of a segment cut at MAX_PENDING
 
     def reset(self) -> None:
         """Forget partial input and sequence/time tracking (the counters stay)."""
         self._pending = b""
+        self._overlong = False
         self._last_seq = None
         self._t_offset = 0
         self._last_t = None
@@ -324,6 +326,7 @@ class Decoder:
         """Drop a partly received frame (after a reconnect), counting it as skipped."""
         self.stats.bytes_skipped += len(self._pending)
         self._pending = b""
+        self._overlong = False
 
     def _unwrap(self, t: int) -> int:
         last = self._last_t
@@ -341,18 +344,27 @@ class Decoder:
         except Exception:  # noqa: BLE001 - the decoder must survive any input; count, drop, go on
             self.stats.bytes_skipped += len(self._pending)
             self._pending = b""
+            self._overlong = False
             return []
 
     def _feed(self, data: bytes) -> list:
         buf = self._pending + data if self._pending else data
         parts = buf.split(b"\x00")
         pending = parts.pop()
-        if len(pending) > MAX_PENDING:
+        overlong_first = self._overlong and bool(parts)  # the cut segment ends in this chunk
+        if parts:
+            self._overlong = False
+        if len(pending) > MAX_PENDING or (self._overlong and len(pending) > MAX_ENCODED):
+            # a segment longer than MAX_PENDING so far: only its last MAX_ENCODED bytes are kept
+            # (at the end of every read, so the counters do not depend on how reads split it)
             keep = pending[-MAX_ENCODED:]
             self.stats.bytes_skipped += len(pending) - len(keep)
             pending = keep
+            self._overlong = True  # what is kept is the tail of a longer segment, not a segment
         self._pending = pending
         out = []
+        if overlong_first:
+            self._slow_segment(parts.pop(0), out, overlong=True)
         append = out.append
         unpack = _SAMPLE_BODY.unpack
         decode = _cobs_decode
@@ -372,9 +384,9 @@ class Decoder:
                     if crc(body[:27], 0xFFFF) == v[14]:
                         seq = v[2]
                         if last_seq is not None:
-                            gap = (seq - last_seq - 1) & 0xFFFF
-                            if gap < 0x8000:
-                                dropped += gap
+                            ahead = (seq - last_seq) & 0xFFFF  # forward difference, see _accept
+                            if ahead < 0x8000 and ahead:
+                                dropped += ahead - 1
                         last_seq = seq
                         t = v[3]
                         if last_t is not None and last_t - t > 0x80000000:
@@ -397,9 +409,11 @@ class Decoder:
         if isinstance(frame, Sample):
             seq = frame.seq
             if self._last_seq is not None:
-                gap = (seq - self._last_seq - 1) & 0xFFFF
-                if gap < 0x8000:
-                    self.stats.dropped += gap
+                # forward difference d = seq - last (mod 2^16): 1 <= d < 32768 is a step forward
+                # with d - 1 missing; 0 (a repeat) and 32768 or more (a jump back) count nothing
+                ahead = (seq - self._last_seq) & 0xFFFF
+                if 0 < ahead < 0x8000:
+                    self.stats.dropped += ahead - 1
             self._last_seq = seq
             frame.t_us = self._unwrap(frame.t_us)
         elif isinstance(frame, Status):
@@ -409,9 +423,12 @@ class Decoder:
         self.stats.frames_ok += 1
         out.append(frame)
 
-    def _slow_segment(self, seg: bytes, out: list) -> None:
+    def _slow_segment(self, seg: bytes, out: list, overlong: bool = False) -> None:
+        """One segment off the fast path. overlong: the segment was longer than MAX_PENDING and
+        `seg` is its kept tail: judged as the long segment it was (no frame as a whole, so only
+        bytes_skipped and the search for a good frame at its end), the same as in one read."""
         stats = self.stats
-        verdict, frame = _check(seg) if len(seg) <= MAX_ENCODED else (_NOISE, None)
+        verdict, frame = _check(seg) if len(seg) <= MAX_ENCODED and not overlong else (_NOISE, None)
         if verdict == _OK:
             self._accept(frame, out)
             return

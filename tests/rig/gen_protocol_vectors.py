@@ -5,6 +5,7 @@ and that this generator reproduces it exactly.
 """
 from __future__ import annotations
 
+import binascii
 import json
 import struct
 import sys
@@ -33,7 +34,7 @@ def good_frames():
     yield "sample seq 65535, t_us 2^32-1, extreme counts", S(65535, 0xFFFFFFFF, (16384, -16384, 16384),
                                                              (32767, -32768, 32767), (-32768, 32767, -32768), 0xFF)
     yield "sample gravity -16384 x, counts -1", S(1, 1, (-16384, 0, 0), (-1, -1, -1), (-1, -1, -1), 0x01)
-    yield "sample tilted 35 deg pitch", S(1234, 5_000_000, (9397, 0, -13421), (4699, 3, 6710), (131, -197, 98), 0x06)
+    yield "sample tilted 35 deg pitch", S(1234, 5_000_000, (9397, 0, -13421), (-4699, 3, 6710), (131, -197, 98), 0x06)
     yield "hello empty name", H(0, 0, 0, 0x00, 100, 115200, "")
     yield "hello 24-char name", H(1, 2, 3, 0x68, 200, 115200, "abcdefghijklmnopqrstuvwx")
     yield "hello uno", H(1, 0, 0, 0x70, 1000, 1000000, "uno")
@@ -46,6 +47,10 @@ def good_frames():
         arg = {P.CommandId.SET_RATE: 500, P.CommandId.ACCEL_CAL_POSE: 5}.get(cmd, 0)
         yield f"command {cmd.name}", P.Command(cmd, 0, arg)
     yield "command SET_RATE arg 65535 tag 0", P.Command(P.CommandId.SET_RATE, 0, 65535)
+
+
+def crc_of(data: bytes) -> int:
+    return binascii.crc_hqx(data, 0xFFFF)
 
 
 def _hexs(b: bytes) -> str:
@@ -75,6 +80,12 @@ def bad_frames():
     yield "body shorter than 4 bytes", P.encode_body(b"\x01\x02\x03"), "bytes_skipped", 0, {}
     yield "frame cut short, then a delimiter", good[:15] + b"\x00", "crc_error", 0, {}
     yield "300 bytes without a delimiter", bytes([0x55]) * 300 + b"\x00", "bytes_skipped", 0, {}
+    # the last 65 bytes are a whole COBS segment of a 64-byte body with a bad CRC: kept after the
+    # overflow they are the tail of a 300-byte segment, not a segment (no crc_error, however split)
+    bad_tail = bytes([1, P.TYPE_HELLO]) + bytes([0x55]) * 60 + b"\x34\x12"
+    assert crc_of(bad_tail[:-2]) != 0x1234 and len(P.encode_body(bad_tail)) == 66
+    yield ("300 bytes ending in a 65-byte segment with a bad CRC",
+           bytes([0x55]) * 235 + P.encode_body(bad_tail), "bytes_skipped", 0, {})
     yield "idle 0x00 bytes only", b"\x00" * 5, "none", 0, {}
     yield "garbage then a good frame without a delimiter between", b"\x13\x37\xbe\xef" + good, "bytes_skipped", 1, {"recovery": True}
     yield "truncated frame directly followed by a good frame", good[:17] + good, "bytes_skipped", 1, {"recovery": True}
@@ -94,6 +105,17 @@ def streams():
     yield ("hello restarts the sequence; small time step back is not a wrap",
            b"".join(P.encode(f) for f in frames + [hello] + frames2),
            [5000, 10000, 20, 5020], {"frames_ok": 5, "dropped": 0})
+    # "a sequence gap of less than 32768": the forward difference d = seq - previous (mod 2^16);
+    # 1 <= d < 32768 counts d - 1 dropped, d = 0 or d >= 32768 (a jump back) counts nothing
+    yield ("seq 0 -> 32767: difference 32767 counts 32766 dropped",
+           b"".join(P.encode(S(q, t, g, a, w, 0)) for q, t in ((0, 0), (32767, 5000))), [0, 5000],
+           {"frames_ok": 2, "dropped": 32766})
+    yield ("seq 0 -> 32768: difference 32768 is a jump back, nothing dropped",
+           b"".join(P.encode(S(q, t, g, a, w, 0)) for q, t in ((0, 0), (32768, 5000))), [0, 5000],
+           {"frames_ok": 2, "dropped": 0})
+    yield ("seq 65535 -> 32766 (difference 32767 across the wrap) then a repeat",
+           b"".join(P.encode(S(q, t, g, a, w, 0)) for q, t in ((65535, 0), (32766, 5000), (32766, 10000))),
+           [0, 5000, 10000], {"frames_ok": 3, "dropped": 32766})
 
 
 def build() -> dict:

@@ -133,3 +133,54 @@ def test_stream_vectors_unwrap_time_and_count_gaps(vec):
     assert [f.t_us for f in frames if isinstance(f, P.Sample)] == vec["t_us"]
     for key, value in vec["stats"].items():
         assert getattr(dec.stats, key) == value, key
+
+
+def _decode_in_pieces(wire: bytes, cuts) -> tuple[list, dict]:
+    dec = P.Decoder()
+    frames, start = [], 0
+    for cut in list(cuts) + [len(wire)]:
+        frames += dec.feed(wire[start:cut])
+        start = cut
+    return frames, dec.stats.as_dict()
+
+
+ALL_INPUTS = [(v["name"], bytes.fromhex(v["wire"])) for v in VECTORS["bad"] + VECTORS["streams"]]
+
+
+@pytest.mark.parametrize("name,wire", ALL_INPUTS, ids=[n for n, _ in ALL_INPUTS])
+def test_statistics_do_not_depend_on_how_reads_split_the_stream(name, wire):
+    """Every cut into two reads, and one byte per read, give the frames and every counter of a
+    single read (docs/protocol.md, host-side statistics)."""
+    whole = _decode_in_pieces(wire, [])
+    for cut in range(1, len(wire)):
+        assert _decode_in_pieces(wire, [cut]) == whole, f"cut at byte {cut}"
+    assert _decode_in_pieces(wire, range(1, len(wire))) == whole
+
+
+def test_overflow_tail_is_not_a_segment_of_its_own():
+    """The 65 bytes kept after an overflow, cut by the read right before the delimiter, are judged
+    with the 300-byte segment they end: bytes_skipped, no crc_error."""
+    vec = next(v for v in VECTORS["bad"] if v["name"].startswith("300 bytes ending in a 65-byte"))
+    wire = bytes.fromhex(vec["wire"])
+    frames, stats = _decode_in_pieces(wire, [len(wire) - 1])
+    assert frames == [] and stats["crc_errors"] == 0 and stats["bytes_skipped"] == 300
+
+
+def test_random_splits_of_a_mixed_stream_give_the_same_statistics():
+    import random
+
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    good = [bytes.fromhex(v["wire"]) for v in VECTORS["good"]]
+    pieces = good + [w for _, w in ALL_INPUTS] + [bytes([0x55]) * 700, bytes(range(1, 256)) * 2]
+
+    @settings(max_examples=150, deadline=None)
+    @given(st.lists(st.integers(0, len(pieces) - 1), min_size=1, max_size=25), st.integers(0, 2**32 - 1))
+    def check(order, seed):
+        wire = b"".join(pieces[i] for i in order)
+        rng = random.Random(seed)
+        cuts = sorted(rng.sample(range(1, len(wire)), min(len(wire) - 1, rng.randint(0, 40)))) if len(wire) > 1 else []
+        assert _decode_in_pieces(wire, cuts) == _decode_in_pieces(wire, [])
+
+    check()
