@@ -178,6 +178,8 @@ class EmulatedBoard:
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None
+        if self.link and self.port and os.path.islink(self.link) and os.readlink(self.link) == self.port:
+            os.unlink(self.link)  # tilt-emu removes it itself, unless it was killed
 
     def __enter__(self) -> "EmulatedBoard":
         self.start()

@@ -114,3 +114,13 @@ def describe_open_error(port: str, exc: Exception) -> str:
     if code == errno.ENOTTY:
         return f"{port}: not a serial port"
     return f"{port}: cannot open: {text}"
+
+
+def is_pseudo_terminal(port: str) -> bool:
+    """True when `port` is (a link to) a pseudo-terminal, e.g. the emulated board's /dev/pts/N;
+    False for URLs and real serial devices (USB /dev/ttyUSB0, /dev/ttyACM0)."""
+    if _is_url(port):
+        return False
+    real = os.path.realpath(port)
+    return real.startswith("/dev/pts/") or os.path.basename(real).startswith("pty")
+

@@ -7,6 +7,9 @@ Channels:
                   log_time = receive time of the chunk that completed the frame,
                   publish_time = unwrapped device time in ns.
 - `/rig/board`    decoded HELLO / STATUS / ACK frames as JSON with a "type" field.
+- `/rig/tx`       every chunk the host sent to the board, exactly as sent (`application/octet-stream`),
+                  log_time = send time in ns: the wake-up byte, commands.
+- `/rig/commands` the COMMAND frames among them, decoded, as JSON with a "type" field.
 Metadata records: `rig` (port, baud, host, tool version, date, source), `hello` (the board's
 first HELLO) and, on a clean close, `decoder` (the decoder's counters).
 
@@ -40,6 +43,8 @@ from rig.errors import BadInput
 RAW_TOPIC = "/rig/raw"
 SAMPLES_TOPIC = "/rig/samples"
 BOARD_TOPIC = "/rig/board"
+TX_TOPIC = "/rig/tx"
+COMMANDS_TOPIC = "/rig/commands"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 SAMPLE_SCHEMA = {
@@ -99,6 +104,11 @@ class TraceWriter:
         schema = self._writer.register_schema("rig.TiltSample", "jsonschema", json.dumps(SAMPLE_SCHEMA).encode())
         self._samples = self._writer.register_channel(SAMPLES_TOPIC, "json", schema)
         self._board = self._writer.register_channel(BOARD_TOPIC, "json", 0)
+        self._tx = self._writer.register_channel(TX_TOPIC, "application/octet-stream", 0)
+        self._commands = self._writer.register_channel(COMMANDS_TOPIC, "json", 0)
+        self._tx_decoder = P.Decoder()
+        self.sent_bytes = 0
+        self.commands_sent = 0
         meta = {"port": str(port), "baud": str(baud), "host": socket.gethostname(),
                 "tool_version": f"droplet-rig {__version__}", "python": platform.python_version(),
                 "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "source": source}
@@ -144,6 +154,24 @@ class TraceWriter:
                     w.add_metadata("hello", {k: str(v) for k, v in frame_json(frame).items()})
                 w.add_message(self._board, recv_ns, json.dumps(frame_json(frame)).encode(), recv_ns, self._seq)
         return frames
+
+    def write_sent(self, data: bytes, send_ns: int | None = None) -> list:
+        """Record bytes the host sent to the board (send time in ns, default now); returns the
+        COMMAND frames among them."""
+        if not data:
+            return []
+        send_ns = _now_ns() if send_ns is None else int(send_ns)
+        data = bytes(data)
+        with self._lock:
+            self._writer.add_message(self._tx, send_ns, data, send_ns, self.sent_bytes)
+            self.sent_bytes += len(data)
+            commands = [f for f in self._tx_decoder.feed(data) if isinstance(f, P.Command)]
+            for frame in commands:
+                self.commands_sent += 1
+                self._writer.add_message(self._commands, send_ns, json.dumps(frame_json(frame)).encode(),
+                                         send_ns, self.commands_sent)
+            self._flush_locked()  # what was sent is on disk at once: it is rare and explains what follows
+        return commands
 
     def flush(self) -> None:
         """Close the chunk in progress and hand everything to the OS (survives kill -9)."""
@@ -203,6 +231,8 @@ class TraceData:
     metadata: dict[str, dict] = field(default_factory=dict)
     topic_counts: dict[str, int] = field(default_factory=dict)
     samples_json: list[dict] = field(default_factory=list)
+    sent: list[tuple[int, bytes]] = field(default_factory=list)  # (send_ns, bytes) the host sent
+    commands_json: list[dict] = field(default_factory=list)      # the COMMAND frames among them
     recovery: Recovery | None = None
 
     @property
@@ -285,6 +315,10 @@ def _take(rec, data: TraceData, channels: dict, load_samples: bool) -> None:
             data.raw.append((rec.log_time, bytes(rec.data)))
         elif topic == SAMPLES_TOPIC and load_samples:
             data.samples_json.append(json.loads(rec.data))
+        elif topic == TX_TOPIC:
+            data.sent.append((rec.log_time, bytes(rec.data)))
+        elif topic == COMMANDS_TOPIC:
+            data.commands_json.append(json.loads(rec.data))
     elif isinstance(rec, Metadata):
         data.metadata[rec.name] = dict(rec.metadata)
 
@@ -322,6 +356,8 @@ def summarize(trace: TraceData) -> dict:
         "frames": kinds,
         "decoder": stats.as_dict(),
         "sensor_lost_reports": sum(1 for s in statuses if s.sensor_lost),
+        "host_bytes_sent": sum(len(d) for _, d in trace.sent),
+        "commands_sent": [c.get("command") for c in trace.commands_json],
     }
     if trace.raw:
         out["receive_span_s"] = (trace.raw[-1][0] - trace.raw[0][0]) * 1e-9
@@ -364,6 +400,11 @@ def format_summary(s: dict) -> str:
                      f"roll {s['roll_deg'][0]:+.1f} .. {s['roll_deg'][1]:+.1f} deg")
     d = s["decoder"]
     lines.append("decoder    " + ", ".join(f"{k} {v}" for k, v in d.items()))
+    if s.get("host_bytes_sent"):
+        names = [P.CommandId(c).name if c in P.CommandId._value2member_map_ else f"0x{c:02x}"
+                 for c in s["commands_sent"]]
+        lines.append(f"sent       {s['host_bytes_sent']} bytes to the board"
+                     + (f", commands {', '.join(names)}" if names else ""))
     if s["sensor_lost_reports"]:
         lines.append(f"board      {s['sensor_lost_reports']} STATUS reports with SENSOR_LOST")
     return "\n".join(lines)

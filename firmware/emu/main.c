@@ -1,9 +1,11 @@
 /* tilt-emu: the emulated Droplet Rig board. Runs the firmware .elf on libsimavr (ATmega328P at
  * 16 MHz) with a virtual MPU-6050 that follows a trajectory table, and bridges the UART to a pty.
- * Prints the pty path on stdout, waits for the host's first byte, runs until the host closes. */
+ * Prints the pty path on stdout, waits for the host's first byte, runs until the host closes.
+ * SIGTERM and SIGINT end it as the host closing does (EEPROM saved, --link removed), at once. */
 #define _GNU_SOURCE
 #include <errno.h>
 #include <getopt.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -132,6 +134,23 @@ static double wall_s(void)
     return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
+static void on_stop_signal(int sig)
+{
+    (void)sig;
+    bridge_stop_requested = 1;
+}
+
+static void catch_stop_signals(void)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_stop_signal; /* no SA_RESTART: a blocking poll returns EINTR */
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGHUP, &sa, NULL);
+}
+
 int main(int argc, char **argv)
 {
     static const struct option opts[] = {
@@ -227,6 +246,7 @@ int main(int argc, char **argv)
     mpu_model_attach(&mpu, avr);
     if (bridge_open(&bridge, avr) != 0)
         return 1;
+    catch_stop_signals();
     if (link) {
         unlink(link);
         if (symlink(bridge.path, link) != 0) {
@@ -237,10 +257,13 @@ int main(int argc, char **argv)
     printf("%s\n", bridge.path);
     fflush(stdout);
 
-    if (bridge_wait_for_host(&bridge) != 0)
+    if (bridge_wait_for_host(&bridge) != 0) {
+        if (link)
+            unlink(link);
         return 0;
+    }
     start_wall = wall_s();
-    for (;;) {
+    while (!bridge_stop_requested) {
         int i, state = cpu_Running;
         for (i = 0; i < STEPS_PER_PUMP && bridge_pending(&bridge) < BRIDGE_HIGH_WATER; i++) {
             state = avr_run(avr);

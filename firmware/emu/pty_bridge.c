@@ -13,6 +13,8 @@
 #include <avr_uart.h>
 #include <sim_io.h>
 
+volatile sig_atomic_t bridge_stop_requested;
+
 static void from_uart(struct avr_irq_t *irq, uint32_t value, void *param)
 {
     pty_bridge *b = param;
@@ -86,9 +88,12 @@ int bridge_wait_for_host(pty_bridge *b)
 {
     struct pollfd p = {b->master, POLLIN, 0};
     while (b->in_len == 0 && !b->host_gone) {
+        if (bridge_stop_requested)
+            return -1;
         if (poll(&p, 1, -1) < 0 && errno != EINTR)
             return -1;
-        read_host(b);
+        if (!bridge_stop_requested)
+            read_host(b);
     }
     /* From now on the host alone holds the slave side: its close is our signal to stop. */
     close(b->slave);

@@ -2,6 +2,7 @@
  * the caller stops stepping the CPU while too many board bytes wait for the host. */
 #ifndef TILT_EMU_PTY_BRIDGE_H
 #define TILT_EMU_PTY_BRIDGE_H
+#include <signal.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -25,9 +26,13 @@ typedef struct pty_bridge {
     uint64_t bytes_out, bytes_in;
 } pty_bridge;
 
+/* Set (by a signal handler) to end the wait for the host and the run. */
+extern volatile sig_atomic_t bridge_stop_requested;
+
 /* Open the pty (raw) and hook UART0; returns 0, or -1 with a message on stderr. */
 int bridge_open(pty_bridge *b, avr_t *avr);
-/* Block until the host sends its first byte (kept for the UART); returns 0, -1 if it hung up. */
+/* Block until the host sends its first byte (kept for the UART); returns 0, -1 if it hung up or
+ * a stop was requested. */
 int bridge_wait_for_host(pty_bridge *b);
 /* Move bytes both ways without blocking. */
 void bridge_pump(pty_bridge *b);

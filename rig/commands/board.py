@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 
 from rig.errors import BadInput
@@ -32,6 +33,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--link", default=None, metavar="PATH", help="also make PATH a symlink to the pty")
 
 
+class _Stopped(Exception):
+    """SIGTERM or SIGINT arrived: unwind so that the emulator and its files go."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise_stopped(signum, _frame):
+    raise _Stopped(signum)
+
+
 def run(args: argparse.Namespace) -> int:
     from rig.board import BoardOptions, EmulatedBoard, parse_interval
 
@@ -40,10 +53,21 @@ def run(args: argparse.Namespace) -> int:
     options = BoardOptions(speed=args.speed, unplug=[parse_interval(u) for u in args.unplug_sensor],
                            who_am_i=args.who_am_i, eeprom=args.eeprom)
     board = EmulatedBoard(args.trajectory, options, link=args.link, capture_stderr=False)
+    # SIGTERM (kill, a service manager) and SIGINT (Ctrl-C) stop the emulator, remove its
+    # temporary folder and the --link: without this, SIGTERM ended Python alone and tilt-emu ran on
+    previous = {sig: signal.signal(sig, _raise_stopped) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         print(board.start(), flush=True)
         print("droplet-rig board: the board starts when the host sends its first byte "
               "(0x00 is harmless) and stops when the host closes the port", file=sys.stderr)
         return board.wait()
+    except _Stopped as stopped:
+        return 128 + stopped.signum
     finally:
-        board.close()
+        for sig in previous:  # a second signal must not cut the clean-up short
+            signal.signal(sig, signal.SIG_IGN)
+        try:
+            board.close()
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
