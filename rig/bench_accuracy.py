@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rig import accuracy, benchdoc, filterlib, protocol
+from rig import accuracy, benchdoc, filterlib, protocol, startup
 from rig.accuracy import SEGMENTS, RawRun
 from rig.script import TiltScript
 
@@ -123,6 +123,37 @@ def emulated_board_rows() -> list[str]:
     ]
 
 
+def startup_results(on_board: bool) -> list[startup.StartupResult]:
+    """The start-up motions of rig/data/startup/: the firmware's SAMPLE gravity on the emulated
+    board (on_board), else the host library on rig.imu_model counts; Fusion on the same counts."""
+    return [startup.evaluate_board(s) if on_board else startup.evaluate_host(s) for s in startup.scripts()]
+
+
+def startup_table(results: list[startup.StartupResult]) -> str:
+    """Markdown: per start-up motion, time to 1 deg after the hand stops, RMS and max from 0.5 s
+    after it, ours beside Fusion's."""
+    lines = ["| start-up motion (held still from 3 s) | ours: time to 1 deg | ours: RMS / max after | "
+             "Fusion: time to 1 deg | Fusion: RMS / max after | Fusion, bias known: time / RMS after |",
+             "|---|---:|---:|---:|---:|---:|"]
+    for r in results:
+        end = r.t[-1] - r.t_still
+        def when(x: startup.Settling) -> str:
+            return f"{x.time_to_limit_s:.3f} s" if x.time_to_limit_s < end else f"not within {end:.0f} s"
+        lines.append(f"| {r.name} | {when(r.ours)} | {r.ours.rms_after_deg:.2f} / {r.ours.max_after_deg:.2f} | "
+                     f"{when(r.fusion)} | {r.fusion.rms_after_deg:.2f} / {r.fusion.max_after_deg:.2f} | "
+                     f"{when(r.fusion_known_bias)} / {r.fusion_known_bias.rms_after_deg:.2f} |")
+    return "\n".join(lines)
+
+
+def startup_goals(results: list[startup.StartupResult]) -> list[tuple[str, str, bool]]:
+    """(goal, measured, reached) of issue 17 item 1 over all start-up motions."""
+    worst_t = max(r.ours.time_to_limit_s for r in results)
+    worst_rms = max(r.ours.rms_after_deg for r in results)
+    return [("start-up motions: within 1 deg <= 0.5 s after held still", f"worst {worst_t:.3f} s",
+             worst_t <= startup.SETTLE_GOAL_S),
+            ("start-up motions: RMS <= 1 deg from then on", f"worst {worst_rms:.2f} deg", worst_rms <= startup.RMS_GOAL_DEG)]
+
+
 def avr_cycles() -> dict[str, tuple[float, int, int]] | None:
     """Cycles of tf_update on the ATmega328P (simavr), per path: name -> (mean, max, n); None if
     avr-gcc or libsimavr is missing."""
@@ -200,12 +231,39 @@ def run(args) -> int:
         "",
         variant_table(),
         "",
-        "### Goals (issue 3, item 4)",
+        "### Goals (issue 3, item 4; issue 17, item 1)",
         "",
         "| goal | measured | reached |",
         "|---|---|---|",
     ]
     parts += [f"| {g} | {m} | {'yes' if ok else 'NO'} |" for g, m, ok in goals(cal, uncal)]
+    on_board = not args.quick
+    try:
+        started = startup_results(on_board)
+    except Exception as exc:  # the emulator is another part: report, fall back to the host library
+        parts.append(f"| start-up motions | emulated board not run: {exc} | NO |")
+        on_board, started = False, startup_results(False)
+    start_goals = startup_goals(started)
+    parts += [f"| {g} | {m}{'' if on_board else ' (host library)'} | {'yes' if ok else 'NO'} |"
+              for g, m, ok in start_goals]
+    parts += [
+        "",
+        "### Start-up: moved while booting, then held still (issue 17)",
+        "",
+        ("The firmware's own SAMPLE gravity on the emulated board" if on_board else
+         "Our filter through the host library on `rig.imu_model` counts (--quick; the emulated board not run)")
+        + ", for the start-up motions of `rig/data/startup/`: tilted around by hand (0.5, 1, 2 Hz, up to 30 deg, "
+        "yaw up to 270 deg, 0.1-0.3 g of hand translation) during the first 3 s after reset, then held still "
+        "at a tilt, put down flat, or held upside down; gyro bias 1.5-3 deg/s per axis, accelerometer offsets "
+        "of 3-5 mg and 0.2-0.5 % scale errors, uncalibrated. Time to 1 deg: from the hand stopping until the "
+        "tilt error stays under 1 deg to the end (5 s later); RMS / max from 0.5 s after the hand stops. "
+        "Fusion (imufusion 1.3) on the same raw counts as shipped for a start: its start-up gain ramp, gain "
+        "0.5, rejection 10 deg, timeout 5 s, its `Bias` from a zero offset (stationary below 3 deg/s for 3 s); "
+        "a still start-up to average does not exist here; and, as its best case, Fusion given the true gyro bias "
+        "(an oracle no board has). Goal: within 1 deg 0.5 s after held still, RMS <= 1 deg after.",
+        "",
+        startup_table(started),
+    ]
     parts += ["", "### The firmware itself", ""]
     if not args.quick:
         try:
@@ -234,4 +292,4 @@ def run(args) -> int:
     print(md)
     if not args.no_write:
         benchdoc.update_section("accuracy", md)
-    return 0 if all(ok for _g, _m, ok in goals(cal, uncal)) else 1
+    return 0 if all(ok for _g, _m, ok in goals(cal, uncal) + start_goals) else 1

@@ -72,10 +72,11 @@ def settling(t: np.ndarray, err_deg: np.ndarray, t_still: float, rate_hz: int,
     return Settling(time_to, accuracy.rms(err_deg[late]), float(err_deg[late].max()))
 
 
-def run_fusion_as_shipped(t: np.ndarray, accel: np.ndarray, gyro: np.ndarray, rate_hz: int) -> np.ndarray:
+def run_fusion_as_shipped(t: np.ndarray, accel: np.ndarray, gyro: np.ndarray, rate_hz: int,
+                          offset_dps=None) -> np.ndarray:
     """imufusion on raw counts with its defaults for a start: gain 0.5 with its start-up ramp,
     acceleration rejection 10 deg, rejection timeout 5 s, its Bias from a zero offset
-    (stationary below 3 deg/s for 3 s); gravity down (n,3)."""
+    (stationary below 3 deg/s for 3 s), or from `offset_dps` (3,) when given; gravity down (n,3)."""
     import imufusion
 
     accel_g = accel.astype(float) / accuracy.ACCEL_COUNTS_PER_G
@@ -87,6 +88,8 @@ def run_fusion_as_shipped(t: np.ndarray, accel: np.ndarray, gyro: np.ndarray, ra
     bias = imufusion.Bias()
     bias.set_settings(imufusion.BiasSettings(sample_rate=float(rate_hz), stationary_threshold=3.0,
                                              stationary_period=3.0))
+    if offset_dps is not None:
+        bias.set_offset(np.asarray(offset_dps, dtype=float))
     out = np.empty_like(accel_g)
     for i in range(len(accel_g)):
         ahrs.update_no_magnetometer(bias.update(gyro_dps[i]), accel_g[i])
@@ -102,6 +105,7 @@ class StartupResult:
     t_still: float
     ours: Settling
     fusion: Settling
+    fusion_known_bias: Settling  # Fusion given the script's true gyro bias (an oracle: its best case)
     ours_err: np.ndarray
     t: np.ndarray
 
@@ -113,8 +117,11 @@ def evaluate_counts(script: TiltScript, t: np.ndarray, gravity_ours: np.ndarray,
     t_still = held_still_from(script)
     ours = accuracy.tilt_error_deg(gravity_ours, truth)
     fusion = accuracy.tilt_error_deg(run_fusion_as_shipped(t, accel, gyro, script.rate_hz), truth)
+    known = np.degrees(script.sensor.gyro_bias_rad_s)
+    oracle = accuracy.tilt_error_deg(run_fusion_as_shipped(t, accel, gyro, script.rate_hz, known), truth)
     return StartupResult(script.name, t_still, settling(t, ours, t_still, script.rate_hz),
-                         settling(t, fusion, t_still, script.rate_hz), ours, t)
+                         settling(t, fusion, t_still, script.rate_hz), settling(t, oracle, t_still, script.rate_hz),
+                         ours, t)
 
 
 def evaluate_host(script: TiltScript) -> StartupResult:
