@@ -19,6 +19,7 @@ COMMANDS = {
     "demo": "rig.commands.demo",
     "ports": "rig.commands.ports",
     "record": "rig.commands.record",
+    "calibrate": "rig.commands.calibrate",
     "inspect": "rig.commands.inspect",
     "replay": "rig.commands.replay",
     "synth": "rig.commands.synth",
