@@ -3,6 +3,7 @@ real time while Python reads (and decodes) the pty, peers side by side, medians 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import statistics
 import subprocess
@@ -65,8 +66,9 @@ def run(args: argparse.Namespace) -> int:
              ("speed 0, 1000 Hz tick (SET_RATE; every 3rd sample sent, 333 Hz), reads + decodes", span, 0.0, 1000,
               True),
              ("speed 1 (real-time pacing), 200 Hz, reads + decodes", 5.0, 1.0, 200, True)]
-    rows, awake_200, awake_1000 = [], None, None
+    rows, awake_200, awake_1000, loads = [], None, None, []
     for name, emulated_s, speed, rate, decode in peers:
+        loads.append(os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"))
         runs = [run_once(emulated_s, speed, rate, decode) for _ in range(repeats)]
         med = statistics.median(w for w, _ in runs)
         awake = statistics.median(a for _, a in runs)
@@ -82,7 +84,9 @@ def run(args: argparse.Namespace) -> int:
         "## Firmware",
         "",
         "`droplet-rig bench firmware` (" + ("quick, " if args.quick else "") + f"median of {repeats}); "
-        + benchdoc.machine_line() + ". Taken while other jobs shared the machine.",
+        + benchdoc.machine_line() + f". Taken while other jobs shared the machine (load average {min(loads):.1f} "
+        f"to {max(loads):.1f} on its {os.cpu_count()} cores while measuring: the wall times, not the cycle counts, "
+        "grow with it).",
         "",
         f"Size of `firmware/build/tilt.elf` (avr-gcc -Os, ATmega328P): **flash {flash} B** of {FLASH_MAX} B "
         f"(beside the bootloader), **static RAM {ram} B** of {RAM_MAX} B (.data + .bss; the stack uses the rest "
