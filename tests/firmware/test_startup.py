@@ -54,6 +54,8 @@ def test_start_up_motion_on_the_emulated_board(name):
     # while held still the accelerometer is used, not gated away as the old filter's was
     rejected = (run.flags & SampleFlag.ACCEL_REJECTED) != 0
     assert not rejected[run.t >= t_still + 0.2].any()
+    # every SAMPLE's gravity within rounding of unit length (was up to 1.32 LSB short while learning)
+    assert _q14_norm_error_lsb(run.gravity_q14).max() <= 0.87
     # the host library, given the SAMPLEs' raw counts, reproduces the firmware bit for bit
     _q30, q14, _flags = TiltFilter(script.rate_hz).run(run.accel, run.gyro)
     assert np.array_equal(q14, run.gravity_q14)
