@@ -1,7 +1,10 @@
 """`droplet-rig` command line: one subcommand per module in `rig.commands`.
 
 Each command module defines `HELP` (one line), `add_arguments(parser)` and
-`run(args) -> int` (the exit code). Exit codes: 0 success, 1 failure, 2 bad usage or input.
+`run(args) -> int` (the exit code). Exit codes: 0 success, 1 failure of the run, 2 bad usage or
+input; every error is one line on stderr (`droplet-rig COMMAND: error: ...`), argparse's own
+usage errors included, and never a traceback (DROPLET_DEBUG=1 shows one for an unexpected error).
+Every command takes `--max-memory SIZE` (rig.validate's limit on estimated memory).
 """
 from __future__ import annotations
 
@@ -10,7 +13,7 @@ import importlib
 import os
 import sys
 
-from rig import __version__
+from rig import __version__, validate
 from rig.errors import BadInput, Failure
 from sim.errors import SimInputError
 from viewer.errors import ViewerFailure, ViewerInputError
@@ -37,33 +40,47 @@ def _load_commands() -> dict:
     return modules
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line on stderr (exit code 2)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
 def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     """Build the top-level parser; returns it with the loaded command modules."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="droplet-rig",
         description="Tilt an IMU board (or replay a trace) and steer a metaball water droplet.",
     )
     parser.add_argument("--version", action="version", version=f"droplet-rig {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     modules = _load_commands()
     for name, module in modules.items():
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(p)
+        p.add_argument("--max-memory", type=validate.size_arg, default=None, metavar="SIZE",
+                       help=f"refuse work estimated to need more memory than SIZE (default "
+                            f"{validate.format_bytes(validate.DEFAULT_MEMORY_LIMIT)}, or ${validate.MEMORY_ENV})")
     return parser, modules
 
 
-def _fail(command: str, exc: Exception, code: int) -> int:
-    print(f"droplet-rig {command}: error: {exc}", file=sys.stderr)
+def _fail(command: str, exc, code: int) -> int:
+    print(f"droplet-rig {command}: error: {' '.join(str(exc).split())}", file=sys.stderr)
     return code
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
     parser, modules = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a usage error already printed in one line
+        return exc.code if isinstance(exc.code, int) else 2
     if not args.command:
-        parser.print_help(sys.stderr)
+        parser.print_usage(sys.stderr)
         return 2
+    validate.set_memory_limit(args.max_memory)
     try:
         return int(modules[args.command].run(args) or 0)
     except (BadInput, SimInputError, ViewerInputError) as exc:
@@ -76,6 +93,16 @@ def main(argv: list[str] | None = None) -> int:
         # the reader went away (`droplet-rig inspect T | head`): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except MemoryError:
+        return _fail(args.command, f"out of memory (the limit on estimated memory is "
+                                   f"{validate.format_bytes(validate.memory_limit())}: lower it with --max-memory)", 1)
+    except Exception as exc:  # noqa: BLE001 - a bug of ours: still one line, never a traceback
+        if os.environ.get("DROPLET_DEBUG") == "1":
+            raise
+        return _fail(args.command, f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())} "
+                                   f"(run with DROPLET_DEBUG=1 for the traceback, and please report it)", 1)
+    finally:
+        validate.set_memory_limit(None)
 
 
 if __name__ == "__main__":

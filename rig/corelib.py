@@ -1,6 +1,7 @@
 """ctypes binding of the firmware's frame encoder and host-command parser (firmware/core).
 
-Runs the host build `firmware/build/host/libtiltcore.so` (built on first use when missing), so
+Runs the host build `firmware/build/host/libtiltcore.so` (loaded by rig.hostlib, rebuilt on first
+use when missing or older than its sources), so
 tests compare the bytes the ATmega328P writes with rig.protocol, on the shared vectors.
 """
 from __future__ import annotations
@@ -8,8 +9,7 @@ from __future__ import annotations
 import ctypes
 from dataclasses import dataclass
 
-from rig import filterlib
-from rig.errors import Failure
+from rig import hostlib
 
 # cmd_parser_feed verdicts (firmware/core/command.h)
 FEED_NONE, FEED_COMMAND, FEED_CRC_ERROR, FEED_MALFORMED, FEED_VERSION, FEED_OVERRUN = range(6)
@@ -45,18 +45,13 @@ _lib: ctypes.CDLL | None = None
 
 
 def load() -> ctypes.CDLL:
-    """The host core library with the encoder/parser prototypes declared."""
+    """The host core library (rig.hostlib: rebuilt first when missing or older than its sources)
+    with the encoder/parser prototypes declared."""
     global _lib
     if _lib is not None:
         return _lib
-    if not filterlib.LIBRARY.exists():
-        filterlib.build_library()
-    try:
-        lib = ctypes.CDLL(str(filterlib.LIBRARY))
-    except OSError as exc:
-        raise Failure(f"cannot load {filterlib.LIBRARY}: {exc}") from exc
     u8, u16, sz, vp, buf = ctypes.c_uint8, ctypes.c_uint16, ctypes.c_size_t, ctypes.c_void_p, ctypes.c_char_p
-    protos = {
+    _lib = hostlib.declare(hostlib.library(), {
         "crc16_ccitt": ([buf, sz], u16),
         "cobs_encode": ([buf, sz, vp], sz),
         "cobs_decode": ([buf, sz, vp], ctypes.c_long),
@@ -70,15 +65,8 @@ def load() -> ctypes.CDLL:
         "cmd_parser_init": ([vp], None),
         "cmd_parser_feed": ([vp, u8, ctypes.POINTER(CommandStruct)], u8),
         "cmd_is_known": ([u8], u8),
-    }
-    for name, (args, res) in protos.items():
-        try:
-            fn = getattr(lib, name)
-        except AttributeError as exc:
-            raise Failure(f"{filterlib.LIBRARY} lacks {name}: rebuild with make -C firmware host") from exc
-        fn.argtypes, fn.restype = args, res
-    _lib = lib
-    return lib
+    })
+    return _lib
 
 
 def _call_encoder(fn, *args) -> bytes:

@@ -1,23 +1,21 @@
 """ctypes binding of the firmware's tilt filter and accelerometer calibration (firmware/core).
 
 The functions run from the host build of the C core, `firmware/build/host/libtiltcore.so`
-(`make -C firmware host`; rebuilt on first use when missing or stale), so the host computes
+(`make -C firmware host`; loaded by rig.hostlib, rebuilt on first use when missing or stale), so the host computes
 exactly what the ATmega328P computes. Counts: accel 8192 per g, gyro 65.5 per deg/s, board frame.
 """
 from __future__ import annotations
 
 import ctypes
-import fcntl
-import subprocess
 from pathlib import Path
 
 import numpy as np
 
-from rig.errors import Failure
+from rig import hostlib
 
-ROOT = Path(__file__).resolve().parent.parent
-FIRMWARE = ROOT / "firmware"
-LIBRARY = FIRMWARE / "build" / "host" / "libtiltcore.so"
+ROOT = hostlib.ROOT
+FIRMWARE = hostlib.FIRMWARE
+LIBRARY = hostlib.LIBRARY
 
 FLAG_ACCEL_REJECTED = 0x01
 FLAG_GYRO_BIAS_LEARNING = 0x02
@@ -39,44 +37,14 @@ class AccelCalStruct(ctypes.Structure):
     _fields_ = [("offset", ctypes.c_int16 * 3), ("scale_q14", ctypes.c_int16 * 3), ("valid", ctypes.c_uint8)]
 
 
-def build_library() -> Path:
-    """Run `make -C firmware host` (serialised by a lock file, parallel test workers share it)."""
-    lock_path = FIRMWARE / "build" / ".host-build.lock"
-    lock_path.parent.mkdir(parents=True, exist_ok=True)
-    with open(lock_path, "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        proc = subprocess.run(["make", "-s", "-C", str(FIRMWARE), "host"], capture_output=True, text=True)
-    if proc.returncode != 0 or not LIBRARY.exists():
-        tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["no output"]
-        raise Failure(f"building {LIBRARY} failed: {tail[0]}")
-    return LIBRARY
+build_library = hostlib.build_library
+library_is_stale = hostlib.library_is_stale
 
-
-def library_is_stale() -> bool:
-    """True when the host library is missing or older than a firmware/core source."""
-    if not LIBRARY.exists():
-        return True
-    built = LIBRARY.stat().st_mtime
-    return any(p.stat().st_mtime > built for p in (FIRMWARE / "core").glob("*.[ch]"))
-
-
-def load(path: Path | None = None) -> ctypes.CDLL:
-    """The host core library with the filter prototypes declared (rebuilt first if missing or
-    older than its sources)."""
-    global _lib
-    if path is None and _lib is not None:
-        return _lib
-    lib_path = Path(path) if path is not None else LIBRARY
-    if path is None and library_is_stale():
-        build_library()
-    try:
-        lib = ctypes.CDLL(str(lib_path))
-    except OSError as exc:
-        raise Failure(f"cannot load {lib_path}: {exc}") from exc
+def _protos() -> dict:
     vp, u16, u8 = ctypes.c_void_p, ctypes.c_uint16, ctypes.c_uint8
     i16p, i32p = ctypes.POINTER(ctypes.c_int16), ctypes.POINTER(ctypes.c_int32)
     cal_p = ctypes.POINTER(AccelCalStruct)
-    protos = {
+    return {
         "tf_filter_size": ([], u16),
         "tf_init": ([vp, u16], None),
         "tf_set_rate": ([vp, u16], None),
@@ -93,15 +61,17 @@ def load(path: Path | None = None) -> ctypes.CDLL:
         "tf_accel_cal_level": ([cal_p, i32p, u16], u8),
         "tf_accel_cal_six": ([cal_p, i32p, ctypes.POINTER(u16)], u8),
     }
-    for name, (args, res) in protos.items():
-        try:
-            fn = getattr(lib, name)
-        except AttributeError as exc:
-            raise Failure(f"{lib_path} lacks {name}: rebuild with make -C firmware host") from exc
-        fn.argtypes, fn.restype = args, res
+
+
+def load(path: Path | None = None) -> ctypes.CDLL:
+    """The host core library (rig.hostlib: rebuilt first if missing or older than its sources)
+    with the filter prototypes declared; `path`: another build of it, loaded as it is."""
+    global _lib
     if path is None:
-        _lib = lib
-    return lib
+        if _lib is None:
+            _lib = hostlib.declare(hostlib.library(), _protos())
+        return _lib
+    return hostlib.declare(hostlib.open_library(Path(path)), _protos(), Path(path))
 
 
 def _i16_ptr(a: np.ndarray):

@@ -1,7 +1,10 @@
 """Scripted tilt traces (YAML): keyframes, shaking, sensor errors, faults.
 
 File units: seconds, degrees, mg, deg/s. Inside (`TiltScript`): SI (s, rad, g, rad/s).
-Errors raise rig.errors.BadInput as "FILE:LINE: message" (the line of the offending key/value).
+Read by sim.yaml_reader (the project's one YAML reader: YAML 1.2 numbers and booleans, no
+duplicate keys, nesting limited); errors raise ScriptError, a rig.errors.BadInput, as
+"FILE:LINE: message" (the line of the offending key/value). A script whose duration times rate
+would need more memory than rig.validate's limit is refused when it is read.
 """
 from __future__ import annotations
 
@@ -12,9 +15,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from rig import validate
 from rig.errors import BadInput
 from rig.imu_model import SensorErrors
 from rig.trajectory import INTERPOLATIONS, Keyframe, Shake, Trajectory
+from sim.yaml_reader import Reader, YamlInputError, read_file
 
 FAULT_KINDS = ("garbage", "crc_error", "gap", "truncate", "unplug")
 
@@ -57,100 +62,56 @@ class TiltScript:
         return np.arange(n) / float(self.rate_hz)
 
 
-# --- YAML node walking with line numbers -------------------------------------------------------
+# --- reading (through sim.yaml_reader, the project's one YAML reader) --------------------------
 
-class _Ctx:
-    def __init__(self, path: str, loader: yaml.SafeLoader):
-        self.path = path
-        self.loader = loader
-
-    def fail(self, node: yaml.Node, message: str) -> BadInput:
-        return BadInput(f"{self.path}:{node.start_mark.line + 1}: {message}")
-
-    def scalar(self, node: yaml.Node, what: str):
-        if not isinstance(node, yaml.ScalarNode):
-            raise self.fail(node, f"{what} must be a single value")
-        return self.loader.construct_object(node, deep=True)
-
-    def number(self, node, what, minimum=None, maximum=None, integer=False) -> float:
-        value = self.scalar(node, what)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(node, f"{what} must be a number, not {value!r}")
-        if integer and not isinstance(value, int):
-            raise self.fail(node, f"{what} must be an integer, not {value!r}")
-        if not math.isfinite(value):
-            raise self.fail(node, f"{what} must be finite")
-        if minimum is not None and value < minimum:
-            raise self.fail(node, f"{what} must be >= {minimum}, not {value}")
-        if maximum is not None and value > maximum:
-            raise self.fail(node, f"{what} must be <= {maximum}, not {value}")
-        return value
-
-    def vector3(self, node, what) -> tuple[float, float, float]:
-        if not isinstance(node, yaml.SequenceNode) or len(node.value) != 3:
-            raise self.fail(node, f"{what} must be a list of 3 numbers")
-        return tuple(float(self.number(item, what)) for item in node.value)
-
-    def mapping(self, node, what, allowed, required=()) -> dict:
-        """Map key -> (key_node, value_node); rejects unknown, duplicate and missing keys."""
-        if not isinstance(node, yaml.MappingNode):
-            raise self.fail(node, f"{what} must be a mapping")
-        out = {}
-        for key_node, value_node in node.value:
-            key = self.scalar(key_node, f"a key of {what}")
-            if key not in allowed:
-                raise self.fail(key_node, f"unknown key {key!r} in {what} (allowed: {', '.join(allowed)})")
-            if key in out:
-                raise self.fail(key_node, f"duplicate key {key!r} in {what}")
-            out[key] = (key_node, value_node)
-        for key in required:
-            if key not in out:
-                raise self.fail(node, f"{what} lacks the key {key!r}")
-        return out
-
-    def sequence(self, node, what) -> list:
-        if not isinstance(node, yaml.SequenceNode):
-            raise self.fail(node, f"{what} must be a list")
-        return node.value
+class ScriptError(BadInput, YamlInputError):
+    """A tilt script that cannot be used: `FILE:LINE: message` (a BadInput of rig, exit code 2)."""
 
 
-def _keyframes(ctx: _Ctx, node) -> list[Keyframe]:
-    items = ctx.sequence(node, "keyframes")
-    if not items:
-        raise ctx.fail(node, "keyframes must not be empty")
+MAX_TIME_S = 1e6        # keyframe times and durations (11.6 days)
+MAX_SEED = 2 ** 32 - 1  # the emulated board takes a 32-bit seed
+# Peak memory to synthesize one SAMPLE (numpy truth and counts, the frame list, the joined chunks)
+# and to tabulate one millisecond for the emulated board; measured with tracemalloc on
+# rig/data/demo.yaml at 200 Hz and rounded up.
+SYNTH_BYTES_PER_SAMPLE = 1600
+TABLE_BYTES_PER_ROW = 400
+
+
+def _keyframes(r: Reader, node) -> list[Keyframe]:
+    items = r.sequence(node, "keyframes", min_items=1)
     frames, last_t = [], None
     for i, item in enumerate(items):
         what = f"keyframe {i}"
-        m = ctx.mapping(item, what, ("t", "pitch", "roll", "yaw"), required=("t",))
-        t = float(ctx.number(m["t"][1], f"{what}: t", minimum=0))
+        m = r.mapping(item, what, ("t", "pitch", "roll", "yaw"), required=("t",))
+        t = float(r.number(m["t"], f"{what}: t", 0, MAX_TIME_S))
         if last_t is not None and t <= last_t:
-            raise ctx.fail(m["t"][1], f"{what}: t = {t} must be later than the previous keyframe ({last_t})")
+            raise r.fail(m["t"], f"{what}: t = {t} must be later than the previous keyframe ({last_t})")
         last_t = t
-        angles = {k: math.radians(ctx.number(m[k][1], f"{what}: {k}", -360, 360)) if k in m else 0.0
+        angles = {k: math.radians(r.number(m[k], f"{what}: {k}", -360, 360)) if k in m else 0.0
                   for k in ("pitch", "roll", "yaw")}
         if abs(angles["pitch"]) >= math.radians(90):
-            raise ctx.fail(m["pitch"][1], f"{what}: pitch must be strictly between -90 and 90 degrees")
+            raise r.fail(m["pitch"], f"{what}: pitch must be strictly between -90 and 90 degrees")
         frames.append(Keyframe(t=t, **angles))
     return frames
 
 
-def _shake(ctx: _Ctx, node) -> list[Shake]:
+def _shake(r: Reader, node) -> list[Shake]:
     out = []
-    for i, item in enumerate(ctx.sequence(node, "shake")):
+    for i, item in enumerate(r.sequence(node, "shake")):
         what = f"shake {i}"
-        m = ctx.mapping(item, what, ("from", "to", "amplitude_g", "freq_hz", "axis"),
-                        required=("from", "to", "amplitude_g", "freq_hz"))
-        start = float(ctx.number(m["from"][1], f"{what}: from", minimum=0))
-        end = float(ctx.number(m["to"][1], f"{what}: to", minimum=0))
+        m = r.mapping(item, what, ("from", "to", "amplitude_g", "freq_hz", "axis"),
+                      required=("from", "to", "amplitude_g", "freq_hz"))
+        start = float(r.number(m["from"], f"{what}: from", 0, MAX_TIME_S))
+        end = float(r.number(m["to"], f"{what}: to", 0, MAX_TIME_S))
         if end <= start:
-            raise ctx.fail(m["to"][1], f"{what}: 'to' must be later than 'from'")
+            raise r.fail(m["to"], f"{what}: 'to' must be later than 'from'")
         axis = (1.0, 0.0, 0.0)
         if "axis" in m:
-            axis = ctx.vector3(m["axis"][1], f"{what}: axis")
+            axis = tuple(float(v) for v in r.vector(m["axis"], f"{what}: axis", 3, minimum=-1e6, maximum=1e6))
             if not any(axis):
-                raise ctx.fail(m["axis"][1], f"{what}: axis must not be zero")
-        out.append(Shake(start, end, float(ctx.number(m["amplitude_g"][1], f"{what}: amplitude_g", 0, 16)),
-                         float(ctx.number(m["freq_hz"][1], f"{what}: freq_hz", 0, 1000)), axis))
+                raise r.fail(m["axis"], f"{what}: axis must not be zero")
+        out.append(Shake(start, end, float(r.number(m["amplitude_g"], f"{what}: amplitude_g", 0, 16)),
+                         float(r.number(m["freq_hz"], f"{what}: freq_hz", 0, 1000)), axis))
     return out
 
 
@@ -158,47 +119,49 @@ _SENSOR_KEYS = ("accel_noise_mg", "gyro_noise_dps", "gyro_bias_dps", "accel_bias
                 "accel_scale_error", "gyro_scale_error", "who_am_i")
 
 
-def _sensor(ctx: _Ctx, node) -> SensorErrors:
-    m = ctx.mapping(node, "sensor", _SENSOR_KEYS)
+def _sensor(r: Reader, node) -> SensorErrors:
+    m = r.mapping(node, "sensor", _SENSOR_KEYS)
     kw = {}
+
+    def vec(key, lo, hi):
+        return tuple(float(v) for v in r.vector(m[key], f"sensor: {key}", 3, minimum=lo, maximum=hi))
+
     if "accel_noise_mg" in m:
-        kw["accel_noise_g"] = ctx.number(m["accel_noise_mg"][1], "sensor: accel_noise_mg", 0) / 1000.0
+        kw["accel_noise_g"] = r.number(m["accel_noise_mg"], "sensor: accel_noise_mg", 0, 16000) / 1000.0
     if "gyro_noise_dps" in m:
-        kw["gyro_noise_rad_s"] = math.radians(ctx.number(m["gyro_noise_dps"][1], "sensor: gyro_noise_dps", 0))
+        kw["gyro_noise_rad_s"] = math.radians(r.number(m["gyro_noise_dps"], "sensor: gyro_noise_dps", 0, 2000))
     if "gyro_bias_dps" in m:
-        kw["gyro_bias_rad_s"] = tuple(math.radians(v) for v in ctx.vector3(m["gyro_bias_dps"][1], "sensor: gyro_bias_dps"))
+        kw["gyro_bias_rad_s"] = tuple(math.radians(v) for v in vec("gyro_bias_dps", -2000, 2000))
     if "accel_bias_mg" in m:
-        kw["accel_bias_g"] = tuple(v / 1000.0 for v in ctx.vector3(m["accel_bias_mg"][1], "sensor: accel_bias_mg"))
+        kw["accel_bias_g"] = tuple(v / 1000.0 for v in vec("accel_bias_mg", -16000, 16000))
     for key in ("accel_scale_error", "gyro_scale_error"):
         if key in m:
-            kw[key] = ctx.vector3(m[key][1], f"sensor: {key}")
+            kw[key] = vec(key, -1, 1)
     if "who_am_i" in m:
-        kw["who_am_i"] = int(ctx.number(m["who_am_i"][1], "sensor: who_am_i", 0, 255, integer=True))
+        kw["who_am_i"] = int(r.number(m["who_am_i"], "sensor: who_am_i", 0, 255, integer=True))
     return SensorErrors(**kw)
 
 
-def _faults(ctx: _Ctx, node) -> list[Fault]:
+def _faults(r: Reader, node) -> list[Fault]:
     out = []
-    for i, item in enumerate(ctx.sequence(node, "faults")):
+    for i, item in enumerate(r.sequence(node, "faults")):
         what = f"fault {i}"
-        m = ctx.mapping(item, what, ("at", "kind", "bytes", "duration"), required=("at", "kind"))
-        kind = ctx.scalar(m["kind"][1], f"{what}: kind")
-        if kind not in FAULT_KINDS:
-            raise ctx.fail(m["kind"][1], f"{what}: kind must be one of {', '.join(FAULT_KINDS)}, not {kind!r}")
-        at = float(ctx.number(m["at"][1], f"{what}: at", minimum=0))
+        m = r.mapping(item, what, ("at", "kind", "bytes", "duration"), required=("at", "kind"))
+        kind = r.text(m["kind"], f"{what}: kind", FAULT_KINDS)
+        at = float(r.number(m["at"], f"{what}: at", 0, MAX_TIME_S))
         nbytes, duration = 0, 0.0
         if kind == "garbage":
             if "bytes" not in m:
-                raise ctx.fail(item, f"{what}: garbage needs 'bytes'")
-            nbytes = int(ctx.number(m["bytes"][1], f"{what}: bytes", 1, 1_000_000, integer=True))
+                raise r.fail(item, f"{what}: garbage needs 'bytes'")
+            nbytes = int(r.number(m["bytes"], f"{what}: bytes", 1, 1_000_000, integer=True))
         elif "bytes" in m:
-            raise ctx.fail(m["bytes"][0], f"{what}: 'bytes' only applies to garbage")
+            raise r.fail(r.key(item, "bytes"), f"{what}: 'bytes' only applies to garbage")
         if kind in ("gap", "unplug"):
             if "duration" not in m:
-                raise ctx.fail(item, f"{what}: {kind} needs 'duration'")
-            duration = float(ctx.number(m["duration"][1], f"{what}: duration", minimum=0))
+                raise r.fail(item, f"{what}: {kind} needs 'duration'")
+            duration = float(r.number(m["duration"], f"{what}: duration", 0, MAX_TIME_S))
         elif "duration" in m:
-            raise ctx.fail(m["duration"][0], f"{what}: 'duration' only applies to gap and unplug")
+            raise r.fail(r.key(item, "duration"), f"{what}: 'duration' only applies to gap and unplug")
         out.append(Fault(at, kind, nbytes, duration))
     return out
 
@@ -207,66 +170,48 @@ _TOP_KEYS = ("name", "rate_hz", "seed", "duration", "interpolation", "keyframes"
 
 
 def parse_script(text: str, path: str = "<script>") -> TiltScript:
-    """Parse the YAML text of a tilt script; `path` names it in error messages."""
-    loader = yaml.SafeLoader(text)
-    try:
-        try:
-            root = loader.get_single_node()
-        except yaml.MarkedYAMLError as exc:
-            mark = exc.problem_mark or exc.context_mark
-            line = mark.line + 1 if mark else 0
-            raise BadInput(f"{path}:{line}: YAML syntax error: {exc.problem or exc.context}") from None
-        except yaml.YAMLError as exc:
-            raise BadInput(f"{path}: YAML error: {exc}") from None
-        if root is None:
-            raise BadInput(f"{path}:1: the file is empty")
-        ctx = _Ctx(path, loader)
-        try:
-            m = ctx.mapping(root, "the script", _TOP_KEYS, required=("keyframes",))
-        except yaml.YAMLError as exc:
-            raise BadInput(f"{path}: YAML error: {exc}") from None
-        return _build(ctx, m, path)
-    finally:
-        loader.dispose()
-
-
-def _build(ctx: _Ctx, m: dict, path: str) -> TiltScript:
-    try:
-        keyframes = _keyframes(ctx, m["keyframes"][1])
-        name = str(ctx.scalar(m["name"][1], "name")) if "name" in m else Path(path).stem
-        rate = int(ctx.number(m["rate_hz"][1], "rate_hz", 1, 10000, integer=True)) if "rate_hz" in m else 200
-        seed = int(ctx.number(m["seed"][1], "seed", 0, integer=True)) if "seed" in m else 0
-        duration = keyframes[-1].t
-        if "duration" in m:
-            duration = float(ctx.number(m["duration"][1], "duration", minimum=0))
-        interpolation = "smooth"
-        if "interpolation" in m:
-            interpolation = ctx.scalar(m["interpolation"][1], "interpolation")
-            if interpolation not in INTERPOLATIONS:
-                raise ctx.fail(m["interpolation"][1],
-                               f"interpolation must be one of {', '.join(INTERPOLATIONS)}, not {interpolation!r}")
-        shake = _shake(ctx, m["shake"][1]) if "shake" in m else []
-        sensor = _sensor(ctx, m["sensor"][1]) if "sensor" in m else SensorErrors()
-        faults = _faults(ctx, m["faults"][1]) if "faults" in m else []
-    except yaml.YAMLError as exc:  # a bad scalar (e.g. an invalid timestamp) while constructing
-        mark = getattr(exc, "problem_mark", None)
-        raise BadInput(f"{path}:{mark.line + 1 if mark else 0}: {getattr(exc, 'problem', exc)}") from None
+    """Parse the YAML text of a tilt script; `path` names it in error messages (ScriptError,
+    a BadInput: `FILE:LINE: message`)."""
+    r = Reader(path, ScriptError)
+    root = r.root(text)
+    if root is None:
+        raise ScriptError(f"{path}:1: the file is empty")
+    m = r.mapping(root, "the script", _TOP_KEYS, required=("keyframes",))
+    keyframes = _keyframes(r, m["keyframes"])
+    name = str(r.scalar(m["name"], "name")) if "name" in m else Path(path).stem
+    rate = int(r.number(m["rate_hz"], "rate_hz", 1, 10000, integer=True)) if "rate_hz" in m else 200
+    seed = int(r.number(m["seed"], "seed", 0, MAX_SEED, integer=True)) if "seed" in m else 0
+    duration = keyframes[-1].t
+    if "duration" in m:
+        duration = float(r.number(m["duration"], "duration", 0, MAX_TIME_S))
+    _check_memory(r, m.get("duration") or m["keyframes"], duration, rate)
+    interpolation = r.text(m["interpolation"], "interpolation", INTERPOLATIONS) if "interpolation" in m else "smooth"
+    shake = _shake(r, m["shake"]) if "shake" in m else []
+    sensor = _sensor(r, m["sensor"]) if "sensor" in m else SensorErrors()
+    faults = _faults(r, m["faults"]) if "faults" in m else []
     return TiltScript(name=name, rate_hz=rate, seed=seed, duration=duration, interpolation=interpolation,
                       keyframes=keyframes, shake=shake, sensor=sensor, faults=faults, path=path)
 
 
-def load_script(path) -> TiltScript:
-    """Load a tilt script from a YAML file; BadInput names the file and line of any error."""
-    p = Path(path)
+def memory_estimate(duration_s: float, rate_hz: int) -> int:
+    """Bytes a script of this length needs at its peak: synthesizing its samples, or tabulating
+    its truth at 1 kHz for the emulated board, whichever is more."""
+    samples = math.floor(duration_s * rate_hz + 1e-9) + 1
+    rows = math.ceil((duration_s + 1.0) * 1000) + 1
+    return max(samples * SYNTH_BYTES_PER_SAMPLE, rows * TABLE_BYTES_PER_ROW)
+
+
+def _check_memory(r: Reader, node, duration: float, rate: int) -> None:
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise BadInput(f"{p}: no such file") from None
-    except UnicodeDecodeError as exc:
-        raise BadInput(f"{p}: not UTF-8 text (byte offset {exc.start})") from None
-    except OSError as exc:
-        raise BadInput(f"{p}: cannot read: {exc.strerror}") from None
-    return parse_script(text, str(p))
+        validate.check_memory(memory_estimate(duration, rate),
+                              f"a duration of {duration:g} s at {rate} Hz ({math.floor(duration * rate) + 1} samples)")
+    except BadInput as exc:
+        raise r.fail(node, str(exc)) from None
+
+
+def load_script(path) -> TiltScript:
+    """Load a tilt script from a YAML file; ScriptError (a BadInput) names the file and line."""
+    return parse_script(read_file(path, "file", ScriptError), str(Path(path)))
 
 
 # --- writing ------------------------------------------------------------------------------------

@@ -1,6 +1,6 @@
 """Reading a level from YAML (`sim/scenes/*.yaml`) into a `sim.scene.Scene`.
 
-Every error names the file and the line (from the YAML node marks). Units in the file: metres,
+Read by sim.yaml_reader (the project's one YAML reader); every error names the file and the line. Units in the file: metres,
 degrees (converted to radians here). Format:
 
     name: thesis
@@ -24,9 +24,11 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from sim.errors import SimInputError
+from sim.yaml_reader import Node, Reader, YamlInputError, read_file
+
+MAX_COORD = 1e6          # metres: any coordinate or length of a level
+MAX_GRID = 10000          # static droplets in one grid
 
 DEFAULT_COLORS = {
     "floor": (0.55, 0.57, 0.60),
@@ -36,82 +38,16 @@ DEFAULT_COLORS = {
 }
 
 
-class SceneError(SimInputError):
+class SceneError(YamlInputError):
     """A scene file that cannot be used; the message starts with `file:line:`."""
 
 
-class _Reader:
-    """Walks composed YAML nodes, converting values and raising errors with file:line."""
+def _vec(reader: Reader, node: Node, what: str, n: int) -> np.ndarray:
+    return np.array(reader.vector(node, what, n, minimum=-MAX_COORD, maximum=MAX_COORD), dtype=np.float64)
 
-    def __init__(self, source: str):
-        self.source = source
 
-    def fail(self, node: yaml.Node | None, message: str) -> SceneError:
-        line = node.start_mark.line + 1 if node is not None else 1
-        return SceneError(f"{self.source}:{line}: {message}")
-
-    def mapping(self, node: yaml.Node, what: str) -> dict[str, tuple[yaml.Node, yaml.Node]]:
-        if not isinstance(node, yaml.MappingNode):
-            raise self.fail(node, f"{what} must be a mapping")
-        out: dict[str, tuple[yaml.Node, yaml.Node]] = {}
-        for key, value in node.value:
-            if not isinstance(key, yaml.ScalarNode):
-                raise self.fail(key, f"{what}: keys must be plain names")
-            if key.value in out:
-                raise self.fail(key, f"{what}: key {key.value!r} given twice")
-            out[key.value] = (key, value)
-        return out
-
-    def check_keys(self, items: dict, allowed: set[str], node: yaml.Node, what: str) -> None:
-        for name, (key, _) in items.items():
-            if name not in allowed:
-                raise self.fail(key, f"{what}: unknown key {name!r} (allowed: {', '.join(sorted(allowed))})")
-
-    def sequence(self, node: yaml.Node, what: str) -> list[yaml.Node]:
-        if not isinstance(node, yaml.SequenceNode):
-            raise self.fail(node, f"{what} must be a list")
-        return list(node.value)
-
-    def scalar(self, node: yaml.Node, what: str):
-        if not isinstance(node, yaml.ScalarNode):
-            raise self.fail(node, f"{what} must be a single value")
-        return yaml.SafeLoader("").construct_object(node, deep=True)
-
-    def text(self, node: yaml.Node, what: str) -> str:
-        value = self.scalar(node, what)
-        if not isinstance(value, str) or not value:
-            raise self.fail(node, f"{what} must be a non-empty name")
-        return value
-
-    def number(self, node: yaml.Node, what: str, positive: bool = False) -> float:
-        value = self.scalar(node, what)
-        if isinstance(value, str) and node.style is None:
-            try:  # YAML 1.1 reads 1e-3 (no dot) as text
-                value = float(value)
-            except ValueError:
-                pass
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise self.fail(node, f"{what} must be a finite number, not {node.value!r}")
-        if positive and value <= 0:
-            raise self.fail(node, f"{what} must be positive, not {value}")
-        return float(value)
-
-    def integer(self, node: yaml.Node, what: str) -> int:
-        value = self.scalar(node, what)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise self.fail(node, f"{what} must be a positive integer, not {node.value!r}")
-        return value
-
-    def vector(self, node: yaml.Node, what: str, n: int) -> np.ndarray:
-        items = self.sequence(node, what)
-        if len(items) != n:
-            raise self.fail(node, f"{what} must have {n} numbers, not {len(items)}")
-        return np.array([self.number(v, f"{what}[{i}]") for i, v in enumerate(items)], dtype=np.float64)
-
-    def required(self, items: dict, key: str, node: yaml.Node, what: str) -> yaml.Node:
-        if key not in items:
-            raise self.fail(node, f"{what}: missing key {key!r}")
-        return items[key][1]
+def _length(reader: Reader, node: Node, what: str) -> float:
+    return float(reader.number(node, what, above=0, maximum=MAX_COORD))
 
 
 def _rotation_xyz(rx: float, ry: float, rz: float) -> np.ndarray:
@@ -140,7 +76,7 @@ def plank(start: np.ndarray, heading: float, slope: float, length: float, width:
     return center, half, rotation
 
 
-def _top_height(reader: _Reader, solids: dict, name_node: yaml.Node, name: str, xy: np.ndarray,
+def _top_height(reader: Reader, solids: dict, name_node: Node, name: str, xy: np.ndarray,
                 what: str):
     """The solid named `name` and the point of its top face above (x, y)."""
     if name not in solids:
@@ -158,103 +94,95 @@ def _top_height(reader: _Reader, solids: dict, name_node: yaml.Node, name: str, 
     return solid, point
 
 
+_SOLID_COMMON = ("name", "kind", "contact_angle_deg", "friction", "color")
+_SOLID_SHAPES = {
+    "min": ("min", "max"),
+    "start": ("start", "heading_deg", "slope_deg", "length", "width", "thickness"),
+    "center": ("center", "half_extents", "rotation_deg"),
+}
+
+
+def _solid(reader: Reader, node: Node, solids: dict, default_angle: float, default_friction: float):
+    from sim.scene import SOLID_KINDS, Solid
+
+    s = reader.mapping(node, "solid", required=("name",))
+    solid_name = reader.text(s["name"], "solid name")
+    if solid_name in solids:
+        raise reader.fail(s["name"], f"solid name {solid_name!r} used twice")
+    what = f"solid {solid_name!r}"
+    shape = next((k for k in _SOLID_SHAPES if k in s or (k == "min" and "max" in s)), None)
+    if shape is None:
+        raise reader.fail(node, f"{what}: give min/max, start/heading_deg/slope_deg/length/width/thickness, "
+                                "or center/half_extents")
+    allowed = _SOLID_COMMON + _SOLID_SHAPES[shape]
+    required = ("kind",) + (_SOLID_SHAPES[shape][:-1] if shape == "center" else _SOLID_SHAPES[shape])
+    s = reader.mapping(node, what, allowed, required)
+    kind = reader.text(s["kind"], "kind", SOLID_KINDS)
+    if shape == "min":
+        lo, hi = _vec(reader, s["min"], "min", 3), _vec(reader, s["max"], "max", 3)
+        if np.any(hi <= lo):
+            raise reader.fail(s["max"], f"{what}: max must exceed min on every axis")
+        center, half, rotation = 0.5 * (lo + hi), 0.5 * (hi - lo), np.eye(3)
+    elif shape == "start":
+        center, half, rotation = plank(
+            _vec(reader, s["start"], "start", 3),
+            math.radians(reader.number(s["heading_deg"], "heading_deg", -360, 360)),
+            math.radians(reader.number(s["slope_deg"], "slope_deg", -90, 90)),
+            _length(reader, s["length"], "length"), _length(reader, s["width"], "width"),
+            _length(reader, s["thickness"], "thickness"))
+    else:
+        center = _vec(reader, s["center"], "center", 3)
+        half = np.array(reader.vector(s["half_extents"], "half_extents", 3, above=0, maximum=MAX_COORD))
+        angles = (np.array(reader.vector(s["rotation_deg"], "rotation_deg", 3, minimum=-360, maximum=360))
+                  if "rotation_deg" in s else np.zeros(3))
+        rotation = _rotation_xyz(*np.radians(angles))
+    angle = default_angle
+    if "contact_angle_deg" in s:
+        deg = reader.number(s["contact_angle_deg"], "contact_angle_deg")
+        if not 0.0 < deg < 180.0:
+            raise reader.fail(s["contact_angle_deg"], "contact_angle_deg must lie in (0, 180)")
+        angle = math.radians(deg)
+    friction = float(reader.number(s["friction"], "friction", 0, 10)) if "friction" in s else default_friction
+    color = DEFAULT_COLORS[kind]
+    if "color" in s:
+        color = tuple(float(c) for c in reader.vector(s["color"], "color", 3, minimum=0, maximum=1))
+    return Solid(solid_name, kind, center, half, rotation, angle, color, friction)
+
+
 def parse_scene(text: str, source: str):
     """Build a Scene from YAML text; `source` names the file in errors and in Scene.source."""
-    from sim.scene import SOLID_KINDS, Scene, Solid, StaticDropletSpec
+    from sim.scene import Scene, StaticDropletSpec
 
-    reader = _Reader(source)
-    try:
-        root = yaml.compose(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-        line = mark.line + 1 if mark is not None else 1
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise SceneError(f"{source}:{line}: YAML syntax error: {problem}") from None
+    reader = Reader(source, SceneError)
+    root = reader.root(text)
     if root is None:
         raise SceneError(f"{source}:1: the scene file is empty")
-    top = reader.mapping(root, "scene")
-    reader.check_keys(top, {"name", "gravity", "defaults", "droplet", "solids", "static_droplets"}, root, "scene")
-
-    name = reader.text(reader.required(top, "name", root, "scene"), "name")
-    gravity = reader.number(top["gravity"][1], "gravity", positive=True) if "gravity" in top else 9.80665
+    top = reader.mapping(root, "scene", ("name", "gravity", "defaults", "droplet", "solids", "static_droplets"),
+                         required=("name", "solids", "droplet"))
+    name = reader.text(top["name"], "name")
+    gravity = float(reader.number(top["gravity"], "gravity", above=0, maximum=1000)) if "gravity" in top else 9.80665
     default_angle, default_friction = math.radians(90.0), 0.03
     if "defaults" in top:
-        d = reader.mapping(top["defaults"][1], "defaults")
-        reader.check_keys(d, {"contact_angle_deg", "friction"}, top["defaults"][1], "defaults")
+        d = reader.mapping(top["defaults"], "defaults", ("contact_angle_deg", "friction"))
         if "contact_angle_deg" in d:
-            default_angle = math.radians(reader.number(d["contact_angle_deg"][1], "contact_angle_deg"))
+            default_angle = math.radians(reader.number(d["contact_angle_deg"], "contact_angle_deg", above=0,
+                                                       maximum=180))
         if "friction" in d:
-            default_friction = reader.number(d["friction"][1], "friction")
+            default_friction = float(reader.number(d["friction"], "friction", 0, 10))
 
-    solids: dict[str, Solid] = {}
-    for node in reader.sequence(reader.required(top, "solids", root, "scene"), "solids"):
-        s = reader.mapping(node, "solid")
-        common = {"name", "kind", "contact_angle_deg", "friction", "color"}
-        solid_name = reader.text(reader.required(s, "name", node, "solid"), "solid name")
-        if solid_name in solids:
-            raise reader.fail(s["name"][1], f"solid name {solid_name!r} used twice")
-        kind_node = reader.required(s, "kind", node, f"solid {solid_name!r}")
-        kind = reader.text(kind_node, "kind")
-        if kind not in SOLID_KINDS:
-            raise reader.fail(kind_node, f"kind must be one of {', '.join(SOLID_KINDS)}, not {kind!r}")
-        what = f"solid {solid_name!r}"
-        if "min" in s or "max" in s:
-            reader.check_keys(s, common | {"min", "max"}, node, what)
-            lo = reader.vector(reader.required(s, "min", node, what), "min", 3)
-            hi = reader.vector(reader.required(s, "max", node, what), "max", 3)
-            if np.any(hi <= lo):
-                raise reader.fail(s["max"][1], f"{what}: max must exceed min on every axis")
-            center, half, rotation = 0.5 * (lo + hi), 0.5 * (hi - lo), np.eye(3)
-        elif "start" in s:
-            reader.check_keys(s, common | {"start", "heading_deg", "slope_deg", "length", "width", "thickness"},
-                              node, what)
-            center, half, rotation = plank(
-                reader.vector(s["start"][1], "start", 3),
-                math.radians(reader.number(reader.required(s, "heading_deg", node, what), "heading_deg")),
-                math.radians(reader.number(reader.required(s, "slope_deg", node, what), "slope_deg")),
-                reader.number(reader.required(s, "length", node, what), "length", positive=True),
-                reader.number(reader.required(s, "width", node, what), "width", positive=True),
-                reader.number(reader.required(s, "thickness", node, what), "thickness", positive=True),
-            )
-        elif "center" in s:
-            reader.check_keys(s, common | {"center", "half_extents", "rotation_deg"}, node, what)
-            center = reader.vector(s["center"][1], "center", 3)
-            half = reader.vector(reader.required(s, "half_extents", node, what), "half_extents", 3)
-            if np.any(half <= 0):
-                raise reader.fail(s["half_extents"][1], f"{what}: half_extents must be positive")
-            angles = reader.vector(s["rotation_deg"][1], "rotation_deg", 3) if "rotation_deg" in s else np.zeros(3)
-            rotation = _rotation_xyz(*np.radians(angles))
-        else:
-            raise reader.fail(node, f"{what}: give min/max, start/heading_deg/slope_deg/length/width/thickness, "
-                                    "or center/half_extents")
-        angle = default_angle
-        if "contact_angle_deg" in s:
-            deg = reader.number(s["contact_angle_deg"][1], "contact_angle_deg")
-            if not 0.0 < deg < 180.0:
-                raise reader.fail(s["contact_angle_deg"][1], "contact_angle_deg must lie in (0, 180)")
-            angle = math.radians(deg)
-        friction = reader.number(s["friction"][1], "friction") if "friction" in s else default_friction
-        if friction < 0:
-            raise reader.fail(s["friction"][1], "friction must not be negative")
-        color = DEFAULT_COLORS[kind]
-        if "color" in s:
-            rgb = reader.vector(s["color"][1], "color", 3)
-            if np.any(rgb < 0) or np.any(rgb > 1):
-                raise reader.fail(s["color"][1], "color components must lie in [0, 1]")
-            color = tuple(float(c) for c in rgb)
-        solids[solid_name] = Solid(solid_name, kind, center, half, rotation, angle, color, friction)
+    solids: dict = {}
+    for node in reader.sequence(top["solids"], "solids"):
+        solid = _solid(reader, node, solids, default_angle, default_friction)
+        solids[solid.name] = solid
 
-    droplet_node = reader.required(top, "droplet", root, "scene")
-    d = reader.mapping(droplet_node, "droplet")
-    reader.check_keys(d, {"on", "at", "radius"}, droplet_node, "droplet")
-    radius = reader.number(reader.required(d, "radius", droplet_node, "droplet"), "droplet radius", positive=True)
-    on_node = reader.required(d, "on", droplet_node, "droplet")
-    solid, point = _top_height(reader, solids, on_node, reader.text(on_node, "on"),
-                               reader.vector(reader.required(d, "at", droplet_node, "droplet"), "at", 2), "droplet")
+    d = reader.mapping(top["droplet"], "droplet", ("on", "at", "radius"), required=("on", "at", "radius"))
+    radius = _length(reader, d["radius"], "droplet radius")
+    solid, point = _top_height(reader, solids, d["on"], reader.text(d["on"], "on"), _vec(reader, d["at"], "at", 2),
+                               "droplet")
     start = point + solid.top_normal() * radius
 
-    statics: list[StaticDropletSpec] = []
-    seen: set[str] = set()
+    statics: list = []
+    seen: set = set()
 
     def add_static(name: str, name_node, on_node, xy: np.ndarray, r: float) -> None:
         if name in seen:
@@ -264,33 +192,29 @@ def parse_scene(text: str, source: str):
         _, p = _top_height(reader, solids, on_node, on, xy, f"static droplet {name!r}")
         statics.append(StaticDropletSpec(name, p, r, on))
 
-    if "static_droplets" in top:
-        for node in reader.sequence(top["static_droplets"][1], "static_droplets"):
-            s = reader.mapping(node, "static droplet")
-            if "grid" in s:
-                reader.check_keys(s, {"grid"}, node, "static droplet grid")
-                gnode = s["grid"][1]
-                g = reader.mapping(gnode, "grid")
-                reader.check_keys(g, {"prefix", "on", "origin", "spacing", "cols", "rows", "radius"}, gnode, "grid")
-                prefix = reader.text(reader.required(g, "prefix", gnode, "grid"), "prefix")
-                origin = reader.vector(reader.required(g, "origin", gnode, "grid"), "origin", 2)
-                spacing = reader.vector(reader.required(g, "spacing", gnode, "grid"), "spacing", 2)
-                cols = reader.integer(reader.required(g, "cols", gnode, "grid"), "cols")
-                rows = reader.integer(reader.required(g, "rows", gnode, "grid"), "rows")
-                r = reader.number(reader.required(g, "radius", gnode, "grid"), "radius", positive=True)
-                on_node = reader.required(g, "on", gnode, "grid")
-                for j in range(rows):
-                    for i in range(cols):
-                        xy = origin + spacing * np.array([i, j], dtype=np.float64)
-                        add_static(f"{prefix}{j * cols + i + 1:02d}", g["prefix"][1], on_node, xy, r)
-            else:
-                reader.check_keys(s, {"name", "on", "at", "radius"}, node, "static droplet")
-                name_node = reader.required(s, "name", node, "static droplet")
-                add_static(
-                    reader.text(name_node, "name"), name_node, reader.required(s, "on", node, "static droplet"),
-                    reader.vector(reader.required(s, "at", node, "static droplet"), "at", 2),
-                    reader.number(reader.required(s, "radius", node, "static droplet"), "radius", positive=True),
-                )
+    for node in reader.sequence(top["static_droplets"], "static_droplets") if "static_droplets" in top else ():
+        s = reader.mapping(node, "static droplet")
+        if "grid" in s:
+            reader.mapping(node, "static droplet grid", ("grid",))
+            g = reader.mapping(s["grid"], "grid", ("prefix", "on", "origin", "spacing", "cols", "rows", "radius"),
+                               required=("prefix", "on", "origin", "spacing", "cols", "rows", "radius"))
+            prefix = reader.text(g["prefix"], "prefix")
+            origin = _vec(reader, g["origin"], "origin", 2)
+            spacing = _vec(reader, g["spacing"], "spacing", 2)
+            cols = int(reader.number(g["cols"], "cols", 1, MAX_GRID, integer=True))
+            rows = int(reader.number(g["rows"], "rows", 1, MAX_GRID, integer=True))
+            if cols * rows > MAX_GRID:
+                raise reader.fail(g["rows"], f"grid: cols x rows must be at most {MAX_GRID}, not {cols * rows}")
+            r = _length(reader, g["radius"], "radius")
+            for j in range(rows):
+                for i in range(cols):
+                    xy = origin + spacing * np.array([i, j], dtype=np.float64)
+                    add_static(f"{prefix}{j * cols + i + 1:02d}", g["prefix"], g["on"], xy, r)
+        else:
+            s = reader.mapping(node, "static droplet", ("name", "on", "at", "radius"),
+                               required=("name", "on", "at", "radius"))
+            add_static(reader.text(s["name"], "name"), s["name"], s["on"], _vec(reader, s["at"], "at", 2),
+                       _length(reader, s["radius"], "radius"))
 
     return Scene(name, tuple(solids.values()), tuple(statics), start, radius, gravity, source)
 
@@ -306,10 +230,4 @@ def scene_path(path_or_name: str | Path) -> Path:
 def load_scene(path_or_name: str | Path):
     """Load a Scene from a file path or a bundled scene's name; SceneError names file and line."""
     path = scene_path(path_or_name)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SceneError(f"{path}: no such scene file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError(f"{path}: cannot read the scene file ({exc})") from None
-    return parse_scene(text, str(path))
+    return parse_scene(read_file(path, "scene file", SceneError), str(path))

@@ -6,14 +6,12 @@ import math
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from rig import validate
 from rig.errors import BadInput, Failure
+from sim.yaml_reader import Reader, YamlInputError
 
 HELP = "extract the metaball surface of a BALLS.yaml file into a binary PLY with normals"
-
-EXAMPLE = "density: wyvill\nthreshold: 0.5\nballs:\n  - {center: [0, 0, 0], radius: 1.0, q: 1.0}"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("balls", type=Path, help="YAML file: density, threshold, balls: [{center, radius, q}]")
@@ -23,99 +21,81 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True, help="output .ply")
 
 
-def _where(path: Path, node) -> str:
-    return f"{path}:{node.start_mark.line + 1}"
+class BallsError(BadInput, YamlInputError):
+    """A ball file that cannot be used: `FILE:LINE: message` (a BadInput, exit code 2)."""
 
 
-def _number(path: Path, node, what: str) -> float:
-    if not isinstance(node, yaml.ScalarNode):
-        raise BadInput(f"{_where(path, node)}: {what} must be a number")
-    try:
-        value = float(yaml.safe_load(node.value) if node.value.strip() else "")
-    except (TypeError, ValueError):
-        raise BadInput(f"{_where(path, node)}: {what} must be a number, got {node.value!r}") from None
-    if not math.isfinite(value):
-        raise BadInput(f"{_where(path, node)}: {what} must be finite, got {node.value!r}")
-    return value
+MAX_BALLS = 100_000
+MAX_COORD = 1e6
+# Memory of a surface extraction per surface cell (vertices, normals, triangles, the flood's
+# tables), measured with tracemalloc on 1 to 20 balls at h = 0.1 to 0.02 and rounded up; a ball
+# of influence radius R has at most 4 pi R^2 / h^2 surface cells at cube size h.
+BYTES_PER_CELL = 400
 
 
 def load_balls(path: Path):
-    """Parse BALLS.yaml into sim.fields.Balls; BadInput names the file and line."""
+    """Parse BALLS.yaml into sim.fields.Balls; BallsError (a BadInput) names the file and line."""
     from sim.fields import DENSITY_CODES, Balls
 
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise BadInput(f"{path}: cannot read: {exc.strerror}") from None
-    try:
-        root = yaml.compose(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = f":{mark.line + 1}" if mark is not None else ""
-        raise BadInput(f"{path}{line}: not valid YAML: {getattr(exc, 'problem', exc)}") from None
-    if not isinstance(root, yaml.MappingNode):
-        raise BadInput(f"{path}:1: expected a mapping like:\n{EXAMPLE}")
-    fields = {}
-    for key, value in root.value:
-        if key.value not in ("density", "threshold", "balls"):
-            raise BadInput(f"{_where(path, key)}: unknown key {key.value!r} (density, threshold, balls)")
-        fields[key.value] = value
+    reader, root = Reader.open(path, "ball file", BallsError)
+    if root is None:
+        raise BallsError(f"{path}:1: the ball file is empty (expected density, threshold, balls)")
+    top = reader.mapping(root, "the ball file", ("density", "threshold", "balls"), required=("balls",))
     density = "wyvill"
-    if "density" in fields:
-        density = str(fields["density"].value).lower()
-        if density not in DENSITY_CODES:
-            raise BadInput(f"{_where(path, fields['density'])}: density must be one of {sorted(DENSITY_CODES)}")
-    threshold = _number(path, fields["threshold"], "threshold") if "threshold" in fields else 0.5
-    if threshold <= 0:
-        raise BadInput(f"{_where(path, fields['threshold'])}: threshold must be positive")
-    if "balls" not in fields or not isinstance(fields["balls"], yaml.SequenceNode) or not fields["balls"].value:
-        raise BadInput(f"{path}:{_where(path, root).split(':')[-1]}: 'balls' must be a non-empty list")
+    if "density" in top:
+        density = reader.text(top["density"], "density", sorted(DENSITY_CODES)).lower()
+    threshold = float(reader.number(top["threshold"], "threshold", above=0, maximum=1e6)) if "threshold" in top else 0.5
+    items = reader.sequence(top["balls"], "balls", min_items=1)
+    if len(items) > MAX_BALLS:
+        raise reader.fail(top["balls"], f"balls: at most {MAX_BALLS} balls, not {len(items)}")
     centers, radii, qs = [], [], []
-    for item in fields["balls"].value:
-        if not isinstance(item, yaml.MappingNode):
-            raise BadInput(f"{_where(path, item)}: each ball is a mapping {{center: [x, y, z], radius: R, q: 1.0}}")
-        ball = {k.value: v for k, v in item.value}
-        unknown = set(ball) - {"center", "radius", "q"}
-        if unknown:
-            raise BadInput(f"{_where(path, item)}: unknown ball key {sorted(unknown)[0]!r}")
-        if "center" not in ball or "radius" not in ball:
-            raise BadInput(f"{_where(path, item)}: a ball needs center and radius")
-        c = ball["center"]
-        if not isinstance(c, yaml.SequenceNode) or len(c.value) != 3:
-            raise BadInput(f"{_where(path, c)}: center must be [x, y, z]")
-        centers.append([_number(path, v, "center coordinate") for v in c.value])
-        r = _number(path, ball["radius"], "radius")
-        if r <= 0:
-            raise BadInput(f"{_where(path, ball['radius'])}: radius must be positive")
-        radii.append(r)
-        q = _number(path, ball["q"], "q") if "q" in ball else 1.0
-        if q < 0:
-            raise BadInput(f"{_where(path, ball['q'])}: q must not be negative")
-        qs.append(q)
-    return Balls(np.array(centers), np.array(radii), np.array(qs), density=density, threshold=threshold)
+    for i, item in enumerate(items):
+        what = f"ball {i}"
+        ball = reader.mapping(item, what, ("center", "radius", "q"), required=("center", "radius"))
+        centers.append(reader.vector(ball["center"], f"{what}: center", 3, minimum=-MAX_COORD, maximum=MAX_COORD))
+        radii.append(float(reader.number(ball["radius"], f"{what}: radius", above=0, maximum=MAX_COORD)))
+        qs.append(float(reader.number(ball["q"], f"{what}: q", 0, 1e6)) if "q" in ball else 1.0)
+    return Balls(np.array(centers, dtype=float), np.array(radii), np.array(qs), density=density, threshold=threshold)
+
+
+def memory_estimate(radii, cube_size: float) -> float:
+    """Bytes an extraction at cube size h needs at most (see BYTES_PER_CELL)."""
+    area = sum(4.0 * math.pi * float(r) ** 2 for r in radii)
+    return (area / cube_size ** 2 + 64 * len(radii)) * BYTES_PER_CELL
 
 
 def run(args: argparse.Namespace) -> int:
     from sim.surface import extract
     from sim.surface.ply import write_ply
 
-    balls = load_balls(args.balls)
     if args.method == "marching" and args.max_depth is not None:
         raise BadInput("--max-depth applies to --method octree only")
     if args.cube_size is None and not (args.method == "octree" and args.max_depth is not None):
         raise BadInput("--cube-size is required (or --method octree --max-depth D)")
-    if args.cube_size is not None and not (math.isfinite(args.cube_size) and args.cube_size > 0):
-        raise BadInput(f"--cube-size must be positive, got {args.cube_size}")
-    if args.max_depth is not None and not 0 <= args.max_depth <= 16:
-        raise BadInput(f"--max-depth must be from 0 to 16, got {args.max_depth}")
+    validate.number("--cube-size", args.cube_size, above=0, maximum=MAX_COORD)
+    validate.number("--max-depth", args.max_depth, minimum=0, maximum=16)
+    validate.input_file(args.balls, "ball")
+    validate.output_file(args.output, "mesh")
+    balls = load_balls(args.balls)
+    h = args.cube_size
+    if h is None or args.max_depth is not None:  # the octree's finest cube: its root spans the supports
+        lo = (balls.centers - balls.radii[:, None]).min(axis=0)
+        hi = (balls.centers + balls.radii[:, None]).max(axis=0)
+        h_depth = float((hi - lo).max()) / 2 ** args.max_depth
+        h = h_depth if h is None else max(h, h_depth)
+    what = (f"--cube-size {args.cube_size:g}" if args.max_depth is None else f"--max-depth {args.max_depth}")
+    validate.check_memory(memory_estimate(balls.radii, h), f"{args.balls}: {what} on {len(balls.radii)} balls")
     try:
         mesh = extract(balls, args.cube_size, method=args.method, max_depth=args.max_depth)
     except ValueError as exc:
-        raise BadInput(f"{args.balls}: {exc}") from None
+        raise BadInput(f"{args.balls}: {' '.join(str(exc).split())}") from None
+    except MemoryError:
+        raise Failure(f"{args.balls}: out of memory while extracting (try a larger --cube-size)") from None
     try:
-        write_ply(args.output, mesh, comment=f"droplet-rig mesh {args.balls.name} method {args.method}")
+        with validate.atomic_output(args.output) as tmp:
+            write_ply(tmp, mesh, comment=f"droplet-rig mesh {args.balls.name} method {args.method}")
     except OSError as exc:
-        raise Failure(f"{args.output}: cannot write: {exc.strerror}") from None
+        raise Failure(f"{args.output}: cannot write: {exc.strerror or exc}") from None
     print(f"{args.output}: {len(mesh.vertices)} vertices, {len(mesh.triangles)} triangles, "
           f"area {mesh.area():.6g}, volume {mesh.volume():.6g}")
     return 0

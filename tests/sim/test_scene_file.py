@@ -82,9 +82,9 @@ solids:
     "text, line, words",
     [
         (GOOD.replace("kind: floor", "kind: flor"), 4, "kind must be one of"),
-        (GOOD.replace("max: [4, 4, 0]", "max: [4, 4]"), 4, "max must have 3 numbers"),
-        (GOOD.replace("max: [4, 4, 0]", "max: [4, x, 0]"), 4, "max[1] must be a finite number"),
-        (GOOD.replace("radius: 0.5", "radius: -2"), 2, "must be positive"),
+        (GOOD.replace("max: [4, 4, 0]", "max: [4, 4]"), 4, "max must be a list of 3 numbers"),
+        (GOOD.replace("max: [4, 4, 0]", "max: [4, x, 0]"), 4, "max[1] must be a number"),
+        (GOOD.replace("radius: 0.5", "radius: -2"), 2, "must be above 0"),
         (GOOD.replace("at: [1, 1]", "at: [9, 1]"), 2, "is not on the top of 'base'"),
         (GOOD.replace("on: base", "on: nowhere"), 2, "no solid named 'nowhere'"),
         (GOOD + "  - {name: base, kind: floor, min: [0, 0, -1], max: [4, 4, 0]}\n", 5, "used twice"),
@@ -106,7 +106,7 @@ def test_bad_scene_names_file_and_line(text, line, words):
 def test_bad_scene_file_on_disk(tmp_path):
     path = tmp_path / "broken.yaml"
     path.write_text(GOOD.replace("radius: 0.5", "radius: big"))
-    with pytest.raises(SceneError, match=rf"^{path}:2: droplet radius must be a finite number"):
+    with pytest.raises(SceneError, match=rf"^{path}:2: droplet radius must be a number"):
         load_scene(path)
     with pytest.raises(SceneError, match="no such scene file"):
         load_scene(tmp_path / "missing.yaml")
