@@ -11,7 +11,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
+import threading
 
 from rig import __version__, validate
 from rig.errors import BadInput, Failure
@@ -81,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_usage(sys.stderr)
         return 2
     validate.set_memory_limit(args.max_memory)
+    previous = _stop_on_sigterm()
     try:
         return int(modules[args.command].run(args) or 0)
     except (BadInput, SimInputError, ViewerInputError) as exc:
@@ -103,6 +106,21 @@ def main(argv: list[str] | None = None) -> int:
                                    f"(run with DROPLET_DEBUG=1 for the traceback, and please report it)", 1)
     finally:
         validate.set_memory_limit(None)
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _stop_on_sigterm():
+    """SIGTERM stops a command as Ctrl-C does (its `finally` blocks stop the processes and ptys it
+    started and remove its temporary files); returns the handler to restore (None off the main
+    thread, where no handler can be set). A command may set its own (record does)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _interrupt)
 
 
 if __name__ == "__main__":

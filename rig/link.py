@@ -5,7 +5,10 @@ the queue is full the oldest frames go (counted in `stats.queue_dropped`), so a 
 never blocks the reader and the consumer never blocks: `get(timeout)` and `drain()`.
 When the port disappears (SerialException, EIO on a closed pty, a vanished device) the thread
 closes it and reopens it with a short backoff (at most `max_backoff_s`), so it is reading again
-within a second of the port's return.
+within a second of the port's return. A reopened port feeds nothing until it has proved to be the
+same board: the link asks for a HELLO (REQUEST_HELLO; a real board also sends one when it resets on
+open) and drops the frames before it; a HELLO of another board (pty numbers are reused: a path may
+now be somebody else's pty) closes the port again and counts in `stats.wrong_board`.
 """
 from __future__ import annotations
 
@@ -33,6 +36,8 @@ class LinkStats:
     disconnects: int = 0
     connected: bool = False
     last_error: str = ""
+    unverified_dropped: int = 0   # frames of a reopened port dropped before its HELLO proved the board
+    wrong_board: int = 0          # reopened ports whose HELLO was another board's
     decoder: P.DecoderStats = field(default_factory=P.DecoderStats)
 
     def as_dict(self) -> dict:
@@ -64,6 +69,8 @@ class Link:
         self.finished_port_ends = finished_port_ends
         self.backpressure = backpressure
         self.port_done = False  # set when a replay port played out (and the link ended for it)
+        self.identity: tuple | None = None  # (name, firmware, WHO_AM_I, baud) of the first HELLO
+        self._unverified = False            # a reopened port not yet proved to be the same board
         self.decoder = P.Decoder()
         self.stats = LinkStats(decoder=self.decoder.stats)
         self._queue: collections.deque = collections.deque()
@@ -212,6 +219,9 @@ class Link:
                     self.stats.connects += 1
                     self.stats.connected = True
                     backoff = self.min_backoff_s
+                    if self.stats.connects > 1:
+                        self._unverified = True
+                        self.write(P.encode(P.Command(P.CommandId.REQUEST_HELLO, 0, 0)))
                 try:
                     self._read_once()
                     if self.finished_port_ends and self.port_finished:
@@ -233,6 +243,24 @@ class Link:
             with self._cond:
                 self._cond.notify_all()
 
+    def _verify(self, frames: list) -> list:
+        """The frames of a reopened port from its first HELLO on, if that HELLO is the board's we
+        had (or, with none seen before, any board's); none before it."""
+        for i, frame in enumerate(frames):
+            if not isinstance(frame, P.Hello):
+                continue
+            if self.identity is not None and _identity(frame) != self.identity:
+                self.stats.wrong_board += 1
+                self.stats.unverified_dropped += len(frames)
+                self.stats.last_error = (f"{self.port_name} reopened on another board ({frame.name!r} firmware "
+                                         f"{frame.firmware}); not fed, trying again")
+                raise serial.SerialException(self.stats.last_error)
+            self.stats.unverified_dropped += i
+            self._unverified = False
+            return frames[i:]
+        self.stats.unverified_dropped += len(frames)
+        return []
+
     def _read_once(self) -> None:
         port = self._port
         waiting = port.in_waiting
@@ -246,9 +274,17 @@ class Link:
         recv_ns = time.time_ns()
         self.stats.bytes_read += len(data)
         self.stats.chunks += 1
+        frames = self.decoder.feed(data)
+        if self._unverified:
+            frames = self._verify(frames)
+            if self._unverified:
+                return
         if self.raw_sink is not None:
             self.raw_sink(data, recv_ns)
-        frames = self.decoder.feed(data)
+        if self.identity is None:
+            hello = next((f for f in frames if isinstance(f, P.Hello)), None)
+            if hello is not None:
+                self.identity = _identity(hello)
         if not frames:
             return
         self.stats.frames += len(frames)
@@ -263,3 +299,7 @@ class Link:
                     q.popleft()
                 self.stats.queue_dropped += over
             self._cond.notify_all()
+
+
+def _identity(hello: P.Hello) -> tuple:
+    return (hello.name, hello.firmware, hello.who_am_i, hello.baud)

@@ -3,7 +3,8 @@
 By default the trace's clock starts when the first client opens the port (so it sees the trace
 from its first byte); a client may close and reopen the port, and the bytes go on meanwhile
 (dropped, counted, once the line's buffer is full, as a board's would be). Bytes the client
-writes are logged. `link` makes a symlink to the pty's path.
+writes are logged. `link` makes a symlink to the pty's path: only where nothing is, or over an
+earlier link of ours to a pty (rig.validate.link_path); it is removed at close().
 """
 from __future__ import annotations
 
@@ -17,6 +18,8 @@ import time
 import tty
 from pathlib import Path
 
+from rig import validate
+from rig.errors import BadInput
 from rig.replay_source import ByteSchedule
 
 LOG = logging.getLogger("rig.pty")
@@ -30,6 +33,7 @@ class PtyServer:
                  wait_for_client: bool = True):
         self.schedule = schedule
         self.wait_for_client = wait_for_client
+        self.link = validate.link_path(link) if link else None  # never replaces a file of the user's
         self._master, slave = os.openpty()
         tty.setraw(slave, termios.TCSANOW)
         self.path = os.ttyname(slave)
@@ -37,13 +41,18 @@ class PtyServer:
         os.set_blocking(self._master, False)
         self._poll = select.poll()
         self._poll.register(self._master, select.POLLIN | select.POLLHUP)
-        self.link = Path(link) if link else None
         if self.link:
-            tmp = self.link.with_name(self.link.name + f".tmp{os.getpid()}")
-            if tmp.is_symlink() or tmp.exists():
-                tmp.unlink()
-            os.symlink(self.path, tmp)
-            os.replace(tmp, self.link)   # atomic: a reader sees the old or the new pty, never none
+            tmp = self.link.with_name(f".{self.link.name}.tmp{os.getpid()}")
+            try:
+                if tmp.is_symlink():
+                    tmp.unlink()
+                os.symlink(self.path, tmp)
+                os.replace(tmp, self.link)   # atomic: a reader sees the old or the new pty, never none
+            except OSError as exc:
+                os.close(self._master)
+                if tmp.is_symlink():
+                    tmp.unlink()
+                raise BadInput(f"--link {self.link}: cannot make the link: {exc.strerror or exc}") from None
         self.bytes_sent = 0
         self.bytes_dropped = 0
         self.writes: list[tuple[float, bytes]] = []

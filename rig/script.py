@@ -71,8 +71,8 @@ class ScriptError(BadInput, YamlInputError):
 MAX_TIME_S = 1e6        # keyframe times and durations (11.6 days)
 MAX_SEED = 2 ** 32 - 1  # the emulated board takes a 32-bit seed
 # Peak memory to synthesize one SAMPLE (numpy truth and counts, the frame list, the joined chunks)
-# and to tabulate one millisecond for the emulated board; measured with tracemalloc on
-# rig/data/demo.yaml at 200 Hz and rounded up.
+# and to tabulate one millisecond for the emulated board: tracemalloc's peaks were 524 and 280
+# bytes (60 s at 1 kHz); three and 1.4 times that leave room for the trace or schedule built next.
 SYNTH_BYTES_PER_SAMPLE = 1600
 TABLE_BYTES_PER_ROW = 400
 

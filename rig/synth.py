@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from cobs import cobs
@@ -121,11 +122,16 @@ def _status_events(script: TiltScript, lost_spans: list[tuple[float, float]]) ->
 
 
 def write_synth_trace(script_path, out_path) -> tuple[TraceWriter, SynthResult]:
-    """Synthesize the script at `script_path` into the MCAP trace `out_path` (virtual clock)."""
+    """Synthesize the script at `script_path` into the MCAP trace `out_path` (virtual clock;
+    written to a temporary name and renamed, so a failed run leaves no half trace)."""
+    from rig.validate import atomic_output
+
     script = load_script(script_path)
     result = synthesize(script)
-    with TraceWriter(out_path, port=f"synth:{script_path}", baud=SYNTH_BAUD, source="synth",
-                     extra={"script": str(script_path), "seed": script.seed, "clock": "virtual"}) as w:
-        for t_ns, data in result.chunks:
-            w.write_chunk(data, t_ns)
+    with atomic_output(out_path) as tmp:
+        with TraceWriter(tmp, port=f"synth:{script_path}", baud=SYNTH_BAUD, source="synth",
+                         extra={"script": str(script_path), "seed": script.seed, "clock": "virtual"}) as w:
+            for t_ns, data in result.chunks:
+                w.write_chunk(data, t_ns)
+    w.path = Path(out_path)
     return w, result

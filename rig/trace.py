@@ -7,8 +7,9 @@ Channels:
                   log_time = receive time of the chunk that completed the frame,
                   publish_time = unwrapped device time in ns.
 - `/rig/board`    decoded HELLO / STATUS / ACK frames as JSON with a "type" field.
-Metadata records: `rig` (port, baud, host, tool version, date, source), `hello` (the board's
-first HELLO) and, on a clean close, `decoder` (the decoder's counters).
+Metadata records: `rig` (port, baud, tool version, date, source; the host name only when asked
+for, `meta=("host",)` / `--meta host`), `hello` (the board's first HELLO) and, on a clean close,
+`decoder` (the decoder's counters).
 
 Crash safety: small zstd chunks, flushed to the OS at least every `flush_interval_s`; the reader
 stops at the first broken record, so a file cut by kill -9 yields everything up to its last
@@ -87,7 +88,8 @@ class TraceWriter:
     """
 
     def __init__(self, path, *, port: str = "", baud: int = 0, source: str = "serial",
-                 extra: dict | None = None, chunk_size: int = 8192, flush_interval_s: float = 0.25):
+                 extra: dict | None = None, chunk_size: int = 8192, flush_interval_s: float = 0.25,
+                 meta=()):
         self.path = Path(path)
         try:
             self._file = open(self.path, "wb")
@@ -99,11 +101,13 @@ class TraceWriter:
         schema = self._writer.register_schema("rig.TiltSample", "jsonschema", json.dumps(SAMPLE_SCHEMA).encode())
         self._samples = self._writer.register_channel(SAMPLES_TOPIC, "json", schema)
         self._board = self._writer.register_channel(BOARD_TOPIC, "json", 0)
-        meta = {"port": str(port), "baud": str(baud), "host": socket.gethostname(),
+        info = {"port": str(port), "baud": str(baud),
                 "tool_version": f"droplet-rig {__version__}", "python": platform.python_version(),
                 "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "source": source}
-        meta.update({k: str(v) for k, v in (extra or {}).items()})
-        self._writer.add_metadata("rig", meta)
+        if "host" in meta:  # asked for (--meta host): a shared trace carries no host name otherwise
+            info["host"] = socket.gethostname()
+        info.update({k: str(v) for k, v in (extra or {}).items()})
+        self._writer.add_metadata("rig", info)
         self.decoder = P.Decoder()
         self.hello: P.Hello | None = None
         self.chunks = 0
@@ -348,7 +352,8 @@ def format_summary(s: dict) -> str:
     lines = [f"trace      {s['file']}", f"file       {s['recovery']}"]
     meta = s["metadata"]
     if meta:
-        lines.append(f"recorded   {meta.get('date', '?')} on {meta.get('host', '?')} from {meta.get('port', '?')} "
+        host = f" on {meta['host']}" if meta.get("host") else ""
+        lines.append(f"recorded   {meta.get('date', '?')}{host} from {meta.get('port', '?')} "
                      f"at {meta.get('baud', '?')} baud ({meta.get('tool_version', '?')}, source {meta.get('source', '?')})")
     h = s["hello"]
     if h:

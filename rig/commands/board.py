@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from rig.errors import BadInput
+from rig import validate
 
 HELP = "run the emulated board on a tilt script; prints its pty path, runs until the host closes it"
 
@@ -35,8 +35,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from rig.board import BoardOptions, EmulatedBoard, parse_interval
 
-    if args.speed < 0:
-        raise BadInput(f"--speed {args.speed}: must be 0 (as fast as possible) or positive")
+    validate.number("--speed", args.speed, minimum=0, maximum=1e6)
+    validate.input_file(args.trajectory, "tilt script")
+    if args.link:
+        validate.link_path(args.link)
+    if args.eeprom:
+        validate.output_file(args.eeprom, "EEPROM")
     options = BoardOptions(speed=args.speed, unplug=[parse_interval(u) for u in args.unplug_sensor],
                            who_am_i=args.who_am_i, eeprom=args.eeprom)
     board = EmulatedBoard(args.trajectory, options, link=args.link, capture_stderr=False)

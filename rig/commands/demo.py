@@ -1,4 +1,4 @@
-"""`droplet-rig demo`: the most complete real path until the daemon exists.
+"""`droplet-rig demo`: the serial path alone, from a tilt script to decoded frames.
 
 Synthesizes the bundled tilt script (rig/data/demo.yaml), plays it through the replay://
 serial port into the link's reader thread, decodes it and prints what came through: frames,
@@ -17,7 +17,7 @@ from urllib.parse import quote
 import numpy as np
 
 from rig import protocol as P
-from rig.errors import BadInput
+from rig import validate
 from rig.link import Link
 from rig.script import load_script
 
@@ -37,8 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     path = args.script or demo_script()
-    if args.speed < 0:
-        raise BadInput(f"--speed must be 0 or positive, not {args.speed}")
+    validate.number("--speed", args.speed, minimum=0, maximum=1e6)
+    validate.input_file(path, "tilt script")
     script = load_script(path)
     url = f"replay://{quote(str(path.resolve()))}?speed={args.speed}"
     started = time.perf_counter()

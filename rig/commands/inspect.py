@@ -5,6 +5,7 @@ import argparse
 import json
 from pathlib import Path
 
+from rig import validate
 from rig.errors import BadInput
 from rig.script import load_script
 from rig.synth import synthesize
@@ -32,9 +33,16 @@ def load(path: Path) -> TraceData:
 
 
 def repair(trace: TraceData, out: Path) -> Path:
-    """Write the recovered raw chunks (and so their decoded frames) as a complete trace."""
+    """Write the recovered raw chunks (and so their decoded frames) as a complete trace (to a
+    temporary name, renamed onto `out` once complete)."""
     if out.resolve() == trace.path.resolve():
         raise BadInput(f"{out}: --repair must write a new file, not the trace itself")
+    with validate.atomic_output(out) as tmp:
+        _write_repaired(trace, tmp)
+    return out
+
+
+def _write_repaired(trace: TraceData, out: Path) -> None:
     meta = dict(trace.metadata.get("rig", {}))
     extra = {k: v for k, v in meta.items() if k not in ("port", "baud", "source")}
     extra.update({"repaired_from": str(trace.path), "repair": trace.recovery.describe()})
@@ -43,14 +51,18 @@ def repair(trace: TraceData, out: Path) -> Path:
                      extra=extra) as writer:
         for recv_ns, data in trace.raw:
             writer.write_chunk(data, recv_ns)
-    return out
 
 
 def run(args: argparse.Namespace) -> int:
+    validate.input_file(args.trace, "trace")
+    for option, out in (("--csv", args.csv), ("--repair", args.repair)):
+        if out is not None:
+            validate.output_file(out, option[2:] + " output")
     trace = load(args.trace)
     summary = summarize(trace)
     if args.csv:
-        summary["csv_rows"] = write_csv(trace, args.csv)
+        with validate.atomic_output(args.csv) as tmp:
+            summary["csv_rows"] = write_csv(trace, tmp)
         summary["csv"] = str(args.csv)
     if args.repair:
         summary["repaired"] = str(repair(trace, args.repair))
@@ -62,6 +74,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"csv        {summary['csv_rows']} rows to {args.csv}")
         if args.repair:
             print(f"repaired   {len(trace.raw)} raw chunks written to {args.repair} (complete trace)")
-    if not trace.recovery.complete:
-        raise BadInput(f"{args.trace}: {trace.recovery.describe()}")
-    return 0
+    if not trace.recovery.complete and not args.repair:
+        raise BadInput(f"{args.trace}: {trace.recovery.describe()}; repair it with: "
+                       f"droplet-rig inspect {args.trace} --repair {_repaired_name(args.trace)}")
+    return 0  # complete, or repaired into a complete trace
+
+
+def _repaired_name(path: Path) -> Path:
+    return path.with_name(f"{path.stem}-repaired{path.suffix or '.mcap'}")

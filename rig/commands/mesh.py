@@ -28,9 +28,10 @@ class BallsError(BadInput, YamlInputError):
 MAX_BALLS = 100_000
 MAX_COORD = 1e6
 # Memory of a surface extraction per surface cell (vertices, normals, triangles, the flood's
-# tables), measured with tracemalloc on 1 to 20 balls at h = 0.1 to 0.02 and rounded up; a ball
-# of influence radius R has at most 4 pi R^2 / h^2 surface cells at cube size h.
-BYTES_PER_CELL = 400
+# tables): tracemalloc's peak was 27 bytes per estimated cell for 2 balls at h = 0.05; 100 leaves
+# room for denser clusters. A ball of influence radius R has at most 4 pi R^2 / h^2 surface cells
+# at cube size h.
+BYTES_PER_CELL = 100
 
 
 def load_balls(path: Path):

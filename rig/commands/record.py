@@ -8,7 +8,8 @@ import threading
 import time
 from pathlib import Path
 
-from rig.errors import BadInput, Failure
+from rig import validate
+from rig.errors import Failure
 from rig.link import Link
 from rig.trace import TraceWriter
 
@@ -21,14 +22,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: Ctrl-C, or the end of a replay)")
     parser.add_argument("--baud", type=int, default=115200, help="baud rate (default 115200)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    parser.add_argument("--meta", action="append", choices=("host",), default=[],
+                        help="also write this into the trace's metadata (host: the host name; default none)")
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.duration is not None and args.duration <= 0:
-        raise BadInput(f"--duration must be positive, not {args.duration}")
+    validate.number("--duration", args.duration, above=0, maximum=1e7)
+    validate.number("--baud", args.baud, minimum=50, maximum=4_000_000)
+    validate.output_file(args.output, "trace")
     link = Link(args.port, args.baud)
     link.open()  # a missing/busy port is reported before any file is created
-    writer = TraceWriter(args.output, port=args.port, baud=args.baud, source="record")
+    writer = TraceWriter(args.output, port=args.port, baud=args.baud, source="record", meta=args.meta)
     failure: list[str] = []
     stop = threading.Event()
 

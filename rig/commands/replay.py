@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import sys
 import time
@@ -12,6 +13,7 @@ from urllib.parse import quote
 import serial
 
 from rig import protocol as P
+from rig import validate
 from rig.errors import BadInput
 from rig.pty import PtyServer
 from rig.replay_source import load_schedule
@@ -32,12 +34,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check(args) -> None:
-    if not (args.speed >= 0) or math.isinf(args.speed):
-        raise BadInput(f"--speed must be 0 or positive, not {args.speed}")
+    validate.number("--speed", args.speed, minimum=0, maximum=1e6)
+    validate.number("--linger", args.linger, minimum=0, maximum=3600)
     if args.pty and args.speed == 0:
         raise BadInput("--speed 0 needs a reader that sets the pace; use a positive speed with --pty")
     if args.link and not args.pty:
         raise BadInput("--link only applies with --pty")
+    validate.input_file(args.trace, "trace")
+    if args.link:
+        validate.link_path(args.link)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,7 +74,15 @@ def _serve_pty(args, schedule) -> int:
 
 def _print_frames(args) -> int:
     url = f"replay://{quote(str(args.trace.resolve()))}?speed={args.speed}&loop={int(args.loop)}"
-    port = serial.serial_for_url(url, timeout=0.2)
+    replay_log = logging.getLogger("rig.replay")
+    level = replay_log.level
+    replay_log.setLevel(logging.ERROR)  # run() printed the trace's warning already: not twice
+    try:
+        port = serial.serial_for_url(url, timeout=0.2)
+    except serial.SerialException as exc:
+        raise BadInput(str(exc)) from None
+    finally:
+        replay_log.setLevel(level)
     dec = P.Decoder()
     try:
         while True:

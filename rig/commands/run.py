@@ -7,9 +7,11 @@ DROPLET_HEADLESS is not 1), else headless files in --out: run.mp4 (or --video) a
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
+from rig import validate
 from rig.errors import BadInput, Failure
 
 HELP = "run the rig: board (or trace, emulated board, bundled route) -> droplet -> window or video"
@@ -50,7 +52,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     out.add_argument("--size", type=parse_size, default=(640, 480), help="frame size WxH (default 640x480)")
     out.add_argument("--fps", type=float, default=30.0, help="frames per second of device time (default 30)")
     out.add_argument("--record", type=Path, default=None, help="also record the raw bytes to this MCAP trace")
+    out.add_argument("--meta", action="append", choices=("host",), default=[],
+                     help="with --record: also write this into the trace's metadata (host: the host name)")
     out.add_argument("--quiet", action="store_true", help="no event log on stdout")
+
+
+MAX_CUBE_SIZE = 1.0       # relative to the droplet's influence radius
+SURFACE_BYTES_PER_CELL = 100
+
+
+def _check(args, windowed: bool) -> None:
+    """Every argument checked before anything starts (no process, pty or file is made first)."""
+    validate.number("--speed", args.speed, minimum=0, maximum=1e6)
+    validate.number("--fps", args.fps, above=0, maximum=1000)
+    validate.number("--duration", args.duration, above=0, maximum=1e7)
+    validate.number("--baud", args.baud, minimum=50, maximum=4_000_000)
+    validate.number("--cube-size", args.cube_size, above=0, maximum=MAX_CUBE_SIZE)
+    if args.cube_size is not None:  # the droplet's surface: at most 4 pi / h^2 cells (h relative to R)
+        validate.check_memory(4 * math.pi / args.cube_size ** 2 * SURFACE_BYTES_PER_CELL,
+                              f"--cube-size {args.cube_size:g}")
+    for option, path in (("--trace", args.trace), ("--emulated", args.emulated)):
+        if path is not None:
+            validate.input_file(path, option[2:])
+    if args.record is not None:
+        validate.output_file(args.record, "trace")
+    if not windowed or args.out != Path("out"):
+        validate.output_folder(args.out, "headless output")
+    video = Path(args.video)
+    if video.name != args.video or video.suffix.lower() not in (".mp4", ".gif"):
+        raise BadInput(f"--video {args.video}: give a file name ending in .mp4 or .gif (it goes in --out)")
 
 
 def _make_world(args):
@@ -68,11 +98,10 @@ def run(args: argparse.Namespace) -> int:
     from viewer.context import display_available
 
     windowed = display_available() and not args.headless
+    _check(args, windowed)
     speed = sources.check_speed(args.speed if args.speed is not None else (1.0 if windowed else 0.0))
     if args.manual and not windowed:
         raise BadInput("--manual needs a window (a display, and no --headless / DROPLET_HEADLESS=1)")
-    if args.fps <= 0 or (args.duration is not None and args.duration <= 0):
-        raise BadInput("--fps and --duration must be positive")
     log = SessionLog(echo=None if args.quiet else print)
     world = _make_world(args)
     if args.manual:
@@ -82,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
     if args.record is not None:
         from rig.trace import TraceWriter
 
-        writer = TraceWriter(args.record, port=args.port or "", baud=args.baud, source="droplet-rig run")
+        writer = TraceWriter(args.record, port=args.port or "", baud=args.baud, source="droplet-rig run",
+                             meta=args.meta)
     try:
         source = sources.open_source(args.port, args.trace, args.emulated, args.route, args.baud, speed,
                                      raw_sink=writer.write_chunk if writer else None,
@@ -119,10 +149,8 @@ def _render_files(args, session) -> tuple[int, list[Path]]:
     last frame when the run's length is not known in advance)."""
     from viewer.app import render_headless
 
-    args.out.mkdir(parents=True, exist_ok=True)
+    args.out.mkdir(exist_ok=True)
     video = args.out / args.video
-    if video.suffix.lower() not in (".mp4", ".gif"):
-        raise BadInput(f"--video {args.video}: use a .mp4 or .gif name")
     middle = None if session.stop_at_us is None else int(session.stop_at_us * 1e-6 * args.fps / 2)
     kept: dict = {}
 
@@ -136,9 +164,11 @@ def _render_files(args, session) -> tuple[int, list[Path]]:
         except KeyboardInterrupt:
             return  # Ctrl-C ends a headless run of a live board: the video so far is kept
 
-    render_headless(frames(), video, size=args.size, fps=args.fps)
+    with validate.atomic_output(video) as tmp:  # a failed run keeps the last good video
+        render_headless(frames(), tmp, size=args.size, fps=args.fps)
     snapshot = video.with_suffix(".png")
-    render_headless(iter([kept["snapshot"]]), snapshot, size=args.size)
+    with validate.atomic_output(snapshot) as tmp:
+        render_headless(iter([kept["snapshot"]]), tmp, size=args.size)
     return kept["count"], [video, snapshot]
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from rig import validate
 from rig.synth import write_synth_trace
 
 HELP = "synthesize the frames of a tilt script (YAML) into an MCAP trace"
@@ -15,6 +16,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    validate.input_file(args.script, "tilt script")
+    validate.output_file(args.output, "trace")
     writer, result = write_synth_trace(args.script, args.output)
     stats = writer.decoder.stats
     print(f"wrote {args.output}: {writer.chunks} chunks, {writer.raw_bytes} bytes, "
