@@ -178,7 +178,7 @@ def parse_script(text: str, path: str = "<script>") -> TiltScript:
         raise ScriptError(f"{path}:1: the file is empty")
     m = r.mapping(root, "the script", _TOP_KEYS, required=("keyframes",))
     keyframes = _keyframes(r, m["keyframes"])
-    name = str(r.scalar(m["name"], "name")) if "name" in m else Path(path).stem
+    name = str(r.text(m["name"], "name")) if "name" in m else Path(path).stem
     rate = int(r.number(m["rate_hz"], "rate_hz", 1, 10000, integer=True)) if "rate_hz" in m else 200
     seed = int(r.number(m["seed"], "seed", 0, MAX_SEED, integer=True)) if "seed" in m else 0
     duration = keyframes[-1].t

@@ -35,6 +35,7 @@ from sim.errors import SimInputError
 MAX_DEPTH = 32                 # nesting of lists and mappings (the formats need 4)
 MAX_DIGITS = 30                # digits of an integer
 MAX_FILE_BYTES = 16 << 20      # a bigger tilt script, scene or ball file is not one
+MAX_NAME = 200                 # characters of a name (a script's, a solid's, a kind)
 
 
 class YamlInputError(SimInputError):
@@ -290,11 +291,13 @@ class Reader:
             raise self.fail(node, f"{what} must be {_range_text(minimum, maximum, above)}, not {node.raw}")
         return value
 
-    def text(self, node: Node, what: str, choices=None) -> str:
-        """A non-empty text (one of `choices` when given)."""
+    def text(self, node: Node, what: str, choices=None, max_length: int = MAX_NAME) -> str:
+        """A non-empty text of at most `max_length` characters (one of `choices` when given)."""
         value = self.scalar(node, what)
         if not isinstance(value, str) or not value:
             raise self.fail(node, f"{what} must be a name, not {kind_of(node)}")
+        if len(value) > max_length:
+            raise self.fail(node, f"{what} must be at most {max_length} characters, not {len(value)}")
         if choices is not None and value not in choices:
             raise self.fail(node, f"{what} must be one of {', '.join(choices)}, not {value!r}")
         return value

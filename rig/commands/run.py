@@ -74,6 +74,10 @@ def _check(args, windowed: bool) -> None:
     for option, path in (("--trace", args.trace), ("--emulated", args.emulated)):
         if path is not None:
             validate.input_file(path, option[2:])
+            if option == "--emulated" or path.suffix.lower() in (".yaml", ".yml"):
+                from rig.script import load_script
+
+                load_script(path)  # a bad script is refused before the level is built
     if args.record is not None:
         validate.output_file(args.record, "trace")
     if not windowed or args.out != Path("out"):
