@@ -68,7 +68,7 @@ class ScriptError(BadInput, YamlInputError):
     """A tilt script that cannot be used: `FILE:LINE: message` (a BadInput of rig, exit code 2)."""
 
 
-MAX_TIME_S = 1e6        # keyframe times and durations (11.6 days)
+MAX_TIME_S = 1e9        # keyframe times and durations (31 years: the memory estimate decides)
 MAX_SEED = 2 ** 32 - 1  # the emulated board takes a 32-bit seed
 # Peak memory to synthesize one SAMPLE (numpy truth and counts, the frame list, the joined chunks)
 # and to tabulate one millisecond for the emulated board: tracemalloc's peaks were 524 and 280

@@ -88,7 +88,7 @@ class TraceWriter:
     """
 
     def __init__(self, path, *, port: str = "", baud: int = 0, source: str = "serial",
-                 extra: dict | None = None, chunk_size: int = 8192, flush_interval_s: float = 0.25,
+                 extra: dict | None = None, chunk_size: int = 8192, flush_interval_s: float = 0.2,
                  meta=()):
         self.path = Path(path)
         try:

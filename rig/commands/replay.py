@@ -55,10 +55,10 @@ def run(args: argparse.Namespace) -> int:
 
 def _serve_pty(args, schedule) -> int:
     server = PtyServer(schedule, link=args.link)
-    print(server.path, flush=True)
-    if args.link:
-        print(f"linked {args.link} -> {server.path}", file=sys.stderr, flush=True)
-    try:
+    try:  # from here on, a signal (Ctrl-C, SIGTERM) closes the pty and removes the link
+        print(server.path, flush=True)
+        if args.link:
+            print(f"linked {args.link} -> {server.path}", file=sys.stderr, flush=True)
         server.start()
         while not server.wait(0.2):
             pass
