@@ -276,9 +276,9 @@ class Reader:
     def number(self, node: Node, what: str, minimum=None, maximum=None, integer: bool = False,
                above=None) -> float | int:
         """A finite number (an int when `integer`) with minimum <= x <= maximum and x > above."""
-        value = self.scalar(node, what)
         kind = "a whole number" if integer else "a number"
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        value = node.value if isinstance(node, Scalar) else None
+        if not isinstance(node, Scalar) or isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(node, f"{what} must be {kind}, not {kind_of(node)}")
         if not math.isfinite(value):
             raise self.fail(node, f"{what} must be a finite number, not {node.raw}")

@@ -244,7 +244,7 @@ def test_inspect_repair_writes_a_complete_trace_of_what_was_recovered(cli, trace
     cut.write_bytes(data[: len(data) // 2])
     fixed = tmp_path / "fixed.mcap"
     proc = cli("inspect", cut, "--repair", fixed)
-    assert proc.returncode == 2 and "repaired" in proc.stdout
+    assert proc.returncode == 0 and "repaired" in proc.stdout  # issue 18: repaired is success
     recovered, repaired = read_trace(cut), read_trace(fixed)
     assert repaired.recovery.complete and repaired.raw == recovered.raw and repaired.raw
     assert repaired.metadata["rig"]["repaired_from"] == str(cut)
