@@ -16,7 +16,6 @@ import termios
 import threading
 import time
 import tty
-from pathlib import Path
 
 from rig import validate
 from rig.errors import BadInput

@@ -31,8 +31,9 @@ def test_synth_trace_has_raw_samples_and_metadata(trace_path, script_path):
     assert trace.topic_counts[SAMPLES_TOPIC] == len(samples) == len(trace.samples_json)
     assert [s["seq"] for s in trace.samples_json] == [s.seq for s in samples]
     rig_meta = trace.metadata["rig"]
-    for key in ("port", "baud", "host", "tool_version", "date", "source"):
+    for key in ("port", "baud", "tool_version", "date", "source"):
         assert rig_meta[key], key
+    assert "host" not in rig_meta  # issue 18: only with --meta host
     assert trace.metadata["hello"]["name"] == "synth"
     assert int(trace.metadata["decoder"]["frames_ok"]) == stats.frames_ok
 

@@ -50,11 +50,11 @@ def test_mesh_octree(tmp_path):
 @pytest.mark.parametrize("text, where, words", [
     ("balls:\n  - {center: [0, 0], radius: 1}\n", ":2:", "center must be"),
     ("density: gauss\nballs:\n  - {center: [0, 0, 0], radius: 1}\n", ":1:", "density must be"),
-    ("balls:\n  - {center: [0, 0, 0], radius: -1}\n", ":2:", "radius must be positive"),
+    ("balls:\n  - {center: [0, 0, 0], radius: -1}\n", ":2:", "radius must be above 0"),
     ("threshold: 0.5\nballs:\n  - {center: [0, 0, 0], radius: one}\n", ":3:", "radius must be a number"),
-    ("balls: [\n", ":2:", "not valid YAML"),
+    ("balls: [\n", ":2:", "YAML syntax error"),
     ("colour: red\n", ":1:", "unknown key"),
-    ("balls:\n  - {center: [0, 0, 0], radius: 1, mass: 2}\n", ":2:", "unknown ball key"),
+    ("balls:\n  - {center: [0, 0, 0], radius: 1, mass: 2}\n", ":2:", "unknown key 'mass' in ball 0"),
 ])
 def test_bad_balls_file_names_file_and_line(tmp_path, capsys, text, where, words):
     src = tmp_path / "bad.yaml"
@@ -71,7 +71,7 @@ def test_bad_arguments(tmp_path, capsys):
     assert main(["mesh", str(src), "--cube-size", "-1", "-o", str(tmp_path / "x.ply")]) == 2
     assert main(["mesh", str(src), "-o", str(tmp_path / "x.ply")]) == 2
     assert main(["mesh", str(tmp_path / "missing.yaml"), "--cube-size", "0.1", "-o", str(tmp_path / "x.ply")]) == 2
-    assert main(["mesh", str(src), "--cube-size", "0.1", "-o", str(tmp_path / "no" / "dir" / "x.ply")]) == 1
+    assert main(["mesh", str(src), "--cube-size", "0.1", "-o", str(tmp_path / "no" / "dir" / "x.ply")]) == 2  # issue 18
     assert "Traceback" not in capsys.readouterr().err
 
 
