@@ -71,9 +71,11 @@ def _check(args, windowed: bool) -> None:
     if args.cube_size is not None:  # the droplet's surface: at most 4 pi / h^2 cells (h relative to R)
         validate.check_memory(4 * math.pi / args.cube_size ** 2 * SURFACE_BYTES_PER_CELL,
                               f"--cube-size {args.cube_size:g}")
-    for option, path in (("--trace", args.trace), ("--emulated", args.emulated)):
+    for option, path, what in (("--trace", args.trace, "trace"), ("--emulated", args.emulated, "tilt script")):
         if path is not None:
-            validate.input_file(path, option[2:])
+            if not path.exists():
+                raise BadInput(f"{path}: no such {what} ({option})")
+            validate.input_file(path, what)
             if option == "--emulated" or path.suffix.lower() in (".yaml", ".yml"):
                 from rig.script import load_script
 
