@@ -34,7 +34,7 @@ from mcap.records import Channel, Chunk, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
-from rig import __version__
+from rig import __version__, validate
 from rig import protocol as P
 from rig.errors import BadInput
 
@@ -42,6 +42,9 @@ RAW_TOPIC = "/rig/raw"
 SAMPLES_TOPIC = "/rig/samples"
 BOARD_TOPIC = "/rig/board"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+# Peak memory per byte of trace file when it is read and summarized (`inspect`): tracemalloc gave
+# 8.8 on a 2.2 MB synthesized trace (120 s at 200 Hz); 12 leaves room.
+TRACE_MEMORY_PER_BYTE = 12
 
 SAMPLE_SCHEMA = {
     "title": "rig.TiltSample",
@@ -245,6 +248,7 @@ def read_trace(path, *, load_samples: bool = False) -> TraceData:
         raise BadInput(f"{p}: cannot read: {exc.strerror}") from None
     with f:
         size = os.fstat(f.fileno()).st_size
+        validate.check_memory(size * TRACE_MEMORY_PER_BYTE, f"{p}: reading a trace of {validate.format_bytes(size)}")
         head = f.read(len(MCAP_MAGIC))
         if head != MCAP_MAGIC:
             raise BadInput(f"{p}: not an MCAP file (bad magic at byte 0)")

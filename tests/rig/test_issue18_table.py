@@ -380,3 +380,14 @@ def test_run_stops_the_emulated_board_and_keeps_no_temporary_file(sig, tmp_path)
 def test_python_minus_m_help_is_quick():
     res = subprocess.run([sys.executable, "-m", "rig.cli", "--help"], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0
+
+
+def test_a_trace_too_big_for_the_memory_limit_is_refused_before_it_is_read(trace_path, capsys):
+    code, _, err = cli(capsys, "inspect", trace_path, "--max-memory", "1M")
+    assert_one_line(code, err, 2, str(trace_path), "needs about", "memory limit of 1 MiB")
+    with pytest.raises(serial.SerialException, match="memory limit"):
+        os.environ["DROPLET_MAX_MEMORY"] = "1M"
+        try:
+            serial.serial_for_url(f"replay://{trace_path}")
+        finally:
+            del os.environ["DROPLET_MAX_MEMORY"]
