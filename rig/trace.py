@@ -10,8 +10,9 @@ Channels:
 - `/rig/tx`       every chunk the host sent to the board, exactly as sent (`application/octet-stream`),
                   log_time = send time in ns: the wake-up byte, commands.
 - `/rig/commands` the COMMAND frames among them, decoded, as JSON with a "type" field.
-Metadata records: `rig` (port, baud, host, tool version, date, source), `hello` (the board's
-first HELLO) and, on a clean close, `decoder` (the decoder's counters).
+Metadata records: `rig` (port, baud, tool version, date, source; the host name only when asked
+for, `meta=("host",)` / `--meta host`), `hello` (the board's first HELLO) and, on a clean close,
+`decoder` (the decoder's counters).
 
 Crash safety: small zstd chunks, flushed to the OS at least every `flush_interval_s`; the reader
 stops at the first broken record, so a file cut by kill -9 yields everything up to its last
@@ -36,7 +37,7 @@ from mcap.records import Channel, Chunk, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
-from rig import __version__
+from rig import __version__, validate
 from rig import protocol as P
 from rig.errors import BadInput
 
@@ -46,6 +47,9 @@ BOARD_TOPIC = "/rig/board"
 TX_TOPIC = "/rig/tx"
 COMMANDS_TOPIC = "/rig/commands"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+# Peak memory per byte of trace file when it is read and summarized (`inspect`): tracemalloc gave
+# 8.8 on a 2.2 MB synthesized trace (120 s at 200 Hz); 12 leaves room.
+TRACE_MEMORY_PER_BYTE = 12
 
 SAMPLE_SCHEMA = {
     "title": "rig.TiltSample",
@@ -92,7 +96,8 @@ class TraceWriter:
     """
 
     def __init__(self, path, *, port: str = "", baud: int = 0, source: str = "serial",
-                 extra: dict | None = None, chunk_size: int = 8192, flush_interval_s: float = 0.25):
+                 extra: dict | None = None, chunk_size: int = 8192, flush_interval_s: float = 0.2,
+                 meta=()):
         self.path = Path(path)
         try:
             self._file = open(self.path, "wb")
@@ -109,11 +114,13 @@ class TraceWriter:
         self._tx_decoder = P.Decoder()
         self.sent_bytes = 0
         self.commands_sent = 0
-        meta = {"port": str(port), "baud": str(baud), "host": socket.gethostname(),
+        info = {"port": str(port), "baud": str(baud),
                 "tool_version": f"droplet-rig {__version__}", "python": platform.python_version(),
                 "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "source": source}
-        meta.update({k: str(v) for k, v in (extra or {}).items()})
-        self._writer.add_metadata("rig", meta)
+        if "host" in meta:  # asked for (--meta host): a shared trace carries no host name otherwise
+            info["host"] = socket.gethostname()
+        info.update({k: str(v) for k, v in (extra or {}).items()})
+        self._writer.add_metadata("rig", info)
         self.decoder = P.Decoder()
         self.hello: P.Hello | None = None
         self.chunks = 0
@@ -271,6 +278,7 @@ def read_trace(path, *, load_samples: bool = False) -> TraceData:
         raise BadInput(f"{p}: cannot read: {exc.strerror}") from None
     with f:
         size = os.fstat(f.fileno()).st_size
+        validate.check_memory(size * TRACE_MEMORY_PER_BYTE, f"{p}: reading a trace of {validate.format_bytes(size)}")
         head = f.read(len(MCAP_MAGIC))
         if head != MCAP_MAGIC:
             raise BadInput(f"{p}: not an MCAP file (bad magic at byte 0)")
@@ -384,7 +392,8 @@ def format_summary(s: dict) -> str:
     lines = [f"trace      {s['file']}", f"file       {s['recovery']}"]
     meta = s["metadata"]
     if meta:
-        lines.append(f"recorded   {meta.get('date', '?')} on {meta.get('host', '?')} from {meta.get('port', '?')} "
+        host = f" on {meta['host']}" if meta.get("host") else ""
+        lines.append(f"recorded   {meta.get('date', '?')}{host} from {meta.get('port', '?')} "
                      f"at {meta.get('baud', '?')} baud ({meta.get('tool_version', '?')}, source {meta.get('source', '?')})")
     h = s["hello"]
     if h:

@@ -8,6 +8,7 @@ import threading
 import time
 from pathlib import Path
 
+from rig import validate
 from rig.board import START_BYTE
 from rig.errors import BadInput, Failure
 from rig.link import Link
@@ -31,6 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="send the wake-up byte 0x00 when the port opens: auto (default) sends it to a "
                              "pseudo-terminal such as the emulated board's, which starts at the host's first "
                              "byte, not to a USB serial device (a real board runs by itself)")
+    parser.add_argument("--meta", action="append", choices=("host",), default=[],
+                        help="also write this into the trace's metadata (host: the host name; default none)")
 
 
 def parse_command(text: str, tag: int) -> Command:
@@ -51,13 +54,14 @@ def parse_command(text: str, tag: int) -> Command:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.duration is not None and args.duration <= 0:
-        raise BadInput(f"--duration must be positive, not {args.duration}")
+    validate.number("--duration", args.duration, above=0, maximum=1e7)
+    validate.number("--baud", args.baud, minimum=50, maximum=4_000_000)
+    validate.output_file(args.output, "trace")
     commands = [parse_command(text, tag) for tag, text in enumerate(args.commands, start=1)]
     wake = args.wake == "yes" or (args.wake == "auto" and is_pseudo_terminal(args.port))
     link = Link(args.port, args.baud)
     link.open()  # a missing/busy port is reported before any file is created
-    writer = TraceWriter(args.output, port=args.port, baud=args.baud, source="record")
+    writer = TraceWriter(args.output, port=args.port, baud=args.baud, source="record", meta=args.meta)
     failure: list[str] = []
     stop = threading.Event()
 
