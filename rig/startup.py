@@ -12,7 +12,8 @@ then on, for a filter's gravity against the truth:
 
 Goal (issue 17): time to 1 deg <= 0.5 s and RMS after <= 1 deg, on the emulated board.
 Fusion (imufusion) runs on the same raw counts as shipped: its own start-up gain ramp and its
-own `Bias` from a zero offset, since no still start-up exists to average.
+own `Bias` from a zero offset, since no still start-up exists to average; and, as its best case,
+given the script's true gyro bias (an oracle no board has).
 """
 from __future__ import annotations
 

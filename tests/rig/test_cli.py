@@ -9,7 +9,7 @@ import pytest
 
 from rig.trace import read_trace
 
-COMMANDS = ["ports", "record", "inspect", "replay", "synth", "demo"]
+COMMANDS = ["ports", "record", "inspect", "replay", "synth", "demo", "calibrate", "board"]
 
 
 @pytest.mark.parametrize("command", COMMANDS)
