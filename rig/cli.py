@@ -59,9 +59,11 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     parser.add_argument("--version", action="version", version=f"droplet-rig {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     modules = _load_commands()
+    parser.command_parsers = {}
     for name, module in modules.items():
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(p)
+        parser.command_parsers[name] = p
         p.add_argument("--max-memory", type=validate.size_arg, default=None, metavar="SIZE",
                        help=f"refuse work estimated to need more memory than SIZE (default "
                             f"{validate.format_bytes(validate.DEFAULT_MEMORY_LIMIT)}, or ${validate.MEMORY_ENV})")
@@ -76,6 +78,15 @@ def _fail(command: str, exc, code: int) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
     parser, modules = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in argv if a in modules), None)
+    defaults_from = getattr(modules.get(command), "config_defaults", None)
+    if defaults_from is not None:
+        # settings from a file (rig.yaml) become the subcommand's defaults: the command line wins
+        try:
+            parser.command_parsers[command].set_defaults(**defaults_from(argv[argv.index(command) + 1:]))
+        except (BadInput, SimInputError) as exc:
+            return _fail(command, exc, 2)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, or a usage error already printed in one line
