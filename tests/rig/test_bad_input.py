@@ -18,9 +18,10 @@ import pytest
 
 from rig.cli import main
 
+from .cli_checks import GOOD_SCRIPT, assert_one_line
+
 pytestmark = pytest.mark.timeout(60)
 
-GOOD_SCRIPT = "keyframes:\n  - {t: 0}\n  - {t: 0.5, pitch: 5}\n"
 GOOD_BALLS = "balls:\n  - {center: [0, 0, 0], radius: 1}\n"
 GOOD_SCENE = textwrap.dedent("""\
     name: tiny
@@ -138,16 +139,6 @@ def run_cli(argv, capsys) -> tuple[int, str, str]:
     code = main([str(a) for a in argv])
     out, err = capsys.readouterr()
     return code, out, err
-
-
-def assert_one_line(code: int, err: str, expected_code: int, *words: str) -> str:
-    assert "Traceback" not in err, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert code == expected_code, (code, err)
-    for word in words:
-        assert word in lines[0], (word, lines[0])
-    return lines[0]
 
 
 def _no_outputs(tmp_path: Path) -> None:

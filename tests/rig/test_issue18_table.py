@@ -16,8 +16,7 @@ import rig  # noqa: F401 - registers replay://
 from rig.cli import main
 from rig.trace import read_trace
 
-from .conftest import CLI
-from .test_bad_input import GOOD_SCRIPT, assert_one_line
+from .cli_checks import CLI, GOOD_SCRIPT, assert_one_line
 
 pytestmark = pytest.mark.timeout(120)
 
