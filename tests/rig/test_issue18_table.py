@@ -351,7 +351,7 @@ def test_record_sigint_closes_the_file(tmp_path, script_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sig", [signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_run_stops_the_emulated_board_and_keeps_no_temporary_file(sig, tmp_path):
     script = tmp_path / "s.yaml"
     script.write_text("duration: 60\n" + GOOD_SCRIPT)
@@ -365,6 +365,8 @@ def test_run_stops_the_emulated_board_and_keeps_no_temporary_file(sig, tmp_path)
             kids = [k for k in _children(proc.pid) if "tilt-emu" in Path(f"/proc/{k}/cmdline").read_text()]
             time.sleep(0.1)
         assert kids, proc.stderr.read() if proc.poll() is not None else "no tilt-emu started"
+        cmd = Path(f"/proc/{kids[0]}/cmdline").read_text().split("\0")
+        table_dir = Path(cmd[cmd.index("--table") + 1]).parent
         time.sleep(2.0)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
@@ -373,6 +375,7 @@ def test_run_stops_the_emulated_board_and_keeps_no_temporary_file(sig, tmp_path)
             proc.kill()
     assert "Traceback" not in err, err
     assert not any(_alive(k) for k in kids)
+    assert not table_dir.exists(), "the emulator's temporary folder was left behind"
     assert not [p.name for p in outdir.glob(".*")], "a temporary output was left"
 
 
