@@ -175,8 +175,12 @@ def link_path(path, target_prefix: str = "/dev/") -> Path:
 @contextmanager
 def atomic_output(path, suffix: str | None = None):
     """Yield a temporary path beside `path`; on success it is renamed onto `path`, on any error
-    (or Ctrl-C) it is removed, so a failed run leaves neither half a file nor a lost old one."""
+    (or Ctrl-C) it is removed, so a failed run leaves neither half a file nor a lost old one.
+    A `path` that exists and is no regular file (/dev/null, a fifo) is yielded as it is."""
     p = Path(path)
+    if p.exists() and not p.is_file():  # /dev/null, a fifo: written in place, never replaced
+        yield p
+        return
     folder = p.parent if str(p.parent) else Path(".")
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=suffix if suffix is not None else (p.suffix or ".tmp"),
                                dir=folder)

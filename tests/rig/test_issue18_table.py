@@ -393,3 +393,13 @@ def test_a_trace_too_big_for_the_memory_limit_is_refused_before_it_is_read(trace
             serial.serial_for_url(f"replay://{trace_path}")
         finally:
             del os.environ["DROPLET_MAX_MEMORY"]
+
+
+def test_outputs_to_a_device_are_written_in_place_never_renamed_over_it(files, capsys, trace_path):
+    import stat
+
+    for argv in (["synth", files / "ok.yaml", "-o", os.devnull], ["inspect", trace_path, "--csv", os.devnull]):
+        code, _, err = cli(capsys, *argv)
+        assert code == 0, err
+        assert stat.S_ISCHR(os.stat(os.devnull).st_mode)
+    assert not [p for p in Path("/dev").glob(".null.*")]
