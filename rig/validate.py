@@ -155,9 +155,10 @@ def output_folder(path, name: str = "output") -> Path:
     return p
 
 
-def link_path(path, target_prefix: str = "/dev/") -> Path:
-    """A path for a symlink to a pty: free, or a symlink of ours (pointing into /dev/), in a
-    writable folder. Anything else already there is the user's and is never replaced."""
+def link_path(path, target_prefix: str = "/dev/pts/") -> Path:
+    """A path for a symlink to a pty: free, or a symlink of ours (pointing into /dev/pts/), in a
+    writable folder. Anything else already there (a file, a folder, a link to a real serial
+    port) is the user's and is never replaced."""
     p = Path(path)
     if p.is_symlink():
         target = os.readlink(p)

@@ -403,3 +403,11 @@ def test_outputs_to_a_device_are_written_in_place_never_renamed_over_it(files, c
         assert code == 0, err
         assert stat.S_ISCHR(os.stat(os.devnull).st_mode)
     assert not [p for p in Path("/dev").glob(".null.*")]
+
+
+def test_link_replaces_only_an_earlier_pty_link(files, capsys, trace_path):
+    mine = files / "usb"
+    os.symlink("/dev/ttyUSB0", mine)  # the user's own link to a real serial port
+    code, _, err = cli(capsys, "replay", trace_path, "--pty", "--link", mine)
+    assert_one_line(code, err, 2, "usb", "not a pty link of ours")
+    assert os.readlink(mine) == "/dev/ttyUSB0"
