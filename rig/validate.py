@@ -155,9 +155,10 @@ def output_folder(path, name: str = "output") -> Path:
     return p
 
 
-def link_path(path, target_prefix: str = "/dev/") -> Path:
-    """A path for a symlink to a pty: free, or a symlink of ours (pointing into /dev/), in a
-    writable folder. Anything else already there is the user's and is never replaced."""
+def link_path(path, target_prefix: str = "/dev/pts/") -> Path:
+    """A path for a symlink to a pty: free, or a symlink of ours (pointing into /dev/pts/), in a
+    writable folder. Anything else already there (a file, a folder, a link to a real serial
+    port) is the user's and is never replaced."""
     p = Path(path)
     if p.is_symlink():
         target = os.readlink(p)
@@ -175,8 +176,12 @@ def link_path(path, target_prefix: str = "/dev/") -> Path:
 @contextmanager
 def atomic_output(path, suffix: str | None = None):
     """Yield a temporary path beside `path`; on success it is renamed onto `path`, on any error
-    (or Ctrl-C) it is removed, so a failed run leaves neither half a file nor a lost old one."""
+    (or Ctrl-C) it is removed, so a failed run leaves neither half a file nor a lost old one.
+    A `path` that exists and is no regular file (/dev/null, a fifo) is yielded as it is."""
     p = Path(path)
+    if p.exists() and not p.is_file():  # /dev/null, a fifo: written in place, never replaced
+        yield p
+        return
     folder = p.parent if str(p.parent) else Path(".")
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=suffix if suffix is not None else (p.suffix or ".tmp"),
                                dir=folder)

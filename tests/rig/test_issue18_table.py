@@ -16,8 +16,7 @@ import rig  # noqa: F401 - registers replay://
 from rig.cli import main
 from rig.trace import read_trace
 
-from .conftest import CLI
-from .test_bad_input import GOOD_SCRIPT, assert_one_line
+from .cli_checks import CLI, GOOD_SCRIPT, assert_one_line
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -352,7 +351,7 @@ def test_record_sigint_closes_the_file(tmp_path, script_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sig", [signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_run_stops_the_emulated_board_and_keeps_no_temporary_file(sig, tmp_path):
     script = tmp_path / "s.yaml"
     script.write_text("duration: 60\n" + GOOD_SCRIPT)
@@ -366,6 +365,8 @@ def test_run_stops_the_emulated_board_and_keeps_no_temporary_file(sig, tmp_path)
             kids = [k for k in _children(proc.pid) if "tilt-emu" in Path(f"/proc/{k}/cmdline").read_text()]
             time.sleep(0.1)
         assert kids, proc.stderr.read() if proc.poll() is not None else "no tilt-emu started"
+        cmd = Path(f"/proc/{kids[0]}/cmdline").read_text().split("\0")
+        table_dir = Path(cmd[cmd.index("--table") + 1]).parent
         time.sleep(2.0)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
@@ -374,6 +375,7 @@ def test_run_stops_the_emulated_board_and_keeps_no_temporary_file(sig, tmp_path)
             proc.kill()
     assert "Traceback" not in err, err
     assert not any(_alive(k) for k in kids)
+    assert not table_dir.exists(), "the emulator's temporary folder was left behind"
     assert not [p.name for p in outdir.glob(".*")], "a temporary output was left"
 
 
@@ -391,3 +393,21 @@ def test_a_trace_too_big_for_the_memory_limit_is_refused_before_it_is_read(trace
             serial.serial_for_url(f"replay://{trace_path}")
         finally:
             del os.environ["DROPLET_MAX_MEMORY"]
+
+
+def test_outputs_to_a_device_are_written_in_place_never_renamed_over_it(files, capsys, trace_path):
+    import stat
+
+    for argv in (["synth", files / "ok.yaml", "-o", os.devnull], ["inspect", trace_path, "--csv", os.devnull]):
+        code, _, err = cli(capsys, *argv)
+        assert code == 0, err
+        assert stat.S_ISCHR(os.stat(os.devnull).st_mode)
+    assert not [p for p in Path("/dev").glob(".null.*")]
+
+
+def test_link_replaces_only_an_earlier_pty_link(files, capsys, trace_path):
+    mine = files / "usb"
+    os.symlink("/dev/ttyUSB0", mine)  # the user's own link to a real serial port
+    code, _, err = cli(capsys, "replay", trace_path, "--pty", "--link", mine)
+    assert_one_line(code, err, 2, "usb", "not a pty link of ours")
+    assert os.readlink(mine) == "/dev/ttyUSB0"
