@@ -287,8 +287,7 @@ def test_board_stops_its_emulator_and_removes_its_files_on_signal(sig, tmp_path)
         time.sleep(0.05)
     assert not any(_alive(k) for k in kids), "tilt-emu left running"
     assert not table_dir.exists(), "the emulator's temporary folder was left behind"
-    if link.is_symlink():
-        pytest.xfail("tilt-emu leaves its --link symlink when stopped: firmware/emu, the firmware engineer's part")
+    assert not link.is_symlink(), "the --link symlink was left behind"
 
 
 def test_record_killed_keeps_all_but_its_last_flush_and_inspect_says_how_to_repair(tmp_path, script_path):
