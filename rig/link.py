@@ -21,6 +21,7 @@ import serial
 
 from rig import protocol as P
 from rig.errors import BadInput
+from rig.latency import now_ns
 from rig.ports import open_port
 
 
@@ -74,6 +75,8 @@ class Link:
         self.decoder = P.Decoder()
         self.stats = LinkStats(decoder=self.decoder.stats)
         self._queue: collections.deque = collections.deque()
+        # (bytes read, frame decoded) host monotonic ns of each queued frame, aligned with _queue
+        self._stamps: collections.deque = collections.deque()
         self._queue_size = queue_size
         self._cond = threading.Condition()
         self._stop = threading.Event()
@@ -123,6 +126,11 @@ class Link:
     # --- consumer side ---
     def get(self, timeout: float | None = 0.0):
         """The next frame, waiting at most `timeout` s (None: until one comes or the link ends)."""
+        got = self.get_stamped(timeout)
+        return None if got is None else got[0]
+
+    def get_stamped(self, timeout: float | None = 0.0):
+        """(frame, read_ns, decoded_ns) of the next frame, as `get` (rig.latency's clock)."""
         deadline = None if timeout is None else time.monotonic() + timeout
         with self._cond:
             while not self._queue:
@@ -133,17 +141,19 @@ class Link:
                     return None
                 self._cond.wait(0.1 if remaining is None else min(remaining, 0.1))
             frame = self._queue.popleft()
+            read_ns, decoded_ns = self._stamps.popleft()
             self._cond.notify_all()
-            return frame
+            return frame, read_ns, decoded_ns
 
     def drain(self, max_frames: int | None = None) -> list:
         """All queued frames (at most max_frames) without waiting."""
+        return [frame for frame, _, _ in self.drain_stamped(max_frames)]
+
+    def drain_stamped(self, max_frames: int | None = None) -> list:
+        """(frame, read_ns, decoded_ns) of all queued frames (at most max_frames), without waiting."""
         with self._cond:
-            if max_frames is None or max_frames >= len(self._queue):
-                out = list(self._queue)
-                self._queue.clear()
-            else:
-                out = [self._queue.popleft() for _ in range(max_frames)]
+            n = len(self._queue) if max_frames is None else min(max_frames, len(self._queue))
+            out = [(self._queue.popleft(), *self._stamps.popleft()) for _ in range(n)]
             self._cond.notify_all()
         return out
 
@@ -272,6 +282,7 @@ class Link:
             if more:
                 data += port.read(min(more, 65536))
         recv_ns = time.time_ns()
+        read_ns = now_ns()
         self.stats.bytes_read += len(data)
         self.stats.chunks += 1
         frames = self.decoder.feed(data)
@@ -287,16 +298,19 @@ class Link:
                 self.identity = _identity(hello)
         if not frames:
             return
+        decoded_ns = now_ns()
         self.stats.frames += len(frames)
         with self._cond:
             q = self._queue
             while self.backpressure and len(q) >= self._queue_size and not self._stop.is_set():
                 self._cond.wait(0.1)
             q.extend(frames)
+            self._stamps.extend([(read_ns, decoded_ns)] * len(frames))
             over = 0 if self.backpressure else len(q) - self._queue_size
             if over > 0:
                 for _ in range(over):
                     q.popleft()
+                    self._stamps.popleft()
                 self.stats.queue_dropped += over
             self._cond.notify_all()
 
