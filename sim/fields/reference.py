@@ -19,7 +19,11 @@ def density_reference(kind: str, r: np.ndarray, R: float) -> np.ndarray:
         return np.where(x < 1.0, f, 0.0)
     if kind == "murakami":
         return np.where(x < 1.0, (1.0 - x**2) ** 2, 0.0)
-    if kind == "nishimura":
+    if kind == "nishimura":  # Nishimura et al. 1985
+        inner = 1.0 - 3.0 * x**2
+        outer = 1.5 * (1.0 - x) ** 2
+        return np.where(x <= 1.0 / 3.0, inner, np.where(x < 1.0, outer, 0.0))
+    if kind == "nishimura_printed":  # thesis eq. 1.4 as printed
         inner = 1.0 - 3.0 * x**2
         outer = 1.5 * (1.0 - x**2)
         return np.where(x <= 1.0 / 3.0, inner, np.where(x < 1.0, outer, 0.0))
@@ -38,6 +42,8 @@ def density_derivative_reference(kind: str, r: np.ndarray, R: float) -> np.ndarr
     if kind == "murakami":
         return np.where(x < 1.0, -4.0 * x * (1.0 - x**2) / R, 0.0)
     if kind == "nishimura":
+        return np.where(x <= 1.0 / 3.0, -6.0 * x / R, np.where(x < 1.0, -3.0 * (1.0 - x) / R, 0.0))
+    if kind == "nishimura_printed":
         return np.where(x <= 1.0 / 3.0, -6.0 * x / R, np.where(x < 1.0, -3.0 * x / R, 0.0))
     if kind == "blinn":
         f = np.exp(-BLINN_A * x**2)

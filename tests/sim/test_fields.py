@@ -40,9 +40,13 @@ def test_thesis_values():
     assert density(w, 0.0) == 1.0 and density(w, 1.0) == 0.0
     assert density(w, 0.25) == pytest.approx(0.5, abs=1e-15)
     assert density(m, 0.0) == 1.0 and density(m, 1.0) == 0.0
-    # Nishimura as printed: 1 - 3 s inside R/3, 3/2 (1 - s) outside (jumps 2/3 -> 4/3)
+    # Nishimura (1985): 1 - 3 s inside R/3, 3/2 (1 - r/R)^2 outside: 2/3 on both sides of R/3
     assert density(n, 1 / 9) == pytest.approx(2 / 3)
-    assert density(n, 1 / 9 + 1e-12) == pytest.approx(4 / 3)
+    assert density(n, 1 / 9 + 1e-12) == pytest.approx(2 / 3)
+    # as the thesis prints it (kept under its own name): 3/2 (1 - s) outside, a jump 2/3 -> 4/3
+    p = DENSITY_CODES["nishimura_printed"]
+    assert density(p, 1 / 9) == pytest.approx(2 / 3)
+    assert density(p, 1 / 9 + 1e-12) == pytest.approx(4 / 3)
     assert support_factor(DENSITY_CODES["blinn"]) == pytest.approx(math.sqrt(math.log(1e6) / (4 * math.log(2))))
 
 
@@ -148,3 +152,48 @@ def test_kernel_cache_stamp_is_recorded_and_stable():
     assert drop_stale_kernel_caches() is False  # nothing changed since: caches kept
     stamp = sources_stamp()
     assert "cells.py" in stamp and "density.py" in stamp and "yu_kernel.py" in stamp
+
+
+# --- issue 16: the four densities are continuous, monotone and vanish at their support --------
+SMOOTH_KINDS = ["blinn", "murakami", "nishimura", "wyvill"]
+
+
+@pytest.mark.parametrize("kind", SMOOTH_KINDS)
+def test_density_continuous_in_value_and_slope(kind):
+    """No jump in f or df/dr anywhere in [0, support]: differences over a fine grid in r stay
+    within what the largest slope and curvature allow (fails on the printed Nishimura's jump)."""
+    code = DENSITY_CODES[kind]
+    r = np.linspace(0.0, support_factor(code), 200_001)
+    dr = r[1] - r[0]
+    f = np.array([density(code, x * x) for x in r])
+    d = np.array([density_ds(code, x * x)[1] * 2.0 * x for x in r])  # df/dr, R = 1
+    assert np.max(np.abs(np.diff(f))) < 3.0 * dr * np.max(np.abs(d)) + 1e-12
+    assert np.max(np.abs(np.diff(d))) < 1e-3  # slope continuous (curvature bounded by 12 for all four)
+
+
+@pytest.mark.parametrize("kind", SMOOTH_KINDS)
+def test_density_monotone_and_supported(kind):
+    """f falls from f(0) = 1 monotonically to 0 at the support radius and is 0 beyond it."""
+    code = DENSITY_CODES[kind]
+    sup = support_factor(code)
+    r = np.linspace(0.0, sup, 20_001)
+    f = np.array([density(code, x * x) for x in r])
+    assert f[0] == pytest.approx(1.0)
+    assert np.all(np.diff(f) <= 1e-15)
+    assert f[-1] <= 1e-6 + 1e-12
+    beyond = np.linspace(sup * (1 + 1e-9), 3.0 * sup, 100)
+    assert all(density(code, x * x) == 0.0 and density_ds(code, x * x) == (0.0, 0.0) for x in beyond)
+
+
+def test_nishimura_original_branch_meets_inner_with_slope():
+    n = DENSITY_CODES["nishimura"]
+    s0 = 1.0 / 9.0
+    f_in, d_in = density_ds(n, s0)
+    f_out, d_out = density_ds(n, s0 + 1e-12)
+    assert f_out == pytest.approx(f_in, abs=1e-10) and d_out == pytest.approx(d_in, abs=1e-8)
+    assert density_ds(n, 1.0 - 1e-12)[1] == pytest.approx(0.0, abs=1e-5)  # flat where it ends
+
+
+def test_printed_nishimura_is_not_monotone():
+    p = DENSITY_CODES["nishimura_printed"]
+    assert density(p, 1 / 9 + 1e-9) > density(p, 1 / 9)
