@@ -65,22 +65,18 @@ def depth_in_solids(scene, points) -> tuple[float, int]:
 
 def body_depth(world) -> float:
     """Penetration (m) of the physics sphere into the deepest solid: radius minus the distance of
-    its centre to the box (plus the depth of the centre when it is inside)."""
+    its centre to the box (plus the depth of the centre when it is inside); 0 when clear."""
     body = world.body
+    if len(body.centers) == 0:
+        return 0.0
     c = body.state[0:3]
     h = float(body.state[6])
-    worst = 0.0
-    for k in range(len(body.centers)):
-        d = c - body.centers[k]
-        if d @ d > (body.bound[k] + h) ** 2:
-            continue
-        local = body.rot[k].T @ d
-        q = np.clip(local, -body.half[k], body.half[k])
-        e = local - q
-        dist = float(np.linalg.norm(e))
-        pen = h - dist if dist > 0.0 else h + float(np.min(body.half[k] - np.abs(local)))
-        worst = max(worst, pen)
-    return worst
+    local = np.einsum("kji,kj->ki", body.rot, c - body.centers)  # R^T (c - centre) per box
+    q = np.clip(local, -body.half, body.half)
+    dist = np.sqrt(((local - q) ** 2).sum(axis=1))
+    inside = h + (body.half - np.abs(local)).min(axis=1)
+    pen = np.where(dist > 0.0, h - dist, inside)
+    return max(0.0, float(pen.max()))
 
 
 def total_water(world) -> float:
@@ -151,11 +147,13 @@ class Worst:
 @dataclass
 class Monitor:
     """The worst of each invariant over a run: `frame(world)` per rendered frame (all four),
-    `substep(world)` per stepped substep (body and water; `World.probe = monitor.substep`)."""
+    `substep(world)` per stepped substep (body and water; `World.probe = monitor.substep`).
+    Also kept, without a target: `volume_raw`, the moving droplet's mesh volume error before
+    sim.droplet.visible scaled it (how much the shape model itself is off)."""
 
     water0: float | None = None
     cube_size: float | None = None
-    worst: dict = field(default_factory=lambda: {k: Worst() for k in TARGETS})
+    worst: dict = field(default_factory=lambda: {k: Worst() for k in (*TARGETS, "volume_raw")})
     frames: int = 0
     substeps: int = 0
 
@@ -183,6 +181,9 @@ class Monitor:
         m = measure(world, self.water0, cube_size=self.cube_size)
         t = world.sim_t_us
         self._keep("volume", m.volume, t, m.worst_volume_name)
+        fit = getattr(world, "last_fit", None)
+        if fit is not None and fit.raw_volume > 0:
+            self._keep("volume_raw", abs(fit.scale ** -3 - 1.0), t, "droplet, before the fit")
         self._keep("mesh_depth", m.mesh_depth, t)
         self._keep("body_depth", m.body_depth, t, "body")
         self._keep("water", m.water, t)
@@ -203,4 +204,7 @@ class Monitor:
             where = f" ({w.where})" if w.where and w.where != "body" else ""
             flag = "ok" if w.value <= target else "OVER"
             out.append(f"{names[key]:32s} {w.value:10.3g}  target {target:g}  {flag}{when}{where}")
+        w = self.worst["volume_raw"]
+        if w.t_us is not None:
+            out.append(f"{'(volume before the visible fit)':32s} {w.value:10.3g}  at {w.t_us / 1e6:.3f} s")
         return out

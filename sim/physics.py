@@ -130,8 +130,22 @@ class Body:
         return float(self.contact_angles[idx]) if idx >= 0 else float(np.pi / 2)
 
     def set_radius(self, radius: float) -> None:
-        """Change the contact radius (m), e.g. after a merge; contacts push the centre out."""
+        """Change the contact radius (m), e.g. after a merge, and push the sphere out of what it
+        now reaches into (the state a substep would otherwise start inside a solid)."""
         self.state[6] = float(radius)
+        self.settle()
+
+    def settle(self, up=None) -> None:
+        """Push the sphere out of every box it enters (two contact passes, as a substep ends
+        with), keeping the support found; up: the direction against gravity (default +z)."""
+        up = np.array([0.0, 0.0, 1.0]) if up is None else np.asarray(up, dtype=np.float64)
+        best, b0, b1, b2, _w = _contact_pass(self.state, up, self.centers, self.half, self.rot, self.bound)
+        best2, c0, c1, c2, _w2 = _contact_pass(self.state, up, self.centers, self.half, self.rot, self.bound)
+        if best2 >= 0:
+            best, b0, b1, b2 = best2, c0, c1, c2
+        if best >= 0:
+            self.state[10] = best
+            self.state[7:10] = (b0, b1, b2)
 
     def stop(self) -> None:
         """Zero the velocity (the droplet holds still while it merges); no `stopped` follows."""

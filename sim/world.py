@@ -48,6 +48,11 @@ class World:
         self.ignored_samples = 0  # samples out of time order or with an unusable gravity vector
         self._merging: int = -1  # index (body order) of the static droplet being merged, -1 none
         self._shape_t_us: int | None = None  # device time the droplet's shape was last advanced
+        # probe(world) after every stepped substep (sim.invariants.Monitor.substep): the physics
+        # then runs one substep per kernel call; None (the default) costs nothing
+        self.probe = None
+        self.last_fit = None  # sim.droplet.visible.Fit of the moving droplet's last mesh
+        self._static_meshes: dict = {}  # (name, cube size) -> fitted mesh (a resting droplet never changes)
         corners = np.concatenate([s.corners() for s in scene.solids]) if scene.solids else scene.start[None, :]
         self._bounds = (corners.min(axis=0) - OUT_OF_LEVEL_M, corners.max(axis=0) + OUT_OF_LEVEL_M)
         self._advance_shape(0.0)
@@ -85,10 +90,34 @@ class World:
         return self._merging >= 0
 
     def meshes(self, cube_size=None) -> list:
-        """[(name, Mesh)]: the moving droplet first, then the static droplets still there."""
-        out = [("droplet", self.droplet.mesh(cube_size))]
+        """[(name, Mesh)]: the moving droplet first, then the static droplets still there.
+
+        Each is what is seen: cut at its contact plane, cut by any other solid it reaches into
+        and scaled to hold its water (sim.droplet.visible; `last_fit` keeps what that did to the
+        moving droplet's mesh)."""
+        from sim.droplet.visible import fit_visible
+
         merging = self.droplet.merging_with  # already drawn inside the moving droplet's mesh
-        out.extend((s.name, s.mesh(cube_size)) for s in self.statics if s.name != merging)
+        water = self.droplet.volume
+        planes = []
+        plane = self.droplet.contact_plane()
+        if plane is not None:
+            planes.append(plane)
+        if merging is not None:
+            static = self._static_by_name(merging)
+            water += static.volume
+            if not planes:
+                planes.append(static.contact_plane())
+        self.last_fit = fit_visible(self.droplet.mesh(cube_size), self.scene, water, planes)
+        out = [("droplet", self.last_fit.mesh)]
+        for s in self.statics:
+            if s.name == merging:
+                continue
+            key = (s.name, None if cube_size is None else float(cube_size))
+            if key not in self._static_meshes:
+                raw = s.mesh(cube_size)
+                self._static_meshes[key] = fit_visible(raw, self.scene, s.volume, [s.contact_plane()]).mesh
+            out.append((s.name, self._static_meshes[key]))
         return out
 
     # --- stepping -----------------------------------------------------------------------
@@ -125,10 +154,14 @@ class World:
         gravity = self.gravity_world
         while self.sim_t_us + step <= t_us:
             n = min((t_us - self.sim_t_us) // step, MAX_SUBSTEPS_PER_CALL)
+            if self.probe is not None:
+                n = 1
             if self._merging >= 0:
                 self.sim_t_us += step
                 if self.droplet.merge_step(self.body.dt):
                     self._finish_merge(self.sim_t_us)
+                if self.probe is not None:
+                    self.probe(self)
                 continue
             if self.droplet.held and self.body.support >= 0:
                 # interpolation re-forms to a sphere before it turns back: it holds still meanwhile
@@ -139,6 +172,8 @@ class World:
             self.sim_t_us += done * step
             if touched >= 0:
                 self._begin_merge(touched)
+            if self.probe is not None:
+                self.probe(self)
         if self._merging < 0:
             dt = (self.sim_t_us - self._shape_t_us) * 1e-6
             if dt > 0:
@@ -168,8 +203,10 @@ class World:
         r_moving, r_static = self.body.radius, float(self.body.static_radii[index])
         w_moving, w_static = r_moving ** 3, r_static ** 3
         center = (self.body.center * w_moving + self.body.static_centers[index] * w_static) / (w_moving + w_static)
+        if self.droplet.on_surface:  # the droplet rests the merged sphere on its plane: so does the body
+            center = self.droplet.center
         self.body.state[0:3] = center
-        self.body.set_radius(self.droplet.radius)
+        self.body.set_radius(self.droplet.radius)  # and out of any solid it reaches into
         self.body.deactivate_static(index)
         self.statics.remove(static)
         self.body.events.append(Event(t_us, "merged", name))

@@ -196,6 +196,17 @@ def advance_kernel(state, cfg, yu_table, yu_step: float, sep_table, sep_step: fl
             for i in range(3):
                 heading[i] = h[i]
     if int(cfg[C_METHOD]) == FOLLOWING:
+        if on_surface:
+            # On a surface the trail lies in its plane: an offset along the normal (what the fall
+            # left, the lead accelerating away from the trail) would keep the trailing ball above
+            # the sunk-in lead, and the cut cap would hold up to twice its water (issue 16)
+            off = state[S_OFFSET:S_OFFSET + 3]
+            tv = state[S_TRAIL_VEL:S_TRAIL_VEL + 3]
+            d = off[0] * up[0] + off[1] * up[1] + off[2] * up[2]
+            dv = (tv[0] - velocity[0]) * up[0] + (tv[1] - velocity[1]) * up[1] + (tv[2] - velocity[2]) * up[2]
+            for i in range(3):
+                off[i] -= d * up[i]
+                tv[i] -= dv * up[i]
         following_step(state[S_OFFSET:S_OFFSET + 3], state[S_TRAIL_VEL:S_TRAIL_VEL + 3], velocity, dt,
                        cfg[C_OMEGA], cfg[C_MAX_DIST] * state[S_CAP_R])
         if moving:

@@ -52,13 +52,14 @@ def sink_thesis(volume: float, radius: float, contact_angle: float, density: str
 
 
 @lru_cache(maxsize=64)
-def _unit_cap_mesh(density: str, threshold: float, contact_angle: float) -> Mesh:
-    """The cap of a droplet whose cap sphere has radius 1 m, plane z = 0, resolution default."""
+def _unit_cap_mesh(density: str, threshold: float, zc: float) -> Mesh:
+    """The cap of a droplet whose cap sphere has radius 1 m and its centre zc (m) over the plane
+    z = 0 (-cos of the contact angle for the closed form; what the sink-in found otherwise: the
+    thesis's search stops at its own height, issue 16), resolution default."""
     from sim.contact.clip import clip_to_cap
     from sim.surface import extract
 
     rho = surface_ratio(density, threshold)
-    zc = -math.cos(contact_angle)
     balls = Balls(np.array([[0.0, 0.0, zc]]), np.array([1.0 / rho]), np.array([1.0]), density=density, threshold=threshold)
     h = min(1.0, 1.0 + zc)
     return clip_to_cap(extract(balls, h / CELLS_PER_RADIUS), np.zeros(3), np.array([0.0, 0.0, 1.0]))
@@ -121,7 +122,7 @@ class StaticDroplet:
 
     def _make_mesh(self, cube_size: float | None) -> Mesh:
         if cube_size is None:
-            unit = _unit_cap_mesh(self.density, self.threshold, round(self.contact_angle, 12))
+            unit = _unit_cap_mesh(self.density, self.threshold, round(self.cap_center_height / self.cap_radius, 12))
             rot = rotation_z_to(self.surface_normal)
             v = (unit.vertices.astype(np.float64) * self.cap_radius) @ rot.T + self.position
             nrm = unit.normals.astype(np.float64) @ rot.T
