@@ -79,6 +79,8 @@ class Session:
         self.live = False  # True once live_frames() drives the session
         self._t_offset_us = 0  # added to device times after a board restart
         self._last_t_us: int | None = None
+        self._past_limit = False  # a sample past stop_at_us arrived (and was left out)
+        self.on_frame: Callable[[object], None] | None = None  # called with the world before each frame
 
     def take_frames(self, frames: list) -> None:
         """Frames read before the session started (a handshake's HELLO), in order."""
@@ -137,6 +139,8 @@ class Session:
     @property
     def ended(self) -> bool:
         """True when the device time limit is reached or the link has nothing more to give."""
+        if self._past_limit:
+            return True
         if self.stop_at_us is not None and self.world.t_us is not None and self.first_t_us is not None:
             if self.world.t_us - self.first_t_us >= self.stop_at_us:
                 return True
@@ -145,8 +149,10 @@ class Session:
     def pump(self, timeout_s: float = 0.0) -> int:
         """Step the world with every sample that has arrived (waiting up to timeout_s); returns how many."""
         self._read(timeout_s)
-        batch = list(self._pending)
-        self._pending.clear()
+        limit = None if self.stop_at_us is None or self.first_t_us is None else self.first_t_us + self.stop_at_us
+        batch = [s for s in self._pending if limit is None or s.t_us <= limit]  # none past stop_at_us,
+        self._past_limit = self._past_limit or len(batch) < len(self._pending)
+        self._pending.clear()  # as frames_by_device_time: a window and a file run step the same samples
         self._step(batch)
         return len(batch)
 
@@ -180,6 +186,8 @@ class Session:
         """The FrameState of the current state (extracts the droplet's surface now)."""
         from viewer.frame import FrameState
 
+        if self.on_frame is not None:
+            self.on_frame(self.world)
         t0 = time.perf_counter()
         meshes = self.world.meshes(self._absolute_cube_size())
         extract_ms = (time.perf_counter() - t0) * 1e3
@@ -235,7 +243,26 @@ class Session:
             while self._pending and self._pending[0].t_us > next_us and (limit is None or next_us <= limit):
                 yield self.frame_state()
                 next_us += period_us
-        if next_us is not None and (limit is None or next_us <= limit):
-            self._step(list(self._pending))  # the link ended: the rest, then the last frame
-            self._pending.clear()
+        if next_us is None:
+            return
+        # Every sample is stepped, whatever the frame rate: the samples after the last frame's
+        # time (up to stop_at_us) go in now, then one more frame shows the state after the last.
+        stepped = self._step_rest(limit, idle_timeout_s)
+        if stepped or next_us <= (limit if limit is not None else next_us):
             yield self.frame_state()
+
+    def _step_rest(self, limit: int | None, idle_timeout_s: float) -> int:
+        """Step what is pending and what the link still brings, up to device time `limit` (None:
+        all of it, until the link ends or stays silent for idle_timeout_s); returns how many."""
+        stepped = 0
+        while True:
+            batch = []
+            while self._pending and (limit is None or self._pending[0].t_us <= limit):
+                batch.append(self._pending.popleft())
+            self._step(batch)
+            stepped += len(batch)
+            if self._pending:  # past the limit: the rest is not part of this run
+                self._pending.clear()
+                return stepped
+            if not self._read(idle_timeout_s):
+                return stepped

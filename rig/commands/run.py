@@ -51,6 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     out.add_argument("--fps", type=float, default=30.0, help="frames per second of device time (default 30)")
     out.add_argument("--record", type=Path, default=None, help="also record the raw bytes to this MCAP trace")
     out.add_argument("--quiet", action="store_true", help="no event log on stdout")
+    out.add_argument("--check", action="store_true",
+                     help="measure the water invariants (visible volume, mesh and body depth in solids, total "
+                          "water) at every frame and substep and print the worst of each")
 
 
 def _make_world(args):
@@ -96,6 +99,13 @@ def run(args: argparse.Namespace) -> int:
                       stop_at_us=None if duration is None else int(duration * 1e6), log=log)
     session.take_frames(source.first_frames)
     log.add(None, f"source: {source.label}")
+    monitor = None
+    if args.check:
+        from sim.invariants import Monitor
+
+        monitor = Monitor()
+        world.probe = monitor.substep
+        session.on_frame = monitor.frame
     try:
         if windowed:
             from viewer.app import run_window
@@ -111,6 +121,12 @@ def run(args: argparse.Namespace) -> int:
     if session.samples == 0:
         raise Failure(f"{source.label}: no samples arrived (decoder: {source.link.decoder.stats.as_dict()})")
     _summary(session, shown, written + ([args.record] if args.record else []))
+    if monitor is not None:
+        print(f"check:    {monitor.frames} frames, {monitor.substeps} substeps")
+        print("\n".join(f"  {line}" for line in monitor.lines()))
+        sys.stdout.flush()
+        if monitor.failures():
+            return 1
     return 0
 
 

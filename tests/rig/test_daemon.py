@@ -37,3 +37,50 @@ def test_a_board_restart_is_rebased_and_no_sample_is_lost(tmp_path):
     assert world.t_us == 3_000_000 + 399 * 5000 + 5000 + 399 * 5000  # rebased 5 ms after the last
     assert any("board restart" in text for _, text in session.log.entries)
     assert session.hello is not None and session.hello.name == "uno"
+
+
+SCRIPT = """\
+name: fps-check
+rate_hz: 200
+seed: 0
+duration: 2.37
+interpolation: linear
+keyframes:
+- {t: 0, pitch: 0, roll: 0}
+- {t: 0.3, pitch: 8, roll: -4}
+- {t: 2.37, pitch: 8, roll: -4}
+"""
+
+
+def _run_session(path, fps=None):
+    """(state_hash, samples stepped, events) of a session over the trace: by device time at
+    `fps`, or live (fps None: pump until ended, as a window does)."""
+    from rig import sources
+
+    source = sources.from_trace(path, 0.0, None)
+    world = World.from_scene("thesis")
+    session = Session(source.link, world, "test", stop_at_us=int(source.duration_s * 1e6))
+    session.take_frames(source.first_frames)
+    try:
+        if fps is None:
+            while not session.ended:
+                session.pump(0.5)
+        else:
+            for _frame in session.frames_by_device_time(fps):
+                pass
+    finally:
+        source.close()
+    return world.state_hash(), session.samples, [(e.t_us, e.kind, e.subject) for e in world.events]
+
+
+def test_final_state_does_not_depend_on_the_frame_rate(tmp_path):
+    """Issue 16: frames_by_device_time stopped at the last frame's time, so the samples after it
+    (and their events) were lost and the final state depended on --fps."""
+    path = tmp_path / "fps.yaml"
+    path.write_text(SCRIPT)
+    runs = {fps: _run_session(path, fps) for fps in (30.0, 20.0, 7.0, 3.0, 1.0)}
+    runs["live"] = _run_session(path)
+    first = runs[30.0]
+    assert first[1] == int(2.37 * 200) + 1  # every sample
+    for key, got in runs.items():
+        assert got == first, key
