@@ -15,6 +15,8 @@ from viewer.transforms import pitch_roll
 SMOOTH_MS = 18.0  # thesis ch. 8: the droplet moved smoothly at <= 18 ms per frame
 GRAPH_MAX_MS = 2.0 * SMOOTH_MS
 GAUGE_RANGE = math.radians(45.0)  # tilt at the gauge's rim
+PANEL_W, PANEL_H = 0.42, 0.30  # the statistics panel's largest share of the frame's width, height
+GAUGE_H = 0.36  # the gauge's panel's largest share of the frame's height
 
 WHITE = (1.0, 1.0, 1.0, 1.0)
 DIM = (0.80, 0.85, 0.90, 1.0)
@@ -79,27 +81,37 @@ class Hud:
         if not self.visible:
             return np.zeros((0, FLOATS_PER_VERTEX), np.float32)
         w, h = size
-        scale = 2.0 if h >= 1000 else 1.0
+        scale = hud_scale(size)
         f = self.font
         b = QuadBatch(f)
         lh = f.cell_h * scale + 2
-        lines = self.lines(hud, gravity_board, triangles)
-        graph_w, graph_h = 180 * scale, 28 * scale
-        panel_w = max(max(f.text_width(s, scale) for s in lines), graph_w) + 12
-        panel_h = len(lines) * lh + graph_h + 16
+        # the statistics panel fits PANEL_W x PANEL_H of the frame: lines cut to its width, the
+        # graph and the last lines left out where the frame is small (issue 16: at 320x240 the
+        # panel covered 59% x 61% of the frame)
+        max_w, max_h = PANEL_W * w - 12, PANEL_H * h - 16
+        chars = max(8, int(max_w // (f.cell_w * scale)))
+        lines = [_cut(s, chars) for s in self.lines(hud, gravity_board, triangles)]
+        graph_w, graph_h = min(180 * scale, max_w), 28 * scale
+        with_graph = 2 * lh + graph_h + 4 <= max_h
+        room = max_h - (graph_h + 4 if with_graph else 0)
+        lines = lines[:max(1, int(room // lh))]
+        panel_w = max(max(f.text_width(s, scale) for s in lines), graph_w if with_graph else 0) + 12
+        panel_h = len(lines) * lh + (graph_h + 4 if with_graph else 0) + 12
         b.rect(4, 4, panel_w, panel_h, PANEL)
         y = 9.0
         b.text(lines[0], 10, y, scale, WHITE)
         y += lh
-        self._graph(b, 10, y, graph_w, graph_h)
-        y += graph_h + 4
+        if with_graph:
+            self._graph(b, 10, y, graph_w, graph_h)
+            y += graph_h + 4
         for s in lines[1:]:
             b.text(s, 10, y, scale, DIM)
             y += lh
         pitch, roll = hud.get("pitch"), hud.get("roll")
         if pitch is None or roll is None:
             pitch, roll = pitch_roll(np.asarray(gravity_board, float))
-        self._gauge(b, w - 92 * scale - 6, 4, 92 * scale, pitch, roll, scale)
+        gauge = max(40.0, min(92.0 * scale, GAUGE_H * h - 2 * lh - 6))
+        self._gauge(b, w - max(gauge, f.text_width("pitch +00.0", scale) + 12) - 6, 4, gauge, pitch, roll, scale)
         hint = "H: key bindings"
         b.rect(4, h - lh - 8, f.text_width(hint, scale) + 10, lh + 4, PANEL)
         b.text(hint, 9, h - lh - 5, scale, DIM)
@@ -120,7 +132,7 @@ class Hud:
     def _gauge(self, b: QuadBatch, x: float, y: float, size: float, pitch: float, roll: float, scale: float) -> None:
         """Square gauge: pitch to the right, roll downwards, the rim at +-45 degrees."""
         lh = self.font.cell_h * scale + 2
-        b.rect(x, y, size, size + 2 * lh + 6, PANEL)
+        b.rect(x, y, max(size, self.font.text_width("pitch +00.0", scale) + 12), size + 2 * lh + 6, PANEL)
         cx, cy, r = x + size / 2, y + size / 2, size / 2 - 6
         b.rect(cx - r, cy, 2 * r, 1, DIM)
         b.rect(cx, cy - r, 1, 2 * r, DIM)
@@ -144,6 +156,18 @@ class Hud:
         b.text("Key bindings", x + 10, y + 8, scale, LINE)
         for i, s in enumerate(rows):
             b.text(s, x + 10, y + 8 + (i + 1) * lh, scale, WHITE)
+
+
+def hud_scale(size: tuple[int, int]) -> float:
+    """Whole-number text scale for a frame of `size` (w, h) pixels: 1 up to about 960x720 (the
+    font's 12-pixel cells stay readable and are never shrunk), then growing with the frame: 2
+    at 1920x1080, 4 at 3840x2160."""
+    w, h = size
+    return float(max(1, int(min(w / 960.0, h / 540.0) + 1e-9)))
+
+
+def _cut(text: str, chars: int) -> str:
+    return text if len(text) <= chars else text[:max(chars - 1, 1)] + "~"
 
 
 def _num(value, digits: int) -> str:

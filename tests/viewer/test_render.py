@@ -197,3 +197,30 @@ def test_a_broken_mesh_or_focus_does_not_crash_the_renderer(renderer):
     _render(renderer, FrameState(scene, [("moving", broken)], good.focus, good.gravity_board, {}))
     image = _render(renderer, FrameState(scene, good.meshes, np.array([np.nan, 0, 0]), np.zeros(3), {}))
     assert image.shape == (renderer.size[1], renderer.size[0], 3)
+
+
+@pytest.mark.parametrize("size", [(320, 240), (640, 480), (1280, 720), (1920, 1080), (3840, 2160)])
+def test_hud_is_sized_from_the_frame(renderer, size):
+    """Issue 16: the HUD covers at most a quarter of the frame (at 320x240 its panel alone covered
+    59% x 61%) and its text stays readable (12-pixel font cells, never shrunk; bigger on big
+    frames). Measured on the rendered pixels: those the HUD changes, with and without it."""
+    from viewer.hud import hud_scale
+
+    frame = sample_frame(hud={"fps": 59.9, "frame_ms": 16.7, "sim_ms": 2.5, "t_s": 12.25, "status": "landed floor_4",
+                              "source": "trace route a.yaml", "surface": {"method": "marching", "cube_size": 0.0625,
+                                                                        "triangles": 1716},
+                              "link": {"frames_per_s": 200, "dropped": 1, "crc_errors": 2, "latency_ms": 3.5}})
+    renderer.resize(size)
+    try:
+        bare = _render(renderer, frame, hud=False).astype(int)
+        hud = _render(renderer, frame, hud=True).astype(int)
+    finally:
+        renderer.resize((320, 240))
+    changed = np.abs(hud - bare).max(axis=2) > 0
+    w, h = size
+    assert changed.sum() <= 0.25 * w * h, changed.mean()
+    ys, xs = np.nonzero(changed[: h // 2, : w // 2])  # the statistics panel's pixel box
+    assert (xs.max() - xs.min()) * (ys.max() - ys.min()) <= 0.25 * w * h
+    scale = hud_scale(size)
+    assert scale >= 1 and (scale >= 2) == (min(w / 960, h / 540) >= 2)
+    assert (hud[: h // 2, : w // 2].max(axis=2) > 200).sum() > 100 * scale * scale  # white glyphs drawn
