@@ -25,6 +25,8 @@ from sim.scene_file import load_scene
 
 __all__ = ["Event", "World", "warm"]
 
+MERGE_MODES = ("thesis", "momentum")
+MERGE_BLEND_S = 0.3  # momentum merges: the two shapes blend into one over this much device time
 MAX_SUBSTEPS_PER_CALL = 4096  # long gaps between samples run in chunks (bounded buffers)
 OUT_OF_LEVEL_M = 10.0  # a droplet this far outside the level's bounding box is put back at the start
 
@@ -32,11 +34,14 @@ OUT_OF_LEVEL_M = 10.0  # a droplet this far outside the level's bounding box is 
 class World:
     """Level + moving droplet + static droplets; see the module docstring."""
 
-    def __init__(self, scene: Scene, method: str = "following", substep_us: int = 1000):
+    def __init__(self, scene: Scene, method: str = "following", substep_us: int = 1000, merge: str = "thesis"):
         from sim.droplet import MovingDroplet, make_static_droplets
 
+        if merge not in MERGE_MODES:
+            raise ValueError(f"merge must be one of {MERGE_MODES}, got {merge!r}")
         self.scene = scene
         self.method = method
+        self.merge_mode = merge
         self.body = Body(scene, substep_us=substep_us)
         self.substep_us = self.body.substep_us
         self.droplet = MovingDroplet(self.body.center, scene.droplet_radius, method=method)
@@ -47,6 +52,8 @@ class World:
         self.gravity_board = np.array([0.0, 0.0, -1.0])
         self.ignored_samples = 0  # samples out of time order or with an unusable gravity vector
         self._merging: int = -1  # index (body order) of the static droplet being merged, -1 none
+        self._blending: int = -1  # momentum merges: index of the static droplet blending in, -1 none
+        self._blend_end_us = 0  # device time its blend ends
         self._shape_t_us: int | None = None  # device time the droplet's shape was last advanced
         # probe(world) after every stepped substep (sim.invariants.Monitor.substep): the physics
         # then runs one substep per kernel call; None (the default) costs nothing
@@ -58,9 +65,10 @@ class World:
         self._advance_shape(0.0)
 
     @classmethod
-    def from_scene(cls, path_or_name="thesis", method: str = "following", substep_us: int = 1000) -> "World":
+    def from_scene(cls, path_or_name="thesis", method: str = "following", substep_us: int = 1000,
+                   merge: str = "thesis") -> "World":
         """A world on the bundled level `path_or_name` ("thesis") or a scene file path."""
-        return cls(load_scene(path_or_name), method=method, substep_us=substep_us)
+        return cls(load_scene(path_or_name), method=method, substep_us=substep_us, merge=merge)
 
     # --- what others read --------------------------------------------------------------
     @property
@@ -86,8 +94,8 @@ class World:
 
     @property
     def merging(self) -> bool:
-        """True while the moving droplet is merging with a static one."""
-        return self._merging >= 0
+        """True while the moving droplet is merging with a static one (either mode)."""
+        return self._merging >= 0 or self._blending >= 0
 
     def meshes(self, cube_size=None) -> list:
         """[(name, Mesh)]: the moving droplet first, then the static droplets still there.
@@ -145,7 +153,7 @@ class World:
     def _respawn_if_lost(self) -> None:
         """A board held upside down lets the droplet fall out of the open level: put it back."""
         c = self.body.center
-        if self._merging < 0 and (np.any(c < self._bounds[0]) or np.any(c > self._bounds[1])):
+        if self._merging < 0 and self._blending < 0 and (np.any(c < self._bounds[0]) or np.any(c > self._bounds[1])):
             self.body.place(self.scene.start, np.zeros(3))
             self.body.events.append(Event(self.sim_t_us, "respawned", "start"))
 
@@ -178,6 +186,8 @@ class World:
             dt = (self.sim_t_us - self._shape_t_us) * 1e-6
             if dt > 0:
                 self._advance_shape(dt)
+            if self._blending >= 0 and self.droplet.momentum_merge_done:
+                self._finish_blend(self._blend_end_us)
 
     def _advance_shape(self, dt: float) -> None:
         if self.sim_t_us is not None:
@@ -192,6 +202,9 @@ class World:
         raise KeyError(name)
 
     def _begin_merge(self, index: int) -> None:
+        if self.merge_mode == "momentum":
+            self._begin_blend(index)
+            return
         self.body.stop()
         self._merging = index
         self.droplet.begin_merge(self._static_by_name(self.body.static_names[index]))
@@ -212,6 +225,46 @@ class World:
         self.body.events.append(Event(t_us, "merged", name))
         self._shape_t_us = t_us
 
+    # --- merging with momentum (beyond the thesis) ---------------------------------------------
+    def _begin_blend(self, index: int) -> None:
+        """The touch is an inelastic collision: the body becomes the merged droplet at once (both
+        volumes' centre, rested on the plane, the merged radius, momentum kept: the static one
+        was at rest) and rolls on under the tilt; the shapes blend over MERGE_BLEND_S."""
+        dt = (self.sim_t_us - self._shape_t_us) * 1e-6
+        if dt > 0:
+            self._advance_shape(dt)  # the shape up to the touch
+        if self._blending >= 0:  # a second touch while blending: the first one completes now
+            self._finish_blend(self.sim_t_us)
+        static = self._static_by_name(self.body.static_names[index])
+        v_m, v_s = self.droplet.volume, static.volume
+        p_m = self.body.center
+        p_s = self.body.static_centers[index]
+        com = (p_m * v_m + p_s * v_s) / (v_m + v_s)
+        if self.body.support >= 0:
+            n = self.body.surface_normal
+            plane_point = p_m - self.body.radius * n
+        else:
+            n = static.surface_normal
+            plane_point = static.position
+        r_new = (3.0 * (v_m + v_s) / (4.0 * math.pi)) ** (1.0 / 3.0)
+        center = com - float((com - plane_point) @ n) * n + r_new * n
+        v = self.body.velocity * (v_m / (v_m + v_s))
+        self.body.state[0:3] = center
+        self.body.state[3:6] = v - min(float(v @ n), 0.0) * n
+        self.body.deactivate_static(index)
+        self.body.set_radius(r_new)
+        self._shape_t_us = self.sim_t_us
+        self.droplet.begin_momentum_merge(static, center, n, MERGE_BLEND_S)
+        self._blending = index
+        self._blend_end_us = self.sim_t_us + int(round(MERGE_BLEND_S * 1e6))
+
+    def _finish_blend(self, t_us: int) -> None:
+        index, self._blending = self._blending, -1
+        name = self.body.static_names[index]
+        self.droplet.finish_momentum_merge(self.body.center)
+        self.statics.remove(self._static_by_name(name))
+        self.body.events.append(Event(t_us, "merged", name))
+
     # --- determinism ----------------------------------------------------------------------
     def state_hash(self) -> str:
         """SHA-256 (hex) of the full state in a canonical little-endian float64 serialisation."""
@@ -220,6 +273,8 @@ class World:
         h.update(np.ascontiguousarray(self.gravity_board, dtype="<f8").tobytes())
         times = [-1 if v is None else v for v in (self.t_us, self.sim_t_us, self._shape_t_us)]
         h.update(struct.pack("<4q", *times, self._merging))
+        if self.merge_mode != "thesis":  # (the thesis mode hashes as it always did)
+            h.update(struct.pack("<2q", self._blending, self._blend_end_us) + self.merge_mode.encode())
         h.update(np.ascontiguousarray(self.droplet.state_array(), dtype="<f8").tobytes())
         for s in self.statics:
             h.update(s.name.encode() + b"\0")

@@ -40,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sim.add_argument("--scene", default="thesis", help="level: bundled name or a scene YAML file (default thesis)")
     sim.add_argument("--movement", default="following", choices=("following", "interpolation"),
                      help="droplet movement method (thesis ch. 2.2)")
+    sim.add_argument("--merge", default="momentum", choices=("momentum", "thesis"),
+                     help="merging: momentum (the droplet rolls on through it, an inelastic collision; default) or "
+                          "thesis (appendix A.4: it stops while the two move together)")
     sim.add_argument("--cube-size", type=float, default=None,
                      help="surface cube size relative to the droplet's influence radius (default: kept constant in triangles)")
     sim.add_argument("--duration", type=float, default=None, help="stop after this many seconds of device time")
@@ -60,7 +63,7 @@ def _make_world(args):
     from sim.world import World
 
     try:
-        return World.from_scene(args.scene, method=args.movement)
+        return World.from_scene(args.scene, method=args.movement, merge=args.merge)
     except FileNotFoundError as exc:
         raise BadInput(f"{args.scene}: no such scene file or bundled level") from exc
 

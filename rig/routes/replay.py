@@ -48,15 +48,16 @@ def trace_samples(path, sensor=None, filtered: bool = False) -> list:
     return samples
 
 
-def replay(route, path=None, method: str | None = None, sensor=None, filtered: bool = False):
+def replay(route, path=None, method: str | None = None, sensor=None, filtered: bool = False,
+           merge: str = "thesis"):
     """Step a fresh world through a route's trace; returns (world, problems against the route).
 
-    sensor, filtered: as for `trace_samples`.
+    sensor, filtered: as for `trace_samples`; merge: the world's merge mode (sim.world.MERGE_MODES).
     """
     from sim.world import World
 
     route = ROUTES[route] if isinstance(route, str) else route
-    world = World.from_scene(route.scene, method=method or route.method)
+    world = World.from_scene(route.scene, method=method or route.method, merge=merge)
     path_rows = [(0.0, *world.droplet_position)]
     for sample in trace_samples(path or trace_path(route), sensor=sensor, filtered=filtered):
         world.step((sample,))

@@ -32,6 +32,8 @@ from sim.mesh import Mesh
 from sim.shape.deform import TABLE_STEP, volume_table
 
 CELLS_PER_RADIUS = 8
+LAG_MAX = 0.5  # interpolation: the drawn droplet stays within this many radii of the physics body
+LAG_TIME = 0.1  # s: the lag's relaxation time (the drawn droplet rejoins the body's path)
 _F64 = np.dtype(np.float64)
 _DOWN = np.array([0.0, 0.0, -9.80665])
 _ZERO = np.zeros(3)
@@ -111,6 +113,8 @@ class MovingDroplet:
         self._s = s
         K.layout(s, cfg, self._yu_table, TABLE_STEP, self._sep_table, FOLLOW_U_STEP)
         self._merge: dict | None = None
+        self._lag = np.zeros(3)  # interpolation: drawn droplet minus physics body, in the surface plane
+        self._last_body: np.ndarray | None = None
 
     # --- what the world reads ------------------------------------------------------------------
     @property
@@ -132,7 +136,7 @@ class MovingDroplet:
     def held(self) -> bool:
         """True while the droplet wants to stand still: interpolation's opposite-direction stop,
         or a merge in progress. The world should then keep its velocity at zero."""
-        return K.held(self._s) or self._merge is not None
+        return K.held(self._s) or (self._merge is not None and self._merge["mode"] == "thesis")
 
     @property
     def merging_with(self) -> str | None:
@@ -166,7 +170,9 @@ class MovingDroplet:
         effective gravity (3,) m/s^2 (None: straight down, 9.80665). A non-finite input raises
         ValueError and leaves the state as it was."""
         if self._merge is not None:
-            return
+            if self._merge["mode"] == "thesis":
+                return
+            center = self._momentum_center(float(dt), _vec3(center))
         g = _DOWN if gravity is None else _vec3(gravity)
         n = _ZERO if surface_normal is None else _vec3(surface_normal)
         status = K.advance_kernel(self._s, self._cfg, self._yu_table, TABLE_STEP, self._sep_table, FOLLOW_U_STEP,
@@ -175,6 +181,43 @@ class MovingDroplet:
         if status:
             raise ValueError(f"MovingDroplet.advance: non-finite input or negative dt (dt={dt!r}, center={center!r}, "
                              f"velocity={velocity!r}, normal={surface_normal!r}, angle={contact_angle!r})")
+        if self.method == "interpolation":
+            self._travel_along_heading(float(dt), _vec3(center), _vec3(velocity))
+
+    def _travel_along_heading(self, dt: float, center: np.ndarray, velocity: np.ndarray) -> None:
+        """Interpolation (thesis 2.2.2, fig. 2.6): the droplet moves along its facing, which turns
+        toward the direction of motion in steps of alpha, not along the physics body's path. The
+        rendered droplet is the body's centre plus a lag in the surface's plane: each frame it
+        travels dt * speed along the heading, the lag relaxes with LAG_TIME and never exceeds
+        LAG_MAX radii (the stated bound: the drawn water is within LAG_MAX r of the body, which
+        stays the one source of where the water is). No lag in the air, while held or merging."""
+        s = self._s
+        lag = self._lag
+        if not self.on_surface or K.held(s) or self._merge is not None or dt <= 0.0:
+            lag[:] = 0.0
+            self._last_body = center.copy()
+            return
+        up = s[K.S_NORMAL:K.S_NORMAL + 3]
+        v_t = velocity - float(velocity @ up) * up
+        speed = math.sqrt(float(v_t @ v_t))
+        heading = s[K.S_HEADING:K.S_HEADING + 3]
+        if self._last_body is not None:
+            drawn = self._last_body + lag + heading * (speed * dt)  # where the droplet travelled to
+            lag[:] = drawn - center
+        lag -= float(lag @ up) * up
+        lag *= math.exp(-dt / LAG_TIME)
+        bound = LAG_MAX * self.radius
+        d = math.sqrt(float(lag @ lag))
+        if d > bound:
+            lag *= bound / d
+        self._last_body = center.copy()
+        s[K.S_LEAD:K.S_LEAD + 3] += lag
+        K.layout(s, self._cfg, self._yu_table, TABLE_STEP, self._sep_table, FOLLOW_U_STEP)
+
+    @property
+    def lag(self) -> np.ndarray:
+        """Interpolation: the drawn droplet's offset (3,) m from the physics body (0 for Following)."""
+        return self._lag.copy()
 
     # --- geometry ---------------------------------------------------------------------------------
     def _own_balls(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -188,7 +231,12 @@ class MovingDroplet:
     def balls(self) -> Balls:
         """The metaballs now (with the static droplet's ball while merging)."""
         c, r, q = self._own_balls()
-        if self._merge is not None:
+        if self._merge is not None and self._merge["mode"] == "momentum":
+            st = self._merge["static"].balls()
+            c = np.concatenate([c, self._merge["static_ball"][None, :]])
+            r = np.concatenate([r, st.radii])
+            q = np.concatenate([q, st.q])
+        elif self._merge is not None:
             m = self._merge
             u = max(self._s[K.S_MERGE_U], 0.0)
             c = c + u * m["shift_moving"]
@@ -203,7 +251,7 @@ class MovingDroplet:
         or while merging: the thesis merges round droplets)."""
         from sim.surface.transform import KIND_YU, PointTransform
 
-        if self._merge is not None or self._s[K.S_EFF_SLOPE] < 1e-6:
+        if (self._merge is not None and self._merge["mode"] == "thesis") or self._s[K.S_EFF_SLOPE] < 1e-6:
             return None
         return PointTransform(KIND_YU, self._s[K.S_YU:K.S_YU + 16].copy())
 
@@ -230,7 +278,7 @@ class MovingDroplet:
         plane = self.contact_plane()
         if plane is not None:
             m = clip_to_cap(m, *plane)
-        if self._merge is not None:
+        if self._merge is not None and self._merge["mode"] == "thesis":
             st_plane = self._merge["static"].contact_plane()
             m = clip_to_cap(m, *st_plane) if st_plane is not None else m
         return m
@@ -247,6 +295,53 @@ class MovingDroplet:
         self._merge = dict(static=static, meet=meet, shift_moving=meet - p_m, shift_static=meet - p_s,
                            distance=dist, volume=sphere_volume(r_s))
         self._s[K.S_MERGE_U] = 0.0
+
+    # --- merging with momentum (beyond the thesis, issue 16) ----------------------------------
+    def begin_momentum_merge(self, static, merged_center, normal, blend_time: float) -> None:
+        """Start blending with a StaticDroplet while the world's body, already the merged
+        droplet (centre `merged_center`, the two volumes' centre rested on the plane of unit
+        `normal`), moves on. Over blend_time (s) this droplet's balls and the static one's slide
+        from where they were to the body's centre along the plane; each keeps its own water until
+        `momentum_merge_done`, when the volumes are added (`finish_momentum_merge`)."""
+        n = np.asarray(normal, dtype=np.float64)
+        c = np.asarray(merged_center, dtype=np.float64)
+        p_m = self.center
+        p_s = np.asarray(static.position, dtype=np.float64)  # on its plane
+        r_new = sphere_radius(self.volume + static.volume)
+        off_m = p_m - c
+        off_s = (p_s + r_new * n) - c
+        self._merge = dict(mode="momentum", static=static, normal=n, blend=float(blend_time),
+                           off_m=off_m - float(off_m @ n) * n, off_s=off_s - float(off_s @ n) * n,
+                           lift=r_new - self.radius, static_ball=static.ball_center.copy(),
+                           volume=static.volume)
+        self._s[K.S_MERGE_U] = 0.0
+
+    def _momentum_center(self, dt: float, body_center: np.ndarray) -> np.ndarray:
+        """Advance the blend by dt; the rest-sphere centre this droplet's own water takes now."""
+        m = self._merge
+        u = 1.0 if m["blend"] <= 0.0 else min(1.0, self._s[K.S_MERGE_U] + dt / m["blend"])
+        self._s[K.S_MERGE_U] = u
+        n, k = m["normal"], 1.0 - u
+        st = m["static"]
+        plane_point = body_center - (m["lift"] + self.radius) * n
+        m["static_ball"] = plane_point + k * m["off_s"] + st.cap_center_height * n
+        return body_center + k * m["off_m"] - m["lift"] * n
+
+    @property
+    def momentum_merge_done(self) -> bool:
+        """True once a momentum merge's blend has run its time."""
+        return self._merge is not None and self._merge["mode"] == "momentum" and self._s[K.S_MERGE_U] >= 1.0
+
+    def finish_momentum_merge(self, body_center) -> None:
+        """Take the static droplet's water: one droplet of both volumes at the body's centre."""
+        m = self._merge
+        s = self._s
+        s[K.S_VOLUME] += m["volume"]
+        s[K.S_R0] = sphere_radius(s[K.S_VOLUME])
+        s[K.S_CENTER:K.S_CENTER + 3] = np.asarray(body_center, dtype=np.float64)
+        s[K.S_MERGE_U] = -1.0
+        self._merge = None
+        self._relayout_at(self.center, s[K.S_TRAIL_VEL:K.S_TRAIL_VEL + 3] * 0.0)
 
     def merge_step(self, dt: float) -> bool:
         """Move the balls dt (s) further together; True once merged (volumes added)."""
@@ -277,11 +372,14 @@ class MovingDroplet:
 
     def _relayout_at_rest(self) -> None:
         """Recompute the cap and the balls for the current volume at the current centre."""
+        self._relayout_at(self.center, np.zeros(3))
+
+    def _relayout_at(self, center, velocity) -> None:
         n = self._s[K.S_NORMAL:K.S_NORMAL + 3].copy()
         on = self.on_surface
         angle = self._last_contact_angle()
         K.advance_kernel(self._s, self._cfg, self._yu_table, TABLE_STEP, self._sep_table, FOLLOW_U_STEP, 0.0,
-                         self.center, np.zeros(3), n if on else np.zeros(3), -9.80665 * n,
+                         _vec3(center), _vec3(velocity), n if on else np.zeros(3), -9.80665 * n,
                          angle, not on, self._unit_v, self._unit_n)
 
     def _last_contact_angle(self) -> float:
@@ -292,4 +390,7 @@ class MovingDroplet:
 
     def state_array(self) -> np.ndarray:
         """float64 copy of the full state (for World.state_hash)."""
-        return self._s.copy()
+        if self.method != "interpolation":
+            return self._s.copy()
+        last = np.full(3, np.nan) if self._last_body is None else self._last_body
+        return np.concatenate([self._s, self._lag, last])

@@ -65,6 +65,15 @@ def test_bundled_trace_replays_to_its_milestones(name):
     assert load_script(trace_path(name)).keyframes[0].t == 0.0
 
 
+@pytest.mark.parametrize("method", ["following", "interpolation"])
+@pytest.mark.parametrize("name", sorted(ROUTES))
+def test_bundled_trace_keeps_its_milestones_with_momentum_merges(name, method):
+    """Issue 16: `droplet-rig run` merges with momentum by default; the bundled traces (driven
+    with the thesis's merges) still pass their routes' milestones in order."""
+    world, problems = replay(name, method=method, merge="momentum")
+    assert problems == []
+
+
 def test_interpolation_method_drives_route_b_too():
     _, events = drive("b", method="interpolation")
     assert ("on_slide", "slide") in [(e.kind, e.subject) for e in events]

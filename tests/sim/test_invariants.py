@@ -270,3 +270,29 @@ def test_static_thesis_sink_mesh_holds_its_water(angle):
 
     d = StaticDroplet("s", [0.0, 0.0, 0.0], 0.4, [0.0, 0.0, 1.0], math.radians(angle), sink_method="thesis")
     assert d.mesh().volume() == pytest.approx(d.volume, rel=0.02)
+
+
+def test_interpolation_travels_along_its_turning_heading():
+    """Thesis 2.2.2, fig. 2.6: after the velocity turns by 90 deg the droplet goes on along its
+    facing, which turns in alpha steps, instead of jumping onto the new path; the drawn droplet
+    stays within LAG_MAX radii of the physics body and rejoins it. Before issue 16 only the
+    facing turned and the droplet's centre stayed on the body's at every step."""
+    from sim.droplet import MovingDroplet
+    from sim.droplet.moving import LAG_MAX
+
+    r, dt = 0.5, 1.0 / 60.0
+    d = MovingDroplet([0.0, 0.0, r], r, method="interpolation")
+    up, angle = np.array([0.0, 0.0, 1.0]), math.radians(90.0)
+    body = np.array([0.0, 0.0, r])
+    v = np.array([1.0, 0.0, 0.0])
+    drawn = []
+    for i in range(90):
+        if i == 30:
+            v = np.array([0.0, 1.0, 0.0])
+        body = body + v * dt
+        d.advance(dt, body, v, up, angle, False)
+        drawn.append(d.balls().centers[0].copy())
+        assert np.linalg.norm(d.lag) <= LAG_MAX * r + 1e-12
+    step = drawn[33] - drawn[30]  # three frames after the turn: the facing is still near +x
+    assert step[0] > 0.5 * np.linalg.norm(step)
+    assert np.linalg.norm(d.lag) < 0.01 * r  # caught up a second later
