@@ -37,9 +37,15 @@ class Source:
             close()
 
 
-def route_trace(name: str) -> Path:
-    """Path of the bundled tilt trace of thesis route `name` (a, b, c or d)."""
-    path = Path(str(resources.files("rig.routes") / "traces" / f"{name}.yaml"))
+def route_trace(name: str, merge: str = "thesis") -> Path:
+    """Path of the bundled tilt trace of thesis route `name` (a, b, c or d) for the merge mode
+    (`<name>.<merge>.yaml` where the route was driven for that mode on its own: route d with
+    momentum merges takes 48 s where the thesis's take 77; else `<name>.yaml`)."""
+    folder = resources.files("rig.routes") / "traces"
+    own = Path(str(folder / f"{name}.{merge}.yaml"))
+    if own.exists():
+        return own
+    path = Path(str(folder / f"{name}.yaml"))
     if not path.exists():
         raise BadInput(f"no bundled route {name!r} (have: a, b, c, d)")
     return path
@@ -119,7 +125,7 @@ def find_board(baud: int, raw_sink=None, log=print) -> Source | None:
 
 
 def open_source(port: str | None, trace: Path | None, emulated: Path | None, route: str, baud: int,
-                speed: float, raw_sink=None, log=print) -> Source:
+                speed: float, raw_sink=None, log=print, merge: str = "thesis") -> Source:
     """The source the user asked for, else a board found on USB, else the bundled route."""
     if port:
         return from_port(port, baud, raw_sink)
@@ -130,7 +136,7 @@ def open_source(port: str | None, trace: Path | None, emulated: Path | None, rou
     board = find_board(baud, raw_sink, log)
     if board is not None:
         return board
-    path = route_trace(route)
+    path = route_trace(route, merge)
     if emulator_built():
         log(f"no board found: playing thesis route {route} on the emulated board")
         return from_emulated(path, speed, raw_sink)

@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         source = sources.open_source(args.port, args.trace, args.emulated, args.route, args.baud, speed,
                                      raw_sink=writer.write_chunk if writer else None,
-                                     log=log.echo or (lambda _m: None))
+                                     log=log.echo or (lambda _m: None), merge=args.merge)
     except BaseException:
         if writer is not None:
             writer.close()

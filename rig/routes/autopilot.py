@@ -222,15 +222,16 @@ def check_drive(route: Route, events, path: np.ndarray) -> list[str]:
     return problems
 
 
-def drive(route, method: str | None = None):
+def drive(route, method: str | None = None, merge: str = "thesis"):
     """Drive a thesis route (a Route or its name) in the simulation: (keyframes, events).
 
-    Raises RouteFailed when a leg times out or the milestones are not produced in order.
+    merge: the world's merge mode (sim.world.MERGE_MODES). Raises RouteFailed when a leg times
+    out or the milestones are not produced in order.
     """
     from sim.world import World
 
     route = ROUTES[route] if isinstance(route, str) else route
-    world = World.from_scene(route.scene, method=method or route.method)
+    world = World.from_scene(route.scene, method=method or route.method, merge=merge)
     result = drive_world(route, world)
     problems = check_drive(route, result.events, result.path)
     if problems:

@@ -292,7 +292,7 @@ class MovingDroplet:
         w_m, w_s = r_m**3, r_s**3
         meet = (w_m * p_m + w_s * p_s) / (w_m + w_s)
         dist = max(float(np.linalg.norm(meet - p_m)), float(np.linalg.norm(meet - p_s)))
-        self._merge = dict(static=static, meet=meet, shift_moving=meet - p_m, shift_static=meet - p_s,
+        self._merge = dict(mode="thesis", static=static, meet=meet, shift_moving=meet - p_m, shift_static=meet - p_s,
                            distance=dist, volume=sphere_volume(r_s))
         self._s[K.S_MERGE_U] = 0.0
 

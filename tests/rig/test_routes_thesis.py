@@ -68,9 +68,12 @@ def test_bundled_trace_replays_to_its_milestones(name):
 @pytest.mark.parametrize("method", ["following", "interpolation"])
 @pytest.mark.parametrize("name", sorted(ROUTES))
 def test_bundled_trace_keeps_its_milestones_with_momentum_merges(name, method):
-    """Issue 16: `droplet-rig run` merges with momentum by default; the bundled traces (driven
-    with the thesis's merges) still pass their routes' milestones in order."""
-    world, problems = replay(name, method=method, merge="momentum")
+    """Issue 16: `droplet-rig run` merges with momentum by default and plays the bundled trace
+    for that mode: the thesis's traces for a-c, route d's own (driven with momentum merges:
+    python -m rig.routes --merge momentum d); the milestones come in order."""
+    from rig.sources import route_trace
+
+    world, problems = replay(name, route_trace(name, "momentum"), method=method, merge="momentum")
     assert problems == []
 
 

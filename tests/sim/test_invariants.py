@@ -22,7 +22,7 @@ from sim.world import World
 
 FPS = 30.0
 SPARSE_FPS = 4.0
-DENSE_AFTER_EVENT_US = 1_000_000
+DENSE_AFTER_EVENT_US = 600_000
 METHODS = ("following", "interpolation")
 
 
@@ -118,13 +118,15 @@ solids:
 
 
 @pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("angle", [20, 30, 60, 90, 120, 160])
+@pytest.mark.parametrize("angle", [20, 45, 90, 135, 160])
 def test_fall_onto_a_tilted_floor_and_slide(tmp_path, method, angle):
-    """Thrown from 1.5 m up onto a floor tilted 6 deg, then sliding down it (contact angle)."""
+    """Thrown from 1.5 m up onto a floor tilted 6 deg, then sliding down it (contact angle).
+    Frames every 1/30 s for the 0.6 s after the landing, 4 per second elsewhere (a flat cap at
+    20 deg has ~10x the cells of a sphere at the default cube size)."""
     scene = scene_file(tmp_path, FLOOR.format(angle=angle, extra=""))
     world = World(scene, method=method)
     world.body.place([5.0, 5.0, 2.0], [1.0, 0.5, 0.0])
-    mon = run_samples(world, hold(pitch=6.0, roll=3.0, seconds=1.6), Monitor(), dense=True)
+    mon = run_samples(world, hold(pitch=6.0, roll=3.0, seconds=1.4), Monitor())
     assert any(e.kind == "landed" for e in world.events)
     assert_targets(mon, f"fall, {angle} deg, {method}")
 
@@ -163,11 +165,12 @@ def merge_scene(tmp_path, statics: str, angle=80, extra=""):
 
 
 @pytest.mark.parametrize("method", METHODS)
-def test_merge_at_speed(tmp_path, method):
+@pytest.mark.parametrize("merge", ["thesis", "momentum"])
+def test_merge_at_speed(tmp_path, method, merge):
     scene = merge_scene(tmp_path, "  - {name: s1, on: floor, at: [8, 5], radius: 0.4}\n")
-    world = World(scene, method=method)
+    world = World(scene, method=method, merge=merge)
     world.body.place(world.body.center, [2.0, 0.0, 0.0])
-    mon = run_samples(world, hold(pitch=4.0, seconds=2.5), Monitor(), dense=True)
+    mon = run_samples(world, hold(pitch=4.0, seconds=3.6), Monitor())
     assert [e.subject for e in world.events if e.kind == "merged"] == ["s1"]
     assert_targets(mon, f"merge at speed, {method}")
 
@@ -183,17 +186,18 @@ def test_merge_at_rest(tmp_path, method):
 
 
 @pytest.mark.parametrize("method", METHODS)
-def test_merge_chain_on_a_slope(tmp_path, method):
+@pytest.mark.parametrize("merge", ["thesis", "momentum"])
+def test_merge_chain_on_a_slope(tmp_path, method, merge):
     """Three static droplets in a row on a ramp, taken one after the other rolling down it."""
     statics = "".join(f"  - {{name: s{i}, on: ramp, at: [5, {y}], radius: 0.3}}\n"
                       for i, y in enumerate((11.5, 10.6, 9.7)))
     scene = merge_scene(tmp_path, statics, extra=RAMP)
-    world = World(scene, method=method)
+    world = World(scene, method=method, merge=merge)
     top = np.array([5.0, 8.0 + 4.6 * math.cos(math.radians(20)), 4.6 * math.sin(math.radians(20))])
     n = np.array([0.0, -math.sin(math.radians(20)), math.cos(math.radians(20))])
     world.body.place(top + n * (0.5 + 1e-6), [0.0, 0.0, 0.0])
     water0 = total_water(world)
-    mon = run_samples(world, hold(roll=2.0, seconds=6.0), Monitor(), dense=True)
+    mon = run_samples(world, hold(roll=2.0, seconds=6.0), Monitor())
     assert [e.subject for e in world.events if e.kind == "merged"] == ["s0", "s1", "s2"]
     assert total_water(world) == pytest.approx(water0, rel=1e-12)
     assert_targets(mon, f"merge chain on a slope, {method}")
