@@ -47,8 +47,8 @@ def main(argv=None) -> int:
     ap.add_argument("--methods", default="following,interpolation")
     ap.add_argument("--merge", default=None)
     a = ap.parse_args(argv)
-    print("| route | method | volume | mesh depth | body depth | water | frames |")
-    print("|---|---|---|---|---|---|---|")
+    print("| route | method | volume | (volume before the fit) | mesh depth | body depth | water | frames |")
+    print("|---|---|---|---|---|---|---|---|")
     for route in a.routes:
         for method in a.methods.split(","):
             t0 = time.perf_counter()
@@ -57,7 +57,8 @@ def main(argv=None) -> int:
             def f(k):
                 x = w[k]
                 return f"{x.value:.3g}" + ("" if x.t_us is None or x.value == 0 else f" @{x.t_us / 1e6:.2f}s")
-            print(f"| {route} | {method} | {f('volume')} | {f('mesh_depth')} | {f('body_depth')} | {f('water')} | "
+            raw = f('volume_raw') if 'volume_raw' in w and w['volume_raw'].t_us is not None else "-"
+            print(f"| {route} | {method} | {f('volume')} | {raw} | {f('mesh_depth')} | {f('body_depth')} | {f('water')} | "
                   f"{mon.frames} ({time.perf_counter() - t0:.0f} s) |", flush=True)
     return 0
 
