@@ -6,10 +6,19 @@ Time advances in fixed substeps (default 1 ms) on the samples' device time only;
 sample holds until the next sample arrives (zero-order hold). Nothing here reads a clock or
 draws a random number: the same samples give the same `state_hash()`.
 
-Merging (appendix A.4): when the moving droplet touches a static one it stops, `begin_merge`,
-and `merge_step(dt)` runs each substep until it reports True; then the static droplet is gone,
-`merged` is recorded with its name, and the physics sphere takes the merged radius at the
-volume-weighted centre of the two.
+Merging, two modes (`merge=`):
+- "thesis" (appendix A.4, the default here, the routes' and experiments' model): when the moving
+  droplet touches a static one it stops, `begin_merge`, and `merge_step(dt)` runs each substep
+  until it reports True; then the static droplet is gone, `merged` is recorded with its name,
+  and the physics sphere takes the merged radius, rested on the plane the droplet sat on and
+  pushed out of any solid it reaches into.
+- "momentum" (issue 16; `droplet-rig run`'s default): the touch is an inelastic collision. The
+  body becomes the merged droplet at once (the two volumes' centre rested on the plane, the
+  merged radius, the momentum kept: velocity times V_moving / V_total) and rolls on under the
+  tilt; the two shapes blend over MERGE_BLEND_S, then `merged` is recorded.
+
+`probe` (None, or a callable taking the world) runs after every stepped substep: the invariant
+checks of sim.invariants use it. `meshes()` gives what is seen (sim.droplet.visible).
 """
 from __future__ import annotations
 
