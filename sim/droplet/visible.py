@@ -28,6 +28,7 @@ from sim.mesh import Mesh
 
 CLIP_TOL = 1e-3  # of the droplet's radius: shallower is on the face
 MAX_CUTS = 3
+MIN_KEPT = 0.5  # a cut that would keep less than this share of the mesh's volume is not made
 MAX_SCALE = 1.5  # a mesh this far off its water is left alone (a broken extraction, not a drift)
 
 
@@ -48,14 +49,18 @@ def _solids(scene):
     return centers, half, rot
 
 
-def deepest_face(scene, vertices, tol: float):
-    """(point, outward normal) of the face nearest to the deepest vertex inside any solid, or
-    None when no vertex lies deeper than tol (m) inside one."""
+def deepest_face(scene, vertices, tol: float, center=None):
+    """(point, outward normal) of the face that separates `center` (default: the vertices' mean)
+    best from the solid the deepest vertex lies in (the face whose plane it is farthest outside
+    of), or None when no vertex lies deeper than tol (m) inside any solid. (The face nearest to
+    the deepest vertex would be wrong where a plank's end pokes into the droplet: its underside's
+    plane would keep only what lies below it.)"""
     v = np.asarray(vertices, dtype=np.float64)
     if len(v) == 0 or not scene.solids:
         return None
     centers, half, rot = _solids(scene)
     lo, hi = v.min(axis=0), v.max(axis=0)
+    c = v.mean(axis=0) if center is None else np.asarray(center, dtype=np.float64)
     best = tol
     face = None
     for k in range(len(centers)):
@@ -68,8 +73,10 @@ def deepest_face(scene, vertices, tol: float):
         i = int(np.argmax(depth))
         if depth[i] > best:
             best = float(depth[i])
-            axis = int(np.argmin(gap[i]))
-            sign = 1.0 if local[i, axis] >= 0.0 else -1.0
+            lc = (c - centers[k]) @ rot[k]
+            out = np.abs(lc) - half[k]  # how far outside each pair of faces the centre lies
+            axis = int(np.argmax(out))
+            sign = 1.0 if lc[axis] >= 0.0 else -1.0
             n = rot[k][:, axis] * sign
             face = (centers[k] + n * half[k, axis], n)
     return face
@@ -103,8 +110,8 @@ def fit_visible(mesh: Mesh, scene, water: float, planes=(), radius: float | None
         if face is None:
             break
         cut = clip_to_cap(mesh, face[0], face[1])
-        if len(cut.triangles) == 0:
-            break
+        if len(cut.triangles) == 0 or cut.volume() < MIN_KEPT * mesh.volume():
+            break  # not a face the droplet lies beyond: leave it (the invariants will show it)
         mesh = cut
         planes.append(face)
         cuts += 1
