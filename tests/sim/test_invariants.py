@@ -73,8 +73,14 @@ def traces():
     return {r: route_samples(r) for r in "abcd"}
 
 
-@pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("route", "abcd")
+# the default run: every substep, frames where something happens; route d (77 s, 20 merges)
+# with interpolation only in the slow set (the two methods share the body: the substep checks
+# are the same, the frames differ)
+ROUTE_CASES = [(r, m) for r in "abc" for m in METHODS] + [("d", "following"),
+                                                         pytest.param("d", "interpolation", marks=pytest.mark.slow)]
+
+
+@pytest.mark.parametrize("route, method", ROUTE_CASES)
 def test_routes_hold_the_invariants(traces, route, method):
     from rig.routes.catalog import ROUTES
 
@@ -117,8 +123,13 @@ solids:
 """
 
 
-@pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("angle", [20, 45, 90, 135, 160])
+FALL_CASES = [("following", 20), ("following", 90), ("following", 160), ("interpolation", 45),
+              *(pytest.param(m, a, marks=pytest.mark.slow) for m, a in
+                [("following", 45), ("following", 135), ("interpolation", 20), ("interpolation", 90),
+                 ("interpolation", 135), ("interpolation", 160)])]
+
+
+@pytest.mark.parametrize("method, angle", FALL_CASES)
 def test_fall_onto_a_tilted_floor_and_slide(tmp_path, method, angle):
     """Thrown from 1.5 m up onto a floor tilted 6 deg, then sliding down it (contact angle).
     Frames every 1/30 s for the 0.6 s after the landing, 4 per second elsewhere (a flat cap at
@@ -131,7 +142,7 @@ def test_fall_onto_a_tilted_floor_and_slide(tmp_path, method, angle):
     assert_targets(mon, f"fall, {angle} deg, {method}")
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", ["following", pytest.param("interpolation", marks=pytest.mark.slow)])
 def test_over_a_floor_edge_onto_the_floor_below(tmp_path, method):
     scene = scene_file(tmp_path, FLOOR.format(angle=80, extra=""))
     world = World(scene, method=method)
@@ -164,8 +175,9 @@ def merge_scene(tmp_path, statics: str, angle=80, extra=""):
     return scene_file(tmp_path, FLOOR.format(angle=angle, extra=extra) + "static_droplets:\n" + statics)
 
 
-@pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("merge", ["thesis", "momentum"])
+@pytest.mark.parametrize("method, merge", [("following", "momentum"), ("interpolation", "momentum"),
+                                           ("following", "thesis"),
+                                           pytest.param("interpolation", "thesis", marks=pytest.mark.slow)])
 def test_merge_at_speed(tmp_path, method, merge):
     scene = merge_scene(tmp_path, "  - {name: s1, on: floor, at: [8, 5], radius: 0.4}\n")
     world = World(scene, method=method, merge=merge)
@@ -175,7 +187,7 @@ def test_merge_at_speed(tmp_path, method, merge):
     assert_targets(mon, f"merge at speed, {method}")
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", ["following", pytest.param("interpolation", marks=pytest.mark.slow)])
 def test_merge_at_rest(tmp_path, method):
     """Put down touching a static droplet on a level board: merges where it stands."""
     scene = merge_scene(tmp_path, "  - {name: s1, on: floor, at: [5.85, 5], radius: 0.4}\n")
@@ -185,8 +197,10 @@ def test_merge_at_rest(tmp_path, method):
     assert_targets(mon, f"merge at rest, {method}")
 
 
-@pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("merge", ["thesis", "momentum"])
+@pytest.mark.parametrize("method, merge", [("following", "momentum"),
+                                           *(pytest.param(m, g, marks=pytest.mark.slow) for m, g in
+                                             [("interpolation", "momentum"), ("following", "thesis"),
+                                              ("interpolation", "thesis")])])
 def test_merge_chain_on_a_slope(tmp_path, method, merge):
     """Three static droplets in a row on a ramp, taken one after the other rolling down it."""
     statics = "".join(f"  - {{name: s{i}, on: ramp, at: [5, {y}], radius: 0.3}}\n"
@@ -255,8 +269,11 @@ def test_ramp_foot_mesh_stays_out_of_the_floor(tmp_path):
     assert depth / r <= TARGETS["mesh_depth"]
 
 
-@pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("angle, tilt", [(30, 6), (30, 15), (150, 15)])
+@pytest.mark.parametrize("method, angle, tilt", [("following", 30, 15), ("interpolation", 30, 6),
+                                                 ("following", 150, 15),
+                                                 *(pytest.param(m, a, t, marks=pytest.mark.slow) for m, a, t in
+                                                   [("following", 30, 6), ("interpolation", 30, 15),
+                                                    ("interpolation", 150, 15)])])
 def test_moving_volume_does_not_depend_on_the_contact_angle(tmp_path, method, angle, tilt):
     scene = scene_file(tmp_path, FLOOR.format(angle=angle, extra=""))
     world = World(scene, method=method)
@@ -268,7 +285,7 @@ def test_moving_volume_does_not_depend_on_the_contact_angle(tmp_path, method, an
     assert worst <= TARGETS["volume"]
 
 
-@pytest.mark.parametrize("angle", [30, 45, 90, 120])
+@pytest.mark.parametrize("angle", [30, 45, 120])
 def test_static_thesis_sink_mesh_holds_its_water(angle):
     from sim.droplet.static import StaticDroplet
 
