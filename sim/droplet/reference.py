@@ -86,6 +86,11 @@ def advance_ref(state, cfg, yu_table, yu_step, sep_table, sep_step, dt, center, 
         wanted = velocity / speed if speed > 0.0 else heading.copy()
     moving = speed > cfg[K.C_MOVE_SPEED] * r0
     if int(cfg[K.C_METHOD]) == K.FOLLOWING:
+        if on_surface:  # the trail lies in the surface's plane (issue 16: no landing swell)
+            off = s[K.S_OFFSET:K.S_OFFSET + 3]
+            tv = s[K.S_TRAIL_VEL:K.S_TRAIL_VEL + 3]
+            s[K.S_OFFSET:K.S_OFFSET + 3] = off - float(off @ up) * up
+            s[K.S_TRAIL_VEL:K.S_TRAIL_VEL + 3] = tv - float((tv - velocity) @ up) * up
         e, vt = following_step_ref(s[K.S_OFFSET:K.S_OFFSET + 3], s[K.S_TRAIL_VEL:K.S_TRAIL_VEL + 3], velocity, dt,
                                    cfg[K.C_OMEGA], cfg[K.C_MAX_DIST] * s[K.S_CAP_R])
         s[K.S_OFFSET:K.S_OFFSET + 3], s[K.S_TRAIL_VEL:K.S_TRAIL_VEL + 3] = e, vt

@@ -307,7 +307,7 @@ def test_frame_kernel_matches_the_numpy_reference(method):
     from sim.shape.deform import TABLE_STEP
 
     d = MovingDroplet(np.array([0.0, 0.0, 0.5]), 0.5, method=method)
-    ref = d.state_array()
+    ref = d.state_array()[:K.N_STATE_DROPLET]  # (interpolation appends its lag to the hashed state)
     rng = np.random.default_rng(11 if method == "following" else 12)
     c = np.array([0.0, 0.0, 0.5])
     normals = [UP, np.array([0.0, -math.sin(0.3), math.cos(0.3)]), np.array([0.2, 0.1, 1.0])]
@@ -324,7 +324,17 @@ def test_frame_kernel_matches_the_numpy_reference(method):
         d.advance(dt, c, v, n, angle, airborne, gravity=g)
         ref = advance_ref(ref, d._cfg, d._yu_table, TABLE_STEP, d._sep_table, FOLLOW_U_STEP, dt, c, v, n, g, angle,
                           airborne)
-        np.testing.assert_allclose(d.state_array(), ref, rtol=1e-9, atol=1e-12)
+        got = d.state_array()[:len(ref)]
+        if method == "interpolation":  # the drawn droplet's lag (issue 16) moves the balls, not the rest
+            keep = np.ones(len(ref), dtype=bool)
+            keep[K.S_LEAD:K.S_LEAD + 6] = False  # lead and trail
+            keep[K.S_YU:K.S_YU + 3] = False  # Yu's origin
+            got, ref_cmp = got[keep], ref[keep]
+            np.testing.assert_allclose(d.state_array()[K.S_LEAD:K.S_LEAD + 3] - d.lag, ref[K.S_LEAD:K.S_LEAD + 3],
+                                       rtol=1e-9, atol=1e-9)
+        else:
+            ref_cmp = ref
+        np.testing.assert_allclose(got, ref_cmp, rtol=1e-9, atol=1e-12)
         held += d.held
         stretched = max(stretched, float(np.linalg.norm(ref[K.S_OFFSET:K.S_OFFSET + 3])))
     if method == "interpolation":
