@@ -42,6 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sim.add_argument("--scene", default="thesis", help="level: bundled name or a scene YAML file (default thesis)")
     sim.add_argument("--movement", default="following", choices=("following", "interpolation"),
                      help="droplet movement method (thesis ch. 2.2)")
+    sim.add_argument("--merge", default="momentum", choices=("momentum", "thesis"),
+                     help="merging: momentum (the droplet rolls on through it, an inelastic collision; default) or "
+                          "thesis (appendix A.4: it stops while the two move together)")
     sim.add_argument("--cube-size", type=float, default=None,
                      help="surface cube size relative to the droplet's influence radius (default: kept constant in triangles)")
     sim.add_argument("--duration", type=float, default=None, help="stop after this many seconds of device time")
@@ -55,6 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     out.add_argument("--meta", action="append", choices=("host",), default=[],
                      help="with --record: also write this into the trace's metadata (host: the host name)")
     out.add_argument("--quiet", action="store_true", help="no event log on stdout")
+    out.add_argument("--check", action="store_true",
+                     help="measure the water invariants (visible volume, mesh and body depth in solids, total "
+                          "water) at every frame and substep and print the worst of each")
 
 
 MAX_CUBE_SIZE = 1.0       # relative to the droplet's influence radius
@@ -93,7 +99,7 @@ def _make_world(args):
     from sim.world import World
 
     try:
-        return World.from_scene(args.scene, method=args.movement)
+        return World.from_scene(args.scene, method=args.movement, merge=args.merge)
     except FileNotFoundError as exc:
         raise BadInput(f"{args.scene}: no such scene file or bundled level") from exc
 
@@ -122,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         source = sources.open_source(args.port, args.trace, args.emulated, args.route, args.baud, speed,
                                      raw_sink=writer.write_chunk if writer else None,
-                                     log=log.echo or (lambda _m: None))
+                                     log=log.echo or (lambda _m: None), merge=args.merge)
     except BaseException:
         if writer is not None:
             writer.close()
@@ -132,6 +138,13 @@ def run(args: argparse.Namespace) -> int:
                       stop_at_us=None if duration is None else int(duration * 1e6), log=log)
     session.take_frames(source.first_frames)
     log.add(None, f"source: {source.label}")
+    monitor = None
+    if args.check:
+        from sim.invariants import Monitor
+
+        monitor = Monitor()
+        world.probe = monitor.substep
+        session.on_frame = monitor.frame
     try:
         if windowed:
             from viewer.app import run_window
@@ -147,6 +160,12 @@ def run(args: argparse.Namespace) -> int:
     if session.samples == 0:
         raise Failure(f"{source.label}: no samples arrived (decoder: {source.link.decoder.stats.as_dict()})")
     _summary(session, shown, written + ([args.record] if args.record else []))
+    if monitor is not None:
+        print(f"check:    {monitor.frames} frames, {monitor.substeps} substeps")
+        print("\n".join(f"  {line}" for line in monitor.lines()))
+        sys.stdout.flush()
+        if monitor.failures():
+            return 1
     return 0
 
 

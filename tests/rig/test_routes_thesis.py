@@ -65,6 +65,18 @@ def test_bundled_trace_replays_to_its_milestones(name):
     assert load_script(trace_path(name)).keyframes[0].t == 0.0
 
 
+@pytest.mark.parametrize("method", ["following", "interpolation"])
+@pytest.mark.parametrize("name", sorted(ROUTES))
+def test_bundled_trace_keeps_its_milestones_with_momentum_merges(name, method):
+    """Issue 16: `droplet-rig run` merges with momentum by default and plays the bundled trace
+    for that mode: the thesis's traces for a-c, route d's own (driven with momentum merges:
+    python -m rig.routes --merge momentum d); the milestones come in order."""
+    from rig.sources import route_trace
+
+    world, problems = replay(name, route_trace(name, "momentum"), method=method, merge="momentum")
+    assert problems == []
+
+
 def test_interpolation_method_drives_route_b_too():
     _, events = drive("b", method="interpolation")
     assert ("on_slide", "slide") in [(e.kind, e.subject) for e in events]
