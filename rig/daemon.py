@@ -14,7 +14,6 @@ decoder's counters; a board that disappears is reconnected by the link.
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -22,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rig import protocol as P
+from rig.latency import Latency, now_ns
 from rig.link import Link
 
 SENSOR_FLAG_TEXT = "sensor lost"
@@ -81,14 +81,20 @@ class Session:
         self._last_t_us: int | None = None
         self._past_limit = False  # a sample past stop_at_us arrived (and was left out)
         self.on_frame: Callable[[object], None] | None = None  # called with the world before each frame
+        self.latency = Latency()  # per-stage host times (rig.latency); on_drawn feeds its last stage
+        self._read_ns: dict[int, int] = {}  # id(sample) -> when its bytes were read, until stepped
 
     def take_frames(self, frames: list) -> None:
         """Frames read before the session started (a handshake's HELLO), in order."""
         for frame in frames:
             self._take(frame)
 
+    def on_drawn(self, t0_ns: int, t1_ns: int) -> None:
+        """The viewer drew (or presented) the last frame state from t0_ns to t1_ns."""
+        self.latency.drawn(t0_ns, t1_ns)
+
     # --- intake ------------------------------------------------------------------------
-    def _take(self, frame) -> None:
+    def _take(self, frame, read_ns: int | None = None, decoded_ns: int | None = None) -> None:
         if isinstance(frame, P.Sample):
             t_us = frame.t_us + self._t_offset_us
             if self._last_t_us is not None and t_us <= self._last_t_us:
@@ -101,6 +107,9 @@ class Session:
                 self.first_t_us = t_us
             self._last_t_us = t_us
             self._pending.append(frame)
+            if read_ns is not None:
+                self._read_ns[id(frame)] = read_ns
+                self.latency.frames_read([(read_ns, decoded_ns)])
         elif isinstance(frame, P.Hello):
             self.hello = frame
             self.log.add(None, f"board: {frame.name!r} firmware {frame.firmware} sensor 0x{frame.who_am_i:02x} "
@@ -115,20 +124,23 @@ class Session:
 
     def _read(self, timeout_s: float) -> bool:
         """Move what the link has into the pending queue; wait up to timeout_s for the first frame."""
-        frame = self.link.get(timeout_s)
-        if frame is None:
+        got = self.link.get_stamped(timeout_s)
+        if got is None:
             return False
-        self._take(frame)
-        for frame in self.link.drain():
-            self._take(frame)
+        self._take(*got)
+        for stamped in self.link.drain_stamped():
+            self._take(*stamped)
         return True
 
     def _step(self, samples: list) -> None:
         if not samples:
             return
-        t0 = time.perf_counter()
+        t0 = now_ns()
         self.world.step(samples)
-        self._last_sim_ms = (time.perf_counter() - t0) * 1e3
+        t1 = now_ns()
+        self._last_sim_ms = (t1 - t0) * 1e-6
+        read = self._read_ns
+        self.latency.stepped([r for r in (read.pop(id(s), None) for s in samples) if r is not None], t0, t1)
         self.samples += len(samples)
         self._recent_t.extend(s.t_us for s in samples)
         events = self.world.events
@@ -154,6 +166,7 @@ class Session:
         self._past_limit = self._past_limit or len(batch) < len(self._pending)
         self._pending.clear()  # as frames_by_device_time: a window and a file run step the same samples
         self._step(batch)
+        self._read_ns.clear()  # the samples left out past stop_at_us
         return len(batch)
 
     # --- output ----------------------------------------------------------------------------
@@ -174,6 +187,7 @@ class Session:
             "sim_ms": self._last_sim_ms + extract_ms,
             "link": {"frames_per_s": rate, "dropped": stats.dropped, "crc_errors": stats.crc_errors,
                      "latency_ms": latency_ms},
+            "sample_to_frame_ms": self.latency.recent_sample_to_frame_ms(),
             "surface": {"method": "marching",
                         "cube_size": self.relative_cube_size(),
                         "triangles": int(sum(len(m.triangles) for _, m in meshes))},
@@ -188,9 +202,11 @@ class Session:
 
         if self.on_frame is not None:
             self.on_frame(self.world)
-        t0 = time.perf_counter()
+        t0 = now_ns()
         meshes = self.world.meshes(self._absolute_cube_size())
-        extract_ms = (time.perf_counter() - t0) * 1e3
+        t1 = now_ns()
+        self.latency.mesh_ready(t0, t1)
+        extract_ms = (t1 - t0) * 1e-6
         return FrameState(self.world.scene, meshes, np.array(self.world.droplet_position),
                           np.array(self.world.gravity_board), self.hud(meshes, extract_ms))
 
@@ -263,6 +279,7 @@ class Session:
             stepped += len(batch)
             if self._pending:  # past the limit: the rest is not part of this run
                 self._pending.clear()
+                self._read_ns.clear()
                 return stepped
             if not self._read(idle_timeout_s):
                 return stepped

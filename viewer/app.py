@@ -84,11 +84,13 @@ def _with_hud(frame: FrameState, hud: dict) -> FrameState:
 
 def render_headless(source: FrameSource, out: str | Path, size: tuple[int, int] = (640, 480), fps: float = 30.0,
                     max_frames: int | None = None, draw_hud: bool = True,
-                    camera: Camera | None = None) -> Path:
+                    camera: Camera | None = None, on_drawn: Callable[[int, int], None] | None = None) -> Path:
     """Render every frame of `source` offscreen (EGL) at `size` (w, h) pixels.
 
     out: a .mp4 or .gif path (a video at `fps`), a .png path (the last frame only), or a folder
     (numbered PNGs). Returns the path written. The HUD's frame time is the render time here.
+    on_drawn(t0_ns, t1_ns): called after each frame is drawn and read back, with the start and end
+    of its drawing on time.perf_counter_ns (the clock of rig.latency).
     """
     out = Path(out)
     pull = _puller(source)
@@ -103,8 +105,11 @@ def render_headless(source: FrameSource, out: str | Path, size: tuple[int, int] 
             frame = pull()
             if frame is None:
                 break
+            t0_ns = time.perf_counter_ns()
             renderer.render(_with_hud(frame, clock.fill(frame.hud)), draw_hud=draw_hud)
             image = renderer.read_rgb()
+            if on_drawn is not None:
+                on_drawn(t0_ns, time.perf_counter_ns())
             ms = clock.tick()
             renderer.hud.record_frame(ms)
             if writer is not None:
@@ -194,12 +199,15 @@ def _key_names(keys) -> dict:
 def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: str = "Droplet Rig",
                tilt: TiltControls | None = None, backend: str | None = None, max_frames: int | None = None,
                snapshot_dir: str | Path = ".", vsync: bool = False, camera: Camera | None = None,
-               on_frame: Callable | None = None, max_fps: float | None = 120.0) -> int:
+               on_frame: Callable | None = None, max_fps: float | None = 120.0,
+               on_drawn: Callable[[int, int], None] | None = None) -> int:
     """Show the frames of `source` in a resizable window until it ends, Esc, or max_frames.
 
     tilt: the TiltControls the arrow keys / WASD / left-drag drive (None: no manual tilt).
     P writes a PNG snapshot into snapshot_dir; H shows the key bindings. on_frame(window,
     renderer, controls) is called once each frame is in the window's back buffer, before the swap.
+    on_drawn(t0_ns, t1_ns): called once each frame is presented (after the swap), with the start of
+    its drawing and the presentation on time.perf_counter_ns (the clock of rig.latency).
     max_fps caps the loop (sleeping the rest of the frame) so it leaves the CPU to the sim; None: no cap. Returns the number of frames shown;
     ViewerFailure if no window can be opened (use render_headless then).
     """
@@ -236,6 +244,7 @@ def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: 
             if frame is None:
                 break
             renderer.resize(window.buffer_size)
+            t0_ns = time.perf_counter_ns()
             renderer.render(_with_hud(frame, clock.fill(frame.hud)))
             if controls.snapshot_requested:
                 controls.snapshot_requested = False
@@ -246,6 +255,8 @@ def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: 
             if on_frame is not None:
                 on_frame(window, renderer, controls)
             window.swap_buffers()
+            if on_drawn is not None:
+                on_drawn(t0_ns, time.perf_counter_ns())
             if max_fps:
                 spare = 1.0 / max_fps - (time.perf_counter() - frame_start)
                 if spare > 0:

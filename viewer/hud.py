@@ -56,6 +56,8 @@ class Hud:
         """The text lines of the statistics panel."""
         fps, frame_ms = hud.get("fps"), hud.get("frame_ms")
         out = [f"fps {_num(fps, 1)}  frame {_num(frame_ms, 1)} ms (smooth <= {SMOOTH_MS:.0f})"]
+        if hud.get("sample_to_frame_ms") is not None:  # the median time from the serial line to the screen
+            out[0] += f"  sample->frame {_num(hud['sample_to_frame_ms'], 1)} ms"
         if hud.get("sim_ms") is not None:
             out.append(f"sim + surface {_num(hud['sim_ms'], 1)} ms")
         surface = hud.get("surface") or {}

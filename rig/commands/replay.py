@@ -31,6 +31,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--linger", type=float, default=1.0, metavar="S",
                         help="with --pty: keep the pty open S seconds after the last byte (default 1)")
     parser.add_argument("--json", action="store_true", help="without --pty: print frames as JSON lines")
+    parser.add_argument("--report", type=Path, default=None, metavar="R.json",
+                        help="step the simulation with the trace at --speed, render it headless at --fps "
+                             "(unless --no-render) and write the run report (frames, sim, milestones, timing_ms)")
+    parser.add_argument("--no-render", action="store_true", help="with --report: extract the meshes, draw nothing")
+    parser.add_argument("--fps", type=float, default=60.0, help="with --report: frames per second of device time")
 
 
 def _check(args) -> None:
@@ -43,6 +48,13 @@ def _check(args) -> None:
     validate.input_file(args.trace, "trace")
     if args.link:
         validate.link_path(args.link)
+    validate.number("--fps", args.fps, above=0, maximum=1000)
+    if args.report is not None:
+        if args.pty:
+            raise BadInput("--report runs the simulation on the trace itself; leave out --pty")
+        validate.output_file(args.report, "report")
+    elif args.no_render:
+        raise BadInput("--no-render only applies with --report")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -50,7 +62,46 @@ def run(args: argparse.Namespace) -> int:
     schedule = load_schedule(args.trace, args.speed, args.loop)
     if schedule.warning:
         print(f"droplet-rig replay: warning: {schedule.warning}", file=sys.stderr)
+    if args.report is not None:
+        return _report(args)
     return _serve_pty(args, schedule) if args.pty else _print_frames(args)
+
+
+def _report(args) -> int:
+    """Replay through the daemon's own path (replay:// -> Link -> Session -> World -> viewer)."""
+    import tempfile
+
+    from rig.daemon import Session
+    from rig.latency import write_report
+    from rig.report import run_report
+    from rig.sources import from_trace
+    from sim.invariants import total_water
+    from sim.world import World
+
+    world = World.from_scene("thesis", merge="momentum")  # as `droplet-rig run` steps it
+    water0 = total_water(world)
+    source = from_trace(args.trace, args.speed)
+    session = Session(source.link, world, source.label,
+                      stop_at_us=None if source.duration_s is None else int(source.duration_s * 1e6))
+    try:
+        frames = session.frames_by_device_time(args.fps)
+        if args.no_render:
+            for _ in frames:
+                pass
+        else:
+            from viewer.app import render_headless
+
+            with tempfile.TemporaryDirectory(prefix="droplet-replay-") as tmp:
+                render_headless(frames, Path(tmp) / "last.png", fps=args.fps, on_drawn=session.on_drawn)
+    finally:
+        source.close()
+    report = run_report(session, water0)
+    write_report(args.report, report)
+    t = report["timing_ms"]
+    print(f"replay: {session.samples} samples stepped; sample_to_mesh p99 {t['sample_to_mesh']['p99']} ms, "
+          f"sample_to_frame p99 {t['sample_to_frame']['p99']} ms; state {report['sim']['final_state_sha256'][:16]}; "
+          f"wrote {args.report}")
+    return 0
 
 
 def _serve_pty(args, schedule) -> int:

@@ -58,9 +58,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     out.add_argument("--meta", action="append", choices=("host",), default=[],
                      help="with --record: also write this into the trace's metadata (host: the host name)")
     out.add_argument("--quiet", action="store_true", help="no event log on stdout")
+    out.add_argument("--report", type=Path, default=None, metavar="R.json",
+                     help="write what the run did and how long each stage took (frames, sim, milestones, "
+                          "timing_ms p50/p99/max) as JSON")
+    board = parser.add_argument_group("board (sent when the source is open)")
+    board.add_argument("--rate-hz", type=int, default=None, metavar="HZ",
+                       help="SET_RATE: the board's sample rate, 100 to 1000 Hz")
+    board.add_argument("--command", action="append", default=[], metavar="NAME[:ARG]", dest="commands",
+                       help="a command to send at start, repeatable (e.g. LEVEL, CALIBRATE_GYRO)")
+    conf = parser.add_argument_group("configuration")
+    conf.add_argument("--config", type=Path, default=None, metavar="rig.yaml",
+                      help="settings file (default: ./rig.yaml if there is one); the command line overrides it")
+    conf.add_argument("--print-config", action="store_true", help="print the merged settings as YAML and exit")
     out.add_argument("--check", action="store_true",
                      help="measure the water invariants (visible volume, mesh and body depth in solids, total "
                           "water) at every frame and substep and print the worst of each")
+
+
+def config_defaults(argv: list[str]) -> dict:
+    """The settings of rig.yaml (--config FILE, else ./rig.yaml) as defaults of this command."""
+    from rig.config import find_config, load_config
+
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--config", type=Path, default=None)
+    known, _ = pre.parse_known_args(argv)
+    path = find_config(known.config)
+    return {} if path is None else load_config(path)
 
 
 MAX_CUBE_SIZE = 1.0       # relative to the droplet's influence radius
@@ -88,6 +111,8 @@ def _check(args, windowed: bool) -> None:
                 load_script(path)  # a bad script is refused before the level is built
     if args.record is not None:
         validate.output_file(args.record, "trace")
+    if args.report is not None:
+        validate.output_file(args.report, "report")
     if not windowed or args.out != Path("out"):
         validate.output_folder(args.out, "headless output")
     video = Path(args.video)
@@ -109,8 +134,21 @@ def run(args: argparse.Namespace) -> int:
     from rig.daemon import Session, SessionLog
     from viewer.context import display_available
 
+    if args.print_config:
+        from rig.config import as_yaml
+
+        print(as_yaml(vars(args)), end="")
+        return 0
     windowed = display_available() and not args.headless
     _check(args, windowed)
+    validate.number("--rate-hz", args.rate_hz, minimum=100, maximum=1000)
+    from rig.commands.record import parse_command
+
+    commands = [parse_command(text, tag) for tag, text in enumerate(args.commands, start=1)]
+    if args.rate_hz is not None:
+        from rig.protocol import Command, CommandId
+
+        commands.insert(0, Command(int(CommandId.SET_RATE), 0, int(args.rate_hz)))
     speed = sources.check_speed(args.speed if args.speed is not None else (1.0 if windowed else 0.0))
     if args.manual and not windowed:
         raise BadInput("--manual needs a window (a display, and no --headless / DROPLET_HEADLESS=1)")
@@ -138,6 +176,12 @@ def run(args: argparse.Namespace) -> int:
                       stop_at_us=None if duration is None else int(duration * 1e6), log=log)
     session.take_frames(source.first_frames)
     log.add(None, f"source: {source.label}")
+    from sim.invariants import total_water
+
+    water0 = total_water(world)
+    for command in commands:
+        source.link.send(command)
+        log.add(None, f"sent {command.command} arg {command.arg}")
     monitor = None
     if args.check:
         from sim.invariants import Monitor
@@ -149,7 +193,8 @@ def run(args: argparse.Namespace) -> int:
         if windowed:
             from viewer.app import run_window
 
-            shown = run_window(session.live_frames(), size=args.size, snapshot_dir=args.out)
+            shown = run_window(session.live_frames(), size=args.size, snapshot_dir=args.out,
+                               on_drawn=session.on_drawn)
             written = []
         else:
             shown, written = _render_files(args, session)
@@ -159,6 +204,12 @@ def run(args: argparse.Namespace) -> int:
             writer.close()
     if session.samples == 0:
         raise Failure(f"{source.label}: no samples arrived (decoder: {source.link.decoder.stats.as_dict()})")
+    if args.report is not None:
+        from rig.latency import write_report
+        from rig.report import run_report
+
+        write_report(args.report, run_report(session, water0))
+        written.append(args.report)
     _summary(session, shown, written + ([args.record] if args.record else []))
     if monitor is not None:
         print(f"check:    {monitor.frames} frames, {monitor.substeps} substeps")
@@ -190,7 +241,7 @@ def _render_files(args, session) -> tuple[int, list[Path]]:
             return  # Ctrl-C ends a headless run of a live board: the video so far is kept
 
     with validate.atomic_output(video) as tmp:  # a failed run keeps the last good video
-        render_headless(frames(), tmp, size=args.size, fps=args.fps)
+        render_headless(frames(), tmp, size=args.size, fps=args.fps, on_drawn=session.on_drawn)
     snapshot = video.with_suffix(".png")
     with validate.atomic_output(snapshot) as tmp:
         render_headless(iter([kept["snapshot"]]), tmp, size=args.size)
