@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rig import protocol as P
+from rig.board_state import ack_words, board_words
 from rig.latency import Latency, now_ns
 from rig.link import Link
 
@@ -83,6 +84,8 @@ class Session:
         self.on_frame: Callable[[object], None] | None = None  # called with the world before each frame
         self.latency = Latency()  # per-stage host times (rig.latency); on_drawn feeds its last stage
         self._read_ns: dict[int, int] = {}  # id(sample) -> when its bytes were read, until stepped
+        self._last_flags: int | None = None  # SampleFlag bits of the last SAMPLE
+        self._last_frame_ns: int | None = None  # when the last frame's bytes were read (host clock)
 
     def take_frames(self, frames: list) -> None:
         """Frames read before the session started (a handshake's HELLO), in order."""
@@ -95,7 +98,10 @@ class Session:
 
     # --- intake ------------------------------------------------------------------------
     def _take(self, frame, read_ns: int | None = None, decoded_ns: int | None = None) -> None:
+        if read_ns is not None:
+            self._last_frame_ns = read_ns
         if isinstance(frame, P.Sample):
+            self._last_flags = frame.flags
             t_us = frame.t_us + self._t_offset_us
             if self._last_t_us is not None and t_us <= self._last_t_us:
                 self._t_offset_us += self._last_t_us + RESTART_GAP_US - t_us
@@ -120,7 +126,7 @@ class Session:
             if frame.sensor_lost != lost_before:
                 self.log.add(frame.t_us, "sensor lost" if frame.sensor_lost else "sensor back")
         elif isinstance(frame, P.Ack):
-            self.log.add(None, f"ack {frame.command} tag {frame.tag}: result {frame.result}")
+            self.log.add(None, ack_words(frame))
 
     def _read(self, timeout_s: float) -> bool:
         """Move what the link has into the pending queue; wait up to timeout_s for the first frame."""
@@ -194,7 +200,21 @@ class Session:
             "source": self.source,
             "t_s": None if self.world.t_us is None else (self.world.t_us - (self.first_t_us or 0)) * 1e-6,
             "status": status,
+            "board": board_words(self._last_flags, self.status, self._silent_s()),
         }
+
+    def _silent_s(self) -> float | None:
+        """Host seconds since a live link last brought a frame (None when not live)."""
+        if not self.live or self._last_frame_ns is None:
+            return None
+        return (now_ns() - self._last_frame_ns) * 1e-9
+
+    def send_command(self, name: str) -> bool:
+        """Send a command by CommandId name (the window's L and G keys); logged for the HUD."""
+        command = P.CommandId[name]
+        sent = self.link.send(P.Command(int(command), 0, 0))
+        self.log.add(None, f"{name}: sent, waiting for the board" if sent else f"{name}: not sent, no board")
+        return sent
 
     def frame_state(self):
         """The FrameState of the current state (extracts the droplet's surface now)."""

@@ -134,9 +134,14 @@ class WindowControls:
     TILT_KEYS = {"left": "left", "right": "right", "up": "up", "down": "down",
                  "a": "left", "d": "right", "w": "up", "s": "down"}
 
-    def __init__(self, renderer: Renderer, tilt: TiltControls | None) -> None:
+    # keys that ask the board for something: reported to on_command (rig sends the command)
+    COMMAND_KEYS = {"l": "LEVEL", "g": "CALIBRATE_GYRO"}
+
+    def __init__(self, renderer: Renderer, tilt: TiltControls | None,
+                 on_command: Callable[[str], object] | None = None) -> None:
         self.renderer = renderer
         self.tilt = tilt
+        self.on_command = on_command
         self.quit = False
         self.snapshot_requested = False
         self._sync_tilt_axes()
@@ -153,7 +158,9 @@ class WindowControls:
         if not pressed:
             return
         hud = self.renderer.hud
-        if name == "h":
+        if name in self.COMMAND_KEYS and self.on_command is not None:
+            self.on_command(self.COMMAND_KEYS[name])
+        elif name == "h":
             hud.show_help = not hud.show_help
         elif name == "u":
             hud.visible = not hud.visible
@@ -191,7 +198,7 @@ def _key_names(keys) -> dict:
                        ("NUMPAD_SUBTRACT", "minus")):
         if hasattr(keys, attr):
             names[getattr(keys, attr)] = name
-    for letter in "adswhupq":
+    for letter in "adswhupqlg":
         names[getattr(keys, letter.upper())] = letter
     return names
 
@@ -200,12 +207,14 @@ def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: 
                tilt: TiltControls | None = None, backend: str | None = None, max_frames: int | None = None,
                snapshot_dir: str | Path = ".", vsync: bool = False, camera: Camera | None = None,
                on_frame: Callable | None = None, max_fps: float | None = 120.0,
-               on_drawn: Callable[[int, int], None] | None = None) -> int:
+               on_drawn: Callable[[int, int], None] | None = None,
+               on_command: Callable[[str], object] | None = None) -> int:
     """Show the frames of `source` in a resizable window until it ends, Esc, or max_frames.
 
     tilt: the TiltControls the arrow keys / WASD / left-drag drive (None: no manual tilt).
     P writes a PNG snapshot into snapshot_dir; H shows the key bindings. on_frame(window,
     renderer, controls) is called once each frame is in the window's back buffer, before the swap.
+    on_command(name): the L key asks for "LEVEL" (board flat on the desk), G for "CALIBRATE_GYRO".
     on_drawn(t0_ns, t1_ns): called once each frame is presented (after the swap), with the start of
     its drawing and the presentation on time.perf_counter_ns (the clock of rig.latency).
     max_fps caps the loop (sleeping the rest of the frame) so it leaves the CPU to the sim; None: no cap. Returns the number of frames shown;
@@ -216,7 +225,7 @@ def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: 
     window = create_window(size, title, backend, vsync)
     ctx = window.ctx
     renderer = Renderer(ctx, window.buffer_size, camera=camera)
-    controls = WindowControls(renderer, tilt)
+    controls = WindowControls(renderer, tilt, on_command)
     key_names = _key_names(window.keys)
 
     def on_key(key, action, modifiers) -> None:

@@ -28,7 +28,9 @@ LINE = (1.0, 0.85, 0.2, 1.0)
 KEY_BINDINGS = (
     ("arrows / WASD", "tilt the level (no board)"),
     ("left drag", "tilt the level (no board)"),
-    ("space", "level the board"),
+    ("space", "level the tilt (no board)"),
+    ("L", "calibrate: the board lies flat (LEVEL)"),
+    ("G", "calibrate the gyro: hold still (2 s)"),
     ("right drag", "orbit the camera"),
     ("wheel  + -", "zoom"),
     ("P", "PNG snapshot"),
@@ -76,6 +78,7 @@ class Hud:
             out.append(f"t {_num(hud['t_s'], 2)} s")
         if hud.get("status"):
             out.append(str(hud["status"]))
+        out += [str(line) for line in hud.get("board") or ()]  # the board's state in plain words
         return out
 
     def layout(self, hud: dict, gravity_board: np.ndarray, triangles: int, size: tuple[int, int]) -> np.ndarray:

@@ -194,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
             from viewer.app import run_window
 
             shown = run_window(session.live_frames(), size=args.size, snapshot_dir=args.out,
-                               on_drawn=session.on_drawn)
+                               on_drawn=session.on_drawn, on_command=session.send_command)
             written = []
         else:
             shown, written = _render_files(args, session)

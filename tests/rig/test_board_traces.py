@@ -96,3 +96,26 @@ def test_chunks_cut_at_frame_ends_by_device_time():
     assert all(c.endswith(b"\x00") for c, _ in chunks[:-1])
     times = [t for _, t in chunks]
     assert times == sorted(times)
+
+
+def test_garbage_bursts_and_crc_errors_are_counted_and_the_milestones_still_reached(shipped):
+    """Route c's bytes with a 40-byte burst of noise every 4 kB and every 50th frame corrupted."""
+    import random
+
+    rng = random.Random(7)
+    raw = shipped["c"].raw_bytes
+    frames = raw.split(b"\x00")
+    bad = bytearray()
+    for i, frame in enumerate(frames[:-1]):
+        if i % 50 == 25 and len(frame) > 4:
+            frame = frame[:3] + bytes([frame[3] ^ 0x5A]) + frame[4:]  # a flipped byte: a CRC error
+        bad += frame + b"\x00"
+        if len(bad) // 4096 != (len(bad) - len(frame) - 1) // 4096:
+            bad += bytes(rng.randrange(1, 256) for _ in range(40))
+    decoder = P.Decoder()
+    samples = [f for f in decoder.feed(bytes(bad)) if isinstance(f, P.Sample)]
+    stats = decoder.stats
+    assert stats.crc_errors + stats.malformed >= len(frames) // 50 - 1
+    assert stats.bytes_skipped > 0 or stats.crc_errors > len(frames) // 50
+    world, problems = replay_samples("c", samples)
+    assert not problems, problems

@@ -68,3 +68,23 @@ def test_window_controls_keys_zoom_and_orbit(renderer):
     assert (tilt.pitch, tilt.roll) == (0.0, 0.0)
     controls.key("escape", True)
     assert controls.quit
+
+
+def test_l_and_g_ask_the_board_to_level_and_to_calibrate_its_gyro(renderer):
+    from viewer.app import WindowControls
+
+    asked = []
+    controls = WindowControls(renderer, None, on_command=asked.append)
+    controls.key("l", True)
+    controls.key("l", False)
+    controls.key("g", True)
+    assert asked == ["LEVEL", "CALIBRATE_GYRO"]
+
+
+def test_the_hud_lists_the_board_state_in_words():
+    from viewer.hud import Hud
+
+    hud = Hud()
+    text = "\n".join(hud.lines({"board": ["not calibrated - press L on a flat desk"]},
+                               np.array([0.0, 0.0, -1.0]), 0))
+    assert "not calibrated - press L on a flat desk" in text
