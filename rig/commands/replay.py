@@ -36,6 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(unless --no-render) and write the run report (frames, sim, milestones, timing_ms)")
     parser.add_argument("--no-render", action="store_true", help="with --report: extract the meshes, draw nothing")
     parser.add_argument("--fps", type=float, default=60.0, help="with --report: frames per second of device time")
+    parser.add_argument("--scene", default=None,
+                        help="with --report: the level (default: the route's, for a bundled route trace; else thesis)")
 
 
 def _check(args) -> None:
@@ -67,6 +69,20 @@ def run(args: argparse.Namespace) -> int:
     return _serve_pty(args, schedule) if args.pty else _print_frames(args)
 
 
+def _scene_of(trace: Path) -> str:
+    """The level a trace was made for: its route's (rig.routes.board_traces writes the route's
+    name into the trace's metadata), else the thesis level."""
+    from rig.routes.catalog import ROUTES
+
+    if trace.suffix.lower() == ".mcap":
+        from rig.trace import read_trace
+
+        route = read_trace(trace).metadata.get("rig", {}).get("route")
+        if route in ROUTES:
+            return ROUTES[route].scene
+    return "thesis"
+
+
 def _report(args) -> int:
     """Replay through the daemon's own path (replay:// -> Link -> Session -> World -> viewer)."""
     import tempfile
@@ -78,7 +94,7 @@ def _report(args) -> int:
     from sim.invariants import total_water
     from sim.world import World
 
-    world = World.from_scene("thesis", merge="momentum")  # as `droplet-rig run` steps it
+    world = World.from_scene(args.scene or _scene_of(args.trace), merge="momentum")  # as `droplet-rig run` steps it
     water0 = total_water(world)
     source = from_trace(args.trace, args.speed)
     session = Session(source.link, world, source.label,

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from pathlib import Path
 
 from rig import validate
@@ -194,7 +195,7 @@ def run(args: argparse.Namespace) -> int:
             from viewer.app import run_window
 
             shown = run_window(session.live_frames(), size=args.size, snapshot_dir=args.out,
-                               on_drawn=session.on_drawn, on_command=session.send_command)
+                               on_drawn=_first_frame_noted(session), on_command=session.send_command)
             written = []
         else:
             shown, written = _render_files(args, session)
@@ -220,6 +221,23 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _first_frame_noted(session):
+    """session.on_drawn, logging once how long after the process started the first frame came."""
+    seen = []
+
+    def on_drawn(t0_ns: int, t1_ns: int) -> None:
+        session.on_drawn(t0_ns, t1_ns)
+        if not seen:
+            seen.append(t1_ns)
+            session.log.add(None, f"first frame drawn {time.process_time():.1f} s of CPU, "
+                          f"{time.monotonic() - _STARTED:.1f} s after start")
+
+    return on_drawn
+
+
+_STARTED = time.monotonic()
+
+
 def _render_files(args, session) -> tuple[int, list[Path]]:
     """Headless: the video of the whole run, and a PNG of the frame halfway through it (the
     last frame when the run's length is not known in advance)."""
@@ -241,7 +259,7 @@ def _render_files(args, session) -> tuple[int, list[Path]]:
             return  # Ctrl-C ends a headless run of a live board: the video so far is kept
 
     with validate.atomic_output(video) as tmp:  # a failed run keeps the last good video
-        render_headless(frames(), tmp, size=args.size, fps=args.fps, on_drawn=session.on_drawn)
+        render_headless(frames(), tmp, size=args.size, fps=args.fps, on_drawn=_first_frame_noted(session))
     snapshot = video.with_suffix(".png")
     with validate.atomic_output(snapshot) as tmp:
         render_headless(iter([kept["snapshot"]]), tmp, size=args.size)

@@ -34,8 +34,7 @@ def test_replay_report_without_rendering(tmp_path, capsys):
     assert t["sample_to_mesh"]["n"] == report["sim"]["steps"]   # each sample reached a mesh
     assert t["render"]["n"] == 0 and t["sample_to_frame"]["n"] == 0  # nothing drawn
     assert t["sample_to_mesh"]["p50"] <= t["sample_to_mesh"]["p99"] <= t["sample_to_mesh"]["max"]
-    names = [m["name"] for m in report["milestones"]]
-    assert "reached_floor" in names or "landed" in names
+    assert {"name": "stopped", "subject": "floor_4"}.items() <= report["milestones"][-1].items()  # route c's
 
 
 def test_replay_report_twice_gives_the_same_simulation(tmp_path):
