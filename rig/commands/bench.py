@@ -18,6 +18,7 @@ BENCHMARKS = {
     "sinkin": "rig.bench_sim",
     "statics": "rig.bench_sim",
     "render": "rig.bench_render",
+    "thesis": "rig.bench_thesis",
 }
 
 
@@ -25,10 +26,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("name", choices=sorted(BENCHMARKS) + ["all"], help="which benchmark")
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (smoke run)")
     parser.add_argument("--no-write", action="store_true", help="print only, leave docs/benchmarks.md alone")
+    thesis = parser.add_argument_group("thesis (the experiments of chapters 4-8)")
+    thesis.add_argument("--runs", type=int, default=None, 
+                        help="repetitions per measurement (default 10, 3 with --quick)")
+    thesis.add_argument("--json", metavar="F", help="write every number (and the deterministic part, det) to F")
+    thesis.add_argument("--plots", metavar="DIR", help="where the PNG figures go (default docs/images/thesis)")
+    thesis.add_argument("--doc", metavar="F", help="the report to write (default docs/thesis-experiments.md)")
+    thesis.add_argument("--only", metavar="CH", help="comma-separated chapters to run: ch4,ch5,ch6,ch7,ch8")
 
 
 def run(args: argparse.Namespace) -> int:
-    names = sorted(BENCHMARKS) if args.name == "all" else [args.name]
+    names = sorted(set(BENCHMARKS) - {"thesis"}) if args.name == "all" else [args.name]
     status = 0
     for name in names:
         try:
