@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (smoke run)")
     parser.add_argument("--no-write", action="store_true", help="print only, leave docs/benchmarks.md alone")
     thesis = parser.add_argument_group("thesis (the experiments of chapters 4-8)")
-    thesis.add_argument("--runs", type=int, default=None, 
+    thesis.add_argument("--runs", type=int, default=None,
                         help="repetitions per measurement (default 10, 3 with --quick)")
     thesis.add_argument("--json", metavar="F", help="write every number (and the deterministic part, det) to F")
     thesis.add_argument("--plots", metavar="DIR", help="where the PNG figures go (default docs/images/thesis)")
