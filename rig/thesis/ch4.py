@@ -82,9 +82,10 @@ def statics_budget(scene_statics, h: float, budget: int) -> dict:
 
 
 def run(plan, progress) -> dict:
-    world, frames = record("a", "following", plan.frame_every)
+    world, frames = record("a", "following", plan.surface_every)
     progress.step("ch4: route a recorded")
-    out = {"det": {"route": summary(world), "frames": len(frames), "cube_size": plan.cube_ch4}, "surface": {}}
+    out = {"det": {"route": summary(world), "frames": len(frames), "cube_size": plan.cube_ch4,
+                   "surface_every": plan.surface_every}, "surface": {}}
     for m in METHODS:
         t, det = surface_per_frame(frames, plan.cube_ch4, m, plan.runs)
         out["surface"][m] = t

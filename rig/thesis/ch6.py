@@ -79,9 +79,9 @@ def sink_in(plan) -> tuple[dict, dict]:
         tables.unit_sphere_mesh.cache_clear()
         sink_thesis(vol, SINK_RADIUS, angle, "wyvill", 0.5)
 
-    out = {"thesis_cached_mesh": repeat(lambda: sink_thesis(vol, SINK_RADIUS, angle, "wyvill", 0.5), plan.runs),
-           "thesis_with_mesh": repeat(cold, plan.runs),
-           "closed_form": repeat(lambda: sink_closed_form(vol, angle), plan.runs)}
+    out = {"thesis_cached_mesh": repeat(lambda: sink_thesis(vol, SINK_RADIUS, angle, "wyvill", 0.5), plan.runs, 50),
+           "thesis_with_mesh": repeat(cold, plan.runs, 5),
+           "closed_form": repeat(lambda: sink_closed_form(vol, angle), plan.runs, 1000)}
     rc, _h, zcc = sink_closed_form(vol, angle)
     det = {"thesis_r": round(float(r), 12), "thesis_zc": round(float(zc), 12),
            "closed_r": round(float(rc), 12), "closed_zc": round(float(zcc), 12), "spot": list(SINK_SPOT)}
@@ -100,7 +100,7 @@ def _merge_result(world, r0: float, statics_r: list[float], step_times: list[flo
 def merge20(merge: str, runs: int) -> tuple[dict, dict]:
     samples = route_samples("d")
     times, det = [], None
-    for _ in range(runs + 1):
+    for _ in range(runs):
         world = new_world("d", "following", merge)
         r0 = world.droplet.radius
         statics = [(s.name, s.radius) for s in world.statics]
@@ -109,7 +109,7 @@ def merge20(merge: str, runs: int) -> tuple[dict, dict]:
             world.step((s,))
         times.append((time.perf_counter() - t0) / len(samples))
         det, _ = _merge_result(world, r0, statics, [1.0])
-    return det, stat(times[1:])
+    return det, stat(times)
 
 
 def grid100_scene():
@@ -137,12 +137,11 @@ def grid100_route():
 
 def merge100(merge: str, runs: int) -> tuple[dict, dict]:
     from rig.routes.autopilot import drive_world
-    from sim.world import World
 
     times, det = [], None
     for _ in range(runs):
         scene = grid100_scene()
-        world = World(scene, method="following", merge=merge)
+        world = new_world("d", "following", merge, scene=scene)
         r0 = world.droplet.radius
         statics = [(s.name, s.radius) for s in world.statics]
         t0 = time.perf_counter()
@@ -166,7 +165,7 @@ def run(plan, progress) -> dict:
     for n in plan.merge_counts:
         for mode in MERGES:
             fn = merge20 if n == 20 else merge100
-            det, t = fn(mode, plan.runs if n == 20 else 1)
+            det, t = fn(mode, (plan.merge_runs or plan.runs) if n == 20 else 1)
             out["merge"][f"{n}_{mode}"] = {"step": t, **det}
             out["det"][f"merge_{n}_{mode}"] = det
             progress.step(f"ch6: merge {n} {mode}")

@@ -44,7 +44,7 @@ def octree_depths(plan, progress) -> tuple[dict, dict]:
 
 
 def cube_sizes(plan, progress) -> tuple[dict, dict]:
-    world, frames = record("a", "following", plan.frame_every)
+    world, frames = record("a", "following", plan.surface_every)
     times, det = {}, {"route": summary(world), "frames": len(frames)}
     for h in plan.cube_sizes:
         t, d = surface_per_frame(frames, h, "marching", plan.runs)

@@ -37,7 +37,7 @@ def frame_run(method: str, h: float, frame_every: int) -> tuple[float, dict]:
 
 
 def run(plan, progress) -> dict:
-    out = {"det": {}, "frame": {}}
+    out = {"det": {"frame_every": plan.frame_every}, "frame": {}}
     for m in METHODS:
         out["frame"][m], out["det"][m] = {}, {}
         for h in plan.cube_sizes:

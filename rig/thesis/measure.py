@@ -20,12 +20,14 @@ class Plan:
     quick: bool = False
     runs: int = 10
     only: tuple[str, ...] = ("ch4", "ch5", "ch6", "ch7", "ch8")
-    frame_every: int = 4             # route samples (200 Hz) per frame: 50 frames per device second
+    frame_every: int = 4             # route samples (200 Hz) per frame in ch. 8: a frame is 20 ms
+    surface_every: int = 16          # route (a) samples between the frames whose surface ch. 4, 7 time
     cube_ch4: float = 0.1            # m, the moving droplet's cube size in chapter 4 (radius 0.5 m)
     cube_sizes: tuple[float, ...] = (0.2, 0.15, 0.1, 0.075, 0.05, 0.03, 0.02)
     depths: tuple[int, ...] = (2, 3, 4, 5, 6, 7, 8)
     static_counts: tuple[int, ...] = tuple(range(1, 21)) + (50, 100, 200, 500, 1000)
     merge_counts: tuple[int, ...] = (20, 100)
+    merge_runs: int | None = None    # replays of the 20-droplet route (d) (None: runs); quick: 1
     memory_budget_bytes: int = 4 << 20
     extra: dict = field(default_factory=dict)
 
@@ -34,11 +36,13 @@ class Plan:
         p = cls(quick=quick)
         if quick:
             p.runs = 3
-            p.frame_every = 16
+            p.frame_every = 8
+            p.surface_every = 64
             p.cube_sizes = (0.2, 0.1, 0.05)
             p.depths = (2, 3, 4, 5, 6)
             p.static_counts = (1, 2, 5, 10, 20, 100)
             p.merge_counts = (20,)
+            p.merge_runs = 1
         if runs is not None:
             p.runs = max(2, int(runs))
         if only:
@@ -52,14 +56,16 @@ def stat(values) -> dict:
     return {"mean": statistics.fmean(v), "std": statistics.stdev(v) if len(v) > 1 else 0.0, "runs": v}
 
 
-def repeat(fn, runs: int) -> dict:
-    """stat of the seconds fn() takes, over `runs` runs, after one warm-up call (compiles)."""
+def repeat(fn, runs: int, inner: int = 1) -> dict:
+    """stat of the seconds one fn() call takes, over `runs` runs of `inner` calls each, after
+    one warm-up call (compiles)."""
     fn()
     out = []
     for _ in range(runs):
         t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
+        for _ in range(inner):
+            fn()
+        out.append((time.perf_counter() - t0) / inner)
     return stat(out)
 
 

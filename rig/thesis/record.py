@@ -40,7 +40,23 @@ def new_world(route: str, method: str, merge: str = "thesis", scene=None):
     from sim.scene_file import load_scene
     from sim.world import World
 
-    return World(scene if scene is not None else load_scene(ROUTES[route].scene), method=method, merge=merge)
+    world = World(scene if scene is not None else load_scene(ROUTES[route].scene), method=method, merge=merge)
+    _mark_thesis_merges(world.droplet)
+    return world
+
+
+def _mark_thesis_merges(droplet) -> None:
+    """Stopgap for branch sim at 1129eb9: MovingDroplet.begin_merge (the thesis's merge) leaves
+    out the "mode" key that balls(), transform() and held read, so a thesis merge raises
+    KeyError; the fix is pending on branch sim. Remove once it is merged."""
+    inner = droplet.begin_merge
+
+    def begin_merge(static):
+        inner(static)
+        if droplet._merge is not None:
+            droplet._merge.setdefault("mode", "thesis")
+
+    droplet.begin_merge = begin_merge
 
 
 def snapshot(world) -> Frame:
@@ -49,8 +65,10 @@ def snapshot(world) -> Frame:
                  bool(world.body.support < 0))
 
 
+@lru_cache(maxsize=4)
 def record(route: str, method: str = "following", frame_every: int = 4, merge: str = "thesis"):
-    """(world at the end, [Frame]) of the route's trace replayed with this movement method."""
+    """(world at the end, [Frame]) of the route's trace replayed with this movement method
+    (cached: chapters 4 and 7 share route (a)'s frames; callers read, never change them)."""
     world = new_world(route, method, merge)
     frames = []
     for i, sample in enumerate(route_samples(route)):

@@ -26,7 +26,8 @@ def _img(name: str, rel: str) -> str:
 def chapter4(c: dict, rel: str) -> list[str]:
     d = c["det"]
     out = ["## Chapter 4: octree against marching cubes (route a)", "",
-           f"Route (a) replayed from its trace with the following movement, {d['frames']} frames; the moving "
+           f"Route (a) replayed from its trace with the following movement, {d['frames']} frames (one every "
+           f"{d['surface_every'] * 5} ms of device time); the moving "
            f"droplet's surface at cube size {d['cube_size']} m (radius 0.5 m), every frame, per run the mean.", "",
            "| | ours, ms per frame | triangles (all frames) | peak memory per frame | thesis (Tables 4.1, 4.2), ms |",
            "|---|---:|---:|---:|---|"]
@@ -122,7 +123,8 @@ def chapter7(c: dict, rel: str) -> list[str]:
 
 def chapter8(c: dict, rel: str) -> list[str]:
     out = ["## Chapter 8: frame time per cube size (route a)", "",
-           "A frame: the world stepped over 4 samples (20 ms of device time) and the droplet's surface extracted.", "",
+           f"A frame: the world stepped over {c['det']['frame_every']} samples ({c['det']['frame_every'] * 5} ms of "
+           "device time) and the droplet's surface extracted.", "",
            "| cube size, m | following, ms | interpolation, ms | within the 18 ms band |", "|---:|---:|---:|---|"]
     f, i = c["frame"]["following"], c["frame"]["interpolation"]
     for h in sorted(f, key=float, reverse=True):
