@@ -13,7 +13,8 @@ method on the cached unit mesh, the same with the unit mesh extracted first (cac
 the closed form.
 
 6.3, merging: route (d) (the cluster of 20) replayed with the thesis's merge and with ours
-(momentum); and 100 droplets: a 10 x 10 grid of small droplets on the top floor driven through
+(momentum; route d has its own trace for it, driven anew: the droplet rolls on after a merge);
+and 100 droplets: a 10 x 10 grid of small droplets on the top floor driven through
 by the autopilot, with each merge. Reported: merges, water kept (radius against the volumes'
 sum), the mean world step per sample.
 """
@@ -98,7 +99,7 @@ def _merge_result(world, r0: float, statics_r: list[float], step_times: list[flo
 
 
 def merge20(merge: str, runs: int) -> tuple[dict, dict]:
-    samples = route_samples("d")
+    samples = route_samples("d", merge)
     times, det = [], None
     for _ in range(runs):
         world = new_world("d", "following", merge)

@@ -14,7 +14,7 @@ from functools import lru_cache
 import numpy as np
 
 from rig.routes.catalog import ROUTES
-from rig.routes.replay import trace_path, trace_samples
+from rig.routes.replay import trace_samples
 
 
 @dataclass
@@ -30,9 +30,12 @@ class Frame:
 
 
 @lru_cache(maxsize=8)
-def route_samples(route: str) -> tuple:
-    """The decoded SAMPLEs of a route's bundled trace (cached: synthesis is not what we time)."""
-    return tuple(trace_samples(trace_path(route)))
+def route_samples(route: str, merge: str = "thesis") -> tuple:
+    """The decoded SAMPLEs of a route's bundled trace for the merge mode (route d has its own for
+    momentum merges, rig.sources.route_trace); cached: synthesis is not what we time."""
+    from rig.sources import route_trace
+
+    return tuple(trace_samples(route_trace(route, merge)))
 
 
 def new_world(route: str, method: str, merge: str = "thesis", scene=None):
@@ -41,22 +44,7 @@ def new_world(route: str, method: str, merge: str = "thesis", scene=None):
     from sim.world import World
 
     world = World(scene if scene is not None else load_scene(ROUTES[route].scene), method=method, merge=merge)
-    _mark_thesis_merges(world.droplet)
     return world
-
-
-def _mark_thesis_merges(droplet) -> None:
-    """Stopgap for branch sim at 1129eb9: MovingDroplet.begin_merge (the thesis's merge) leaves
-    out the "mode" key that balls(), transform() and held read, so a thesis merge raises
-    KeyError; the fix is pending on branch sim. Remove once it is merged."""
-    inner = droplet.begin_merge
-
-    def begin_merge(static):
-        inner(static)
-        if droplet._merge is not None:
-            droplet._merge.setdefault("mode", "thesis")
-
-    droplet.begin_merge = begin_merge
 
 
 def snapshot(world) -> Frame:
