@@ -49,20 +49,24 @@ def run(args: argparse.Namespace) -> int:
 
         raise BadInput(f"--only: unknown chapter(s) {bad}, expected some of {list(CHAPTERS)}")
     plan = Plan.make(bool(getattr(args, "quick", False)), getattr(args, "runs", None), only)
-    progress = Progress(steps(plan))
-    t0 = time.perf_counter()
-    results = {}
-    for c in plan.only:
-        results[c] = importlib.import_module(f"rig.thesis.{c}").run(plan, progress)
-    progress.close()
-    wall = time.perf_counter() - t0
+    if getattr(args, "from_json", None):  # the report and plots again from a run's --json
+        saved = json.loads(Path(args.from_json).read_text())
+        results, meta = saved["results"], saved["meta"]
+        meta["note"] = getattr(args, "note", None) or meta.get("note", "")
+    else:
+        progress = Progress(steps(plan))
+        t0 = time.perf_counter()
+        results = {}
+        for c in plan.only:
+            results[c] = importlib.import_module(f"rig.thesis.{c}").run(plan, progress)
+        progress.close()
+        cmd = "droplet-rig bench thesis" + (" --quick" if plan.quick else "") + \
+            (f" --runs {plan.runs}" if getattr(args, "runs", None) else "")
+        meta = {"command": cmd, "kind": "quick" if plan.quick else "full", "machine": machine_line(),
+                "runs": plan.runs, "wall_s": time.perf_counter() - t0, "note": getattr(args, "note", "") or ""}
     checks = verdicts.all_verdicts(results)
     doc = Path(getattr(args, "doc", None) or DOC)
     out_dir = Path(getattr(args, "plots", None) or PLOTS)
-    cmd = "droplet-rig bench thesis" + (" --quick" if plan.quick else "") + \
-        (f" --runs {plan.runs}" if getattr(args, "runs", None) else "")
-    meta = {"command": cmd, "kind": "quick" if plan.quick else "full", "machine": machine_line(),
-            "runs": plan.runs, "wall_s": wall, "note": getattr(args, "note", "") or ""}
     write = not getattr(args, "no_write", False)
     if write:
         plots.write_all(results, out_dir)

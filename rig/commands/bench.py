@@ -32,6 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     thesis.add_argument("--json", metavar="F", help="write every number (and the deterministic part, det) to F")
     thesis.add_argument("--plots", metavar="DIR", help="where the PNG figures go (default docs/images/thesis)")
     thesis.add_argument("--doc", metavar="F", help="the report to write (default docs/thesis-experiments.md)")
+    thesis.add_argument("--note", help="a sentence for the report's head (e.g. how loaded the machine was)")
+    thesis.add_argument("--from-json", metavar="F", help="write the report and plots again from a run's --json F")
     thesis.add_argument("--only", metavar="CH", help="comma-separated chapters to run: ch4,ch5,ch6,ch7,ch8")
 
 
