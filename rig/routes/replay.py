@@ -55,10 +55,10 @@ def replay(route, path=None, method: str | None = None, sensor=None, filtered: b
     sensor, filtered: as for `trace_samples`; merge: the world's merge mode (sim.world.MERGE_MODES).
     """
     samples = trace_samples(path or trace_path(route), sensor=sensor, filtered=filtered)
-    return replay_samples(route, samples, method)
+    return replay_samples(route, samples, method, merge)
 
 
-def replay_samples(route, samples, method: str | None = None):
+def replay_samples(route, samples, method: str | None = None, merge: str = "thesis"):
     """Step a fresh world of a route's scene through SAMPLEs (from any source: a trace, a port);
     returns (world, problems of its events and path against the route's milestones)."""
     from sim.world import World
