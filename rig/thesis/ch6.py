@@ -60,7 +60,8 @@ def statics_ready(plan, progress) -> tuple[dict, dict]:
         specs = _specs(scene, n, seed=n)
         for way in ("thesis", "ours"):
             det[way][str(n)] = _ready(scene, specs, way)
-            times[way][str(n)] = repeat(lambda specs=specs, way=way: _ready(scene, specs, way), plan.runs)
+            runs = plan.runs if n < 200 else min(plan.runs, plan.big_runs)
+            times[way][str(n)] = repeat(lambda specs=specs, way=way: _ready(scene, specs, way), runs)
         progress.step(f"ch6: {n} static droplets")
     return times, det
 

@@ -20,7 +20,7 @@ class Plan:
     quick: bool = False
     runs: int = 10
     only: tuple[str, ...] = ("ch4", "ch5", "ch6", "ch7", "ch8")
-    frame_every: int = 4             # route samples (200 Hz) per frame in ch. 8: a frame is 20 ms
+    frame_every: int = 16            # route samples (200 Hz) per frame in ch. 8: a frame is 80 ms
     surface_every: int = 16          # route (a) samples between the frames whose surface ch. 4, 7 time
     cube_ch4: float = 0.1            # m, the moving droplet's cube size in chapter 4 (radius 0.5 m)
     cube_sizes: tuple[float, ...] = (0.2, 0.15, 0.1, 0.075, 0.05, 0.03, 0.02)
@@ -29,6 +29,7 @@ class Plan:
     merge_counts: tuple[int, ...] = (20, 100)
     merge_runs: int | None = None    # replays of the 20-droplet route (d) (None: runs); quick: 1
     memory_budget_bytes: int = 4 << 20
+    big_runs: int = 3                # runs for 200 static droplets and more (1000 octree caps take ~45 s)
     extra: dict = field(default_factory=dict)
 
     @classmethod
@@ -37,6 +38,7 @@ class Plan:
         if quick:
             p.runs = 3
             p.frame_every = 8
+            p.big_runs = 2
             p.surface_every = 64
             p.cube_sizes = (0.2, 0.1, 0.05)
             p.depths = (2, 3, 4, 5, 6)

@@ -68,10 +68,11 @@ def fig6_1(c, out):
     t = thesis()["table_6_1"]
     for p, v in t["seconds"].items():
         ax.plot(t["counts"], v, "o-", ms=3, label=f"thesis, {PHONE_NAMES[p]}")
-    for way, style in (("thesis", "^-"), ("ours", "v--")):
+    ways = (("thesis", "^-", "thesis's sink + octree caps"), ("ours", "v--", "closed form + shared cap"))
+    for way, style, label in ways:
         ns = sorted(c["ready"][way], key=int)
         ax.errorbar([int(n) for n in ns], [c["ready"][way][n]["mean"] for n in ns],
-                    yerr=[c["ready"][way][n]["std"] for n in ns], fmt=style, ms=3, label=f"ours, {way} way")
+                    yerr=[c["ready"][way][n]["std"] for n in ns], fmt=style, ms=3, label=f"ours, {label}")
     ax.set(xscale="log", yscale="log", xlabel="static droplets", ylabel="time until ready (s)",
            title="Figure 6.1 redrawn")
     ax.legend(fontsize=7, ncol=2)

@@ -30,15 +30,19 @@ def octree_leaner(r: dict) -> dict:
         why.append("our octree triangulates only its finest surface leaves with the same cell code as the "
                    "marching cubes, so it costs little more than the surface-following flood")
     if not leaner:
-        why.append("our marching cubes follow the surface (bricks of 8^3 cells that hold surface) instead of "
-                   "the thesis's fixed grid, so they need no more memory than the octree; against a dense "
-                   f"grid like the thesis's the octree fits {_fmt(f_dense)}x as many droplets")
+        b = c["statics"]["bytes_per_droplet"]
+        why.append(f"leaner: no: per droplet our octree keeps {b['octree']:,.0f} B against {b['marching']:,.0f} B "
+                   "for our marching cubes, which follow the surface in bricks of 8^3 cells instead of filling a "
+                   f"fixed grid; even a dense grid of the thesis's kind ({b['thesis_dense_grid']:,.0f} B) is smaller "
+                   "at this cube size, where a droplet spans ~10 cubes: the octree's working buffers "
+                   "(ExtractStats.work_bytes: tables, pages, queue, spare mesh capacity) dominate, not the corners")
+    why.insert(0, f"slower: yes ({_fmt(t)}x)" if slower else "slower: no")
     return {"claim": claim, "agrees": slower and leaner,
             "ratio": f"time octree/marching ours {_fmt(t)}x, thesis {_fmt(th)}x (Galaxy S2, Tables 4.1/4.2); "
                      f"static droplets in {c['statics']['budget_bytes'] >> 20} MiB octree/marching ours "
                      f"{fit['octree']}/{fit['marching']} = {_fmt(f_ours)}x (octree/dense grid {_fmt(f_dense)}x), "
                      f"thesis >= {st['octree_statics_ok']}/{st['marching_max_statics']} = {_fmt(f_th)}x (Nexus S)",
-            "why": "; ".join(why) or "as the thesis"}
+            "why": "; ".join(why)}
 
 
 def following_realistic(r: dict) -> dict:
@@ -56,11 +60,16 @@ def following_realistic(r: dict) -> dict:
     realistic = share_f > share_i and el_f > el_i
     why = []
     if not slower:
-        why.append("both steps are a few microseconds of compiled code; the per-call overhead of the whole "
-                   "droplet update dominates")
+        why.append("our interpolation step is the slower one: after the same compiled kernel it moves the drawn "
+                   "droplet along its heading in Python (sim.droplet.MovingDroplet._travel_along_heading: NumPy on "
+                   "3-vectors and a second ball layout), which costs more than the following's whole compiled step; "
+                   "the movement kernels alone are both under 5 us (docs/benchmarks.md, movement)")
     if not realistic:
         why.append("the measured tail on the ramp or the stretch in the fall does not favour following "
                    f"(ramp share {share_f:.3f} vs {share_i:.3f}, elongation {el_f:.3f} vs {el_i:.3f})")
+    else:
+        why.append("more realistic: yes, following leaves more of the droplet on the ground at the ramp's foot and "
+                   "stretches it more in the fall")
     return {"claim": claim, "agrees": slower and realistic,
             "ratio": f"time following/interpolation ours {_fmt(t)}x, thesis {_fmt(min(ths))}-{_fmt(max(ths))}x "
                      f"(Tables 5.1/5.2 by phone); share on the ground on the ramp {share_f:.3f} vs {share_i:.3f}; "
@@ -86,9 +95,10 @@ def statics_delay(r: dict) -> dict:
                      f"on three phones, so its ratios are lower bounds there); {hi} droplets ours {t20 * 1e3:.3g} ms, "
                      f"thesis {min(t61['seconds'][p][hi - 1] for p in t61['seconds'])}-"
                      f"{max(t61['seconds'][p][hi - 1] for p in t61['seconds'])} s",
-            "why": ("the delay grows with the count as in the thesis, but it is milliseconds, not seconds: under a "
-                    "frame for 20 droplets, so no one would see it; the thesis's seconds also hold its sink-in, "
-                    "rendering and the phone's start-up") if grows else "the time does not grow with the count"}
+            "why": (f"the delay grows with the count as in the thesis, but {hi} droplets are ready in {t20:.3g} s "
+                    "against its 12-21 s: compiled code on a 2020s CPU, and the thesis's stopwatch ran until the "
+                    "motion felt smooth again, rendering and the phone's start-up included")
+            if grows else "the time does not grow with the count"}
 
 
 def resolution_costs(r: dict) -> dict:
