@@ -37,7 +37,7 @@ def test_report_structure(two_runs):
     assert "## Chapter 5" not in doc  # not asked for
     conclusions = doc.split("## Conclusions")[1].strip().splitlines()
     assert len(conclusions) == 2 + 5  # header, rule, the thesis's five conclusions
-    assert "Table 4.1" in doc and "Table 4.2" in doc
+    assert "Tables 4.1, 4.2" in doc  # the thesis's numbers beside ours
     for name in ("fig4_1", "fig7_1", "fig7_2"):
         png = out / "plots" / f"{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
