@@ -131,6 +131,14 @@ def _fig8(c, out, method, name, fig_no):
     ax.errorbar([float(h) for h in hs], [d[h]["mean"] * 1e3 for h in hs], yerr=[d[h]["std"] * 1e3 for h in hs],
                 fmt="o-", color="tab:red", label=f"ours, {method}")
     ax.axvspan(0.075, 0.2, color="tab:blue", alpha=0.08, label="thesis's cube sizes")
+    band = thesis()["figure_8"]["band_ms"]
+    if method == "following":  # the text: two phones above the band even at the lowest resolution
+        slow = thesis()["figure_8"]["stated"]["following_above_band_at_lowest_resolution"]
+        ax.scatter([0.2], [band * 1.05], marker="^", s=70, color="tab:blue",
+                   label=f"thesis: {' and '.join(PHONE_NAMES[p] for p in slow)} above 18 ms at 0.2 (text)")
+    else:
+        ax.scatter([0.2], [band * 0.95], marker="v", s=70, color="tab:blue",
+                   label="thesis: every phone within 18 ms at low resolution (text)")
     ax.set(xscale="log", xlabel="cube size (m)", ylabel="frame time (ms)", title=f"Figure {fig_no} redrawn ({method})")
     ax.legend(fontsize=8)
     return _save(fig, out, name)
