@@ -2,7 +2,8 @@
 
 7.1, octree depth 2 to 8: one static droplet (drop_a, the one at the start of the level), its
 cap sphere's metaball extracted with the octree at each maximum depth; a run is one extraction
-of a fresh Balls (the thesis computed a static's surface once, at the start).
+of a fresh Balls (the thesis computed a static's surface once, at the start), several of them
+per run at the shallow depths (DEPTH_INNER), the mean of them a run's value.
 7.2, cube size 0.2 to 0.02 m: the moving droplet's surface on every frame of route (a) with
 marching cubes (following movement, as the thesis's 7.2), mean per frame per run.
 """
@@ -13,6 +14,10 @@ import time
 from rig.thesis.ch4 import surface_per_frame
 from rig.thesis.measure import stat
 from rig.thesis.record import record, summary
+
+# extractions per run by depth: one shallow extraction takes under a millisecond, where a single
+# reading on a loaded machine is mostly scheduling noise (a run's value is their mean)
+DEPTH_INNER = {2: 20, 3: 20, 4: 10, 5: 5, 6: 2}
 
 
 def octree_depths(plan, progress) -> tuple[dict, dict]:
@@ -32,12 +37,14 @@ def octree_depths(plan, progress) -> tuple[dict, dict]:
     for d in plan.depths:
         m, st = extract_with_stats(fresh(), None, "octree", max_depth=d)
         det[str(d)] = {"triangles": len(m.triangles), "work_bytes": st.work_bytes}
+        inner = DEPTH_INNER.get(d, 1)
         vals = []
         for _ in range(plan.runs):
-            b = fresh()
+            balls = [fresh() for _ in range(inner)]
             t0 = time.perf_counter()
-            extract(b, None, "octree", max_depth=d)
-            vals.append(time.perf_counter() - t0)
+            for b in balls:
+                extract(b, None, "octree", max_depth=d)
+            vals.append((time.perf_counter() - t0) / inner)
         times[str(d)] = stat(vals)
         progress.step(f"ch7: octree depth {d}")
     return times, det

@@ -92,7 +92,7 @@ def statics_delay(r: dict) -> dict:
     return {"claim": claim, "agrees": grows,
             "ratio": f"time until ready {hi}/{lo} droplets ours {_fmt(ratio)}x (thesis way: thesis sink, octree "
                      f"meshes), thesis {_fmt(min(th))}-{_fmt(max(th))}x (Table 6.1; its 1-droplet times are '<1 s' "
-                     f"on three phones, so its ratios are lower bounds there); {hi} droplets ours {t20 * 1e3:.3g} ms, "
+                     f"on three phones, so its ratios are lower bounds there); {hi} droplets ours {t20:.3g} s, "
                      f"thesis {min(t61['seconds'][p][hi - 1] for p in t61['seconds'])}-"
                      f"{max(t61['seconds'][p][hi - 1] for p in t61['seconds'])} s",
             "why": (f"the delay grows with the count as in the thesis, but {hi} droplets are ready in {t20:.3g} s "
