@@ -1014,11 +1014,11 @@ def _seed_identity(fa, reach, axis):
         steps = 2 * n + 1
         if line.shape[0] < steps:
             line = np.empty(2 * steps, np.float32)
-        for axis in range(3):
-            # corners (i, j, k) = c + (s - n) * e_axis, s = 0 .. 2n
-            i_lo = ci - n if axis == 0 else ci
-            j_lo = cj - n if axis == 1 else cj
-            k_lo = ck - n if axis == 2 else ck
+        for line_axis in range(3):  # (not `axis`: the next inside ball still rays along that)
+            # corners (i, j, k) = c + (s - n) * e_line_axis, s = 0 .. 2n
+            i_lo = ci - n if line_axis == 0 else ci
+            j_lo = cj - n if line_axis == 1 else cj
+            k_lo = ck - n if line_axis == 2 else ck
             for s in range(steps):
                 line[s] = 0.0
             for ob in range(nb):
@@ -1026,9 +1026,9 @@ def _seed_identity(fa, reach, axis):
                 inv = packed[ob, 3]
                 qb = packed[ob, 4]
                 # distance from the line (the fixed coordinates) against the support
-                fx = 0.0 if axis == 0 else i_lo * h - ox
-                fy = 0.0 if axis == 1 else j_lo * h - oy
-                fz = 0.0 if axis == 2 else k_lo * h - oz
+                fx = 0.0 if line_axis == 0 else i_lo * h - ox
+                fy = 0.0 if line_axis == 1 else j_lo * h - oy
+                fz = 0.0 if line_axis == 2 else k_lo * h - oz
                 if (fx * fx + fy * fy + fz * fz) >= packed[ob, 5]:
                     continue
                 qf = np.float32(qb)
@@ -1036,15 +1036,15 @@ def _seed_identity(fa, reach, axis):
                 gx = np.float32(fx * fx * inv)
                 gy = np.float32(fy * fy * inv)
                 gz = np.float32(fz * fz * inv)
-                lo_a = i_lo if axis == 0 else (j_lo if axis == 1 else k_lo)
-                o_a = ox if axis == 0 else (oy if axis == 1 else oz)
+                lo_a = i_lo if line_axis == 0 else (j_lo if line_axis == 1 else k_lo)
+                o_a = ox if line_axis == 0 else (oy if line_axis == 1 else oz)
                 for s in range(steps):
                     d = (lo_a + s) * h - o_a
                     a2 = np.float32(d * d * inv)
-                    if axis == 0:
+                    if line_axis == 0:
                         syz = gy + gz
                         t = syz + a2
-                    elif axis == 1:
+                    elif line_axis == 1:
                         syz = a2 + gz
                         t = syz + gx
                     else:
@@ -1060,9 +1060,9 @@ def _seed_identity(fa, reach, axis):
                 if (line[s] > T0) == (line[s - 1] > T0):
                     continue
                 # the brick holding the crossed edge's lower corner
-                i = i_lo + (s - 1 if axis == 0 else 0)
-                j = j_lo + (s - 1 if axis == 1 else 0)
-                k = k_lo + (s - 1 if axis == 2 else 0)
+                i = i_lo + (s - 1 if line_axis == 0 else 0)
+                j = j_lo + (s - 1 if line_axis == 1 else 0)
+                k = k_lo + (s - 1 if line_axis == 2 else 0)
                 keys, queue, top = _add_key(keys, queue, top, pack(i // B, j // B, k // B))
     return queue[:top].copy(), evals
 

@@ -461,3 +461,23 @@ def test_surface_cells_estimates_the_union_of_the_iso_spheres():
     assert abs(cells([[0, 0, 0], [0.1, 0, 0]], [2.0, 0.5]) - 4 * math.pi * 1.0**2 / h**2) <= 1
     union = 2 * (math.pi - 2 * math.pi * 0.5 * 0.1) / h**2
     assert abs(cells([[0, 0, 0], [0.8, 0, 0]], [1.0, 1.0]) - union) < 0.05 * union
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_inside_balls_seed_along_the_requested_axis_after_an_outside_one(axis):
+    """seed_keys(fa, reach, axis) without a transform: a ball whose nearest grid corner is
+    inside seeds from the first crossings on the rays along +axis and -axis from it, so that
+    both halves of a two-thread split across that axis get seeds. A ball before it whose
+    nearest corner is outside (here one too faint to reach T0) scans its three whole lines; that
+    scan once reused the `axis` parameter as its loop variable, and every later ball seeded
+    along z whatever axis was asked."""
+    from sim.surface import api, bricks
+
+    h = 0.05
+    balls = Balls(np.array([[5.0, 0.0, 0.0], [0.013, -0.021, 0.034]]), np.ones(2), np.array([0.3, 1.0]))
+    fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
+    keys, _ = bricks.seed_keys(fa, balls.support_radii(), axis)
+    got = np.column_stack([((keys >> s) & 0x1FFFFF) - (1 << 20) for s in (42, 21, 0)])
+    # the sphere of radius 0.5 about the second ball crosses the rays at +-10 corners: bricks 1, -2
+    assert sorted(got[:, axis].tolist()) == [-2, 1]
+    assert not np.delete(got, axis, axis=1).any()
