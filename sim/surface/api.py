@@ -1,4 +1,6 @@
-"""`extract`: the Python front of both extractors (argument checks, workspace, Mesh)."""
+"""`extract`: the Python front of the extractors (argument checks, workspaces, the Mesh): the brick
+flood (method "marching", alias "bricks": sim.surface.regions over sim.surface.bricks) and the
+octree (method "octree": sim.surface.octree over the cell flood of sim.surface.cells)."""
 from __future__ import annotations
 
 import math
@@ -8,14 +10,14 @@ import numpy as np
 from sim.fields import Balls
 from sim.mesh import Mesh
 from sim.surface import cells, tables
-from sim.surface.cells import COORD_LIMIT
-from sim.surface.marching import check_range
-from sim.surface.args import SAG_TOLERANCE, ExtractStats, field_args, world_reach  # noqa: F401 (re-exported)
+from sim.surface.args import COORD_LIMIT, ExtractStats, check_range, field_args, world_reach
+from sim.surface.cells import WS_COUNTERS, WS_NORMS, WS_TRIS, WS_VERTS
 from sim.surface.transform import KIND_IDENTITY, PointTransform
 
-# "marching" is the brick flood (sim.surface.bricks; also "bricks"); "pages" the cell flood with
-# the paged corner hash (sim.surface.cells), kept for the benchmark and the comparison tests
-METHODS = ("marching", "octree", "bricks", "pages")
+# "marching" (alias "bricks") is the brick flood of sim.surface.bricks
+METHODS = ("marching", "octree", "bricks")
+
+
 def _extent(balls: Balls, transform: PointTransform | None):
     """World-space centres, support radii, the supports' box (lo, hi) and its largest absolute
     coordinate (a float) in m; cached on the balls when there is no transform (per-frame calls
@@ -33,7 +35,7 @@ def _extent(balls: Balls, transform: PointTransform | None):
 
 
 def new_workspace_for(balls: Balls, h: float, reach: np.ndarray):
-    """A workspace sized from the balls' surfaces (an estimate; it grows if short)."""
+    """A cell-flood workspace sized from the balls' surfaces (an estimate; it grows if short)."""
     # The summed sphere areas (overlapping balls share surface, so this is on the high side:
     # growing the buffers later costs more than the untouched capacity).
     area = float(np.sum(4.0 * math.pi * (0.6 * reach) ** 2))
@@ -42,10 +44,11 @@ def new_workspace_for(balls: Balls, h: float, reach: np.ndarray):
 
 
 def _mesh(ws) -> Mesh:
-    cnt = ws[9]
+    """The mesh of a cell-flood workspace."""
+    cnt = ws[WS_COUNTERS]
     nv, nt = int(cnt[cells.N_VERTS]), int(cnt[cells.N_TRIS])
     # views, not copies: the spare capacity is counted in ExtractStats.work_bytes
-    return Mesh(ws[5][:nv], ws[6][:nv], ws[7][:nt])
+    return Mesh(ws[WS_VERTS][:nv], ws[WS_NORMS][:nv], ws[WS_TRIS][:nt])
 
 
 def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
@@ -69,27 +72,16 @@ def extract_with_stats(balls: Balls, cube_size: float, method: str = "marching",
         if not far / h <= COORD_LIMIT - 8:  # the origin is 0: check_range raises with the numbers
             check_range(lo, hi, (0.0, 0.0, 0.0), h)
         return extract_bricks(balls, h, transform, reach, threads=threads)
-    if method == "pages":
-        from sim.surface.marching import seed_and_flood
+    from sim.surface.octree import octree_extract, root_cube
 
-        h = float(cube_size)
-        origin = np.zeros(3)
-        check_range(lo, hi, origin, h)
-        fa = field_args(balls, transform, origin, h)
-        ws = new_workspace_for(balls, h, reach)
-        ws = seed_and_flood(ws, fa, tables.LOOP_TABLE, tables.EDGE_TABLE,
-                            tables.FACE_MASKS, reach)
-    else:
-        from sim.surface.octree import octree_extract, root_cube
-
-        origin, size, depth = root_cube(lo, hi, cube_size, max_depth)
-        h = size / (1 << depth)
-        fa = field_args(balls, transform, origin, h)
-        ws = new_workspace_for(balls, h, reach)
-        ws = octree_extract(ws, fa, tables.LOOP_TABLE, tables.EDGE_TABLE,
-                            tables.FACE_MASKS, depth)
+    origin, size, depth = root_cube(lo, hi, cube_size, max_depth)
+    h = size / (1 << depth)
+    fa = field_args(balls, transform, origin, h)
+    ws = new_workspace_for(balls, h, reach)
+    ws = octree_extract(ws, fa, tables.LOOP_TABLE, tables.EDGE_TABLE, tables.FACE_MASKS, depth)
     idx = balls.index()
-    stats = ExtractStats(int(ws[9][cells.EVALS]), int(ws[9][cells.N_PAGES]) * cells.PAGE,
+    cnt = ws[WS_COUNTERS]
+    stats = ExtractStats(int(cnt[cells.EVALS]), int(cnt[cells.N_PAGES]) * cells.PAGE,
                          cells.workspace_bytes(ws) + idx.starts.nbytes + idx.items.nbytes)
     return _mesh(ws), stats
 
@@ -109,12 +101,12 @@ def extract(balls: Balls, cube_size: float, method: str = "marching", max_depth:
 
 
 def warm() -> None:
-    """Compile (or load from the numba cache) every kernel used by extract."""
+    """Compile (or load from the numba cache) every kernel that extract runs: the brick flood on
+    one thread and on two (big surfaces use two by default), and the octree, each with and
+    without a transform."""
     b = Balls(np.array([[0.0, 0.0, 0.0], [0.7, 0.0, 0.0]]), np.ones(2), np.ones(2))
     affine = PointTransform.affine(np.eye(3) * 1.1, (0.1, 0.0, 0.0))
-    for method in METHODS:
-        extract(b, 0.25, method=method)
-        extract(b, 0.25, method=method, transform=affine)
-    for threads in (1, 2):  # the two-region kernels too (big surfaces use them by default)
-        extract(b, 0.25, threads=threads)
-        extract(b, 0.25, transform=affine, threads=threads)
+    for transform in (None, affine):
+        for threads in (1, 2):
+            extract(b, 0.25, threads=threads, transform=transform)
+        extract(b, 0.25, method="octree", transform=transform)

@@ -37,22 +37,29 @@ from numba import njit
 
 from sim.fields.cull import field_at
 from sim.fields.density import BLINN, WYVILL, density, density_ds
+from sim.surface.args import COORD_LIMIT, FA_H, FA_KIND, FA_PACKED, FA_SAG, FA_T0, FA_TKIND
 from sim.surface.bits import popcount, trailing_zeros
-from sim.surface.cells import (CENTRE_TOL, COORD_LIMIT, EMPTY, NEWTON_TOL, bracketed_step,
-                                field_grad_world, home_slot, lands_on_surface, newton_step, pack,
-                                settle_on_surface, unpack)
+from sim.surface.cells import (CENTRE_TOL, EMPTY, NEWTON_TOL, bracketed_step, fan_around,
+                                fan_from_first, field_grad_world, home_slot, lands_on_surface,
+                                loop_sag, loop_sums, newton_step, pack, settle_on_surface, unpack)
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
 # cells per brick edge, a compile-time constant of the kernels (their loops over a brick's
-# corners then unroll: ~10% faster than a run-time size). Measured with 4 to 8 and 10 on the
-# bench workloads, interleaved: 8 is best or within 5% of it everywhere but 1 ball at h = 0.2
-# (9% behind 5); 5 is 10-25% slower
+# corners then unroll); 8 was the best size on the bench workloads (docs/benchmarks.md)
 BRICK = 8
 # new vertices refined together (the scratch rows of _refine_new_vertices hold this many)
 CHUNK = 64
 # counters of the kernel: bricks, corner evaluations, field evaluations, vertices, triangles,
 # work bytes
 N_BRICKS, N_CORNERS, N_EVALS, N_VERTS, N_TRIS, WORK_BYTES = range(6)
+# columns of a brick record (brec) after its six face records: the vertex and triangle rows
+# where the brick's own begin
+BR_VERT0, BR_TRI0 = 6, 7
+# rows of the vertex scratch pp (CHUNK columns): the points, their field and gradient, the low
+# end of their bracket of steps; the gathered copies of the moving ones (_evaluate_moving); a
+# centre's direction; the high end of the bracket; whether a centre's last step landed
+(P_X, P_Y, P_Z, P_F, P_GX, P_GY, P_GZ, P_LO, Q_X, Q_Y, Q_Z, Q_F, Q_GX, Q_GY, Q_GZ, P_UX, P_UY,
+ P_UZ, P_HI, P_LANDED) = range(20)
 
 
 @njit(cache=True)
@@ -151,7 +158,7 @@ def _seed(fa, reach):
     centre, through the transform (the field by sim.fields.cull.field_at). Returns (keys,
     evaluations)."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
-    h = fa[12]
+    h = fa[FA_H]
     B = BRICK
     keys = np.full(64, EMPTY, np.int64)
     queue = np.empty(64, np.int64)
@@ -271,14 +278,15 @@ def _field_batch(kind, ccx, nc, X, Y, Z, F, GX, GY, GZ, n):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _evaluate_moving(kind, ccx, nc, pp, todo, first, n, nleft):
-    """Field and gradient into pp[3:7] at the points pp[0:3] still moving: all n of them on the
-    first round, else the nleft listed in todo, gathered into pp[8:11] so that the batch stays
+    """Field and gradient into pp[P_F:P_GZ + 1] at the points pp[P_X:P_Z + 1] still moving: all
+    n of them on the first round, else the nleft listed in todo, gathered into rows Q_* so that
+    the batch stays
     contiguous (vectorised) and scattered back."""
-    PX, PY, PZ, PF, PGX, PGY, PGZ = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6]
+    PX, PY, PZ, PF, PGX, PGY, PGZ = pp[P_X], pp[P_Y], pp[P_Z], pp[P_F], pp[P_GX], pp[P_GY], pp[P_GZ]
     if first:
         _field_batch(kind, ccx, nc, PX, PY, PZ, PF, PGX, PGY, PGZ, n)
         return
-    QX, QY, QZ, QF, QGX, QGY, QGZ = pp[8], pp[9], pp[10], pp[11], pp[12], pp[13], pp[14]
+    QX, QY, QZ, QF, QGX, QGY, QGZ = pp[Q_X], pp[Q_Y], pp[Q_Z], pp[Q_F], pp[Q_GX], pp[Q_GY], pp[Q_GZ]
     for u in range(nleft):
         p = todo[u]
         QX[u] = PX[p]
@@ -295,8 +303,8 @@ def _evaluate_moving(kind, ccx, nc, pp, todo, first, n, nleft):
 
 @njit(cache=True, error_model="numpy")
 def _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv):
-    """Put the npend new vertices of a brick (start points pp[0:3], edge axis and inside bit in
-    pend, the bracket of steps along the edge pp[7], pp[18]) on the surface and write them with
+    """Put the npend new vertices of a brick (start points pp[P_X:P_Z + 1], edge axis and inside
+    bit in pend, the bracket of steps along the edge pp[P_LO], pp[P_HI]) on the surface and write them with
     their normals as vertices nv, nv + 1, ... Without a transform: field and gradient for all
     of them at once (_field_batch over the brick's candidates ccx[:, :nc]), then a safeguarded
     Newton step along each edge (cells.bracketed_step);
@@ -304,9 +312,10 @@ def _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv):
     evaluations, as _newton). The normal is from the last evaluation (cells.flood's rules).
     With a transform: _newton for each. Returns the field evaluations."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
-    h = fa[12]
-    PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
-    PHI = pp[18]
+    h = fa[FA_H]
+    PX, PY, PZ, PF, PGX, PGY, PGZ = pp[P_X], pp[P_Y], pp[P_Z], pp[P_F], pp[P_GX], pp[P_GY], pp[P_GZ]
+    PLO = pp[P_LO]
+    PHI = pp[P_HI]
     evals = 0
     if tkind == KIND_IDENTITY:
         nleft = npend
@@ -373,10 +382,11 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
     evaluated for all of them at once (_field_batch); one the steps did not bring onto the
     surface goes there along the gradient (cells.project_to_surface). Returns the field
     evaluations."""
-    kind, T0 = fa[0], fa[6]
-    h = fa[12]
-    PX, PY, PZ, PF, PGX, PGY, PGZ, PLO = pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7]
-    UX, UY, UZ, PHI, LANDED = pp[15], pp[16], pp[17], pp[18], pp[19]
+    kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
+    h = fa[FA_H]
+    PX, PY, PZ, PF, PGX, PGY, PGZ = pp[P_X], pp[P_Y], pp[P_Z], pp[P_F], pp[P_GX], pp[P_GY], pp[P_GZ]
+    PLO = pp[P_LO]
+    UX, UY, UZ, PHI, LANDED = pp[P_UX], pp[P_UY], pp[P_UZ], pp[P_HI], pp[P_LANDED]
     n = c_hi - c_lo
     for u in range(n):
         v = centres[c_lo + u]
@@ -418,7 +428,7 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
     for u in range(n):
         v = centres[c_lo + u]
         PX[u], PY[u], PZ[u], PF[u], gx, gy, gz, reached, ne_ = settle_on_surface(
-            kind, fa[1], fa[2], fa[3], fa[4], fa[5], T0, fa[7], fa[8], h, PX[u], PY[u], PZ[u],
+            kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, PX[u], PY[u], PZ[u],
             PF[u], PGX[u], PGY[u], PGZ[u], LANDED[u] != 0.0, False)
         evals += ne_
         gl = math.sqrt(gx * gx + gy * gy + gz * gz)
@@ -438,6 +448,433 @@ def _refine_centre_batch(fa, ccx, nc, pp, todo, verts, norms, centres, c_lo, c_h
     return evals
 
 
+@njit(cache=True, inline="always")
+def wyvill32(t):
+    """Wyvill's density (1 - s)^2 (1 - 4 s / 9) at s = t in float32, t clamped to 1 (the term is
+    then exactly 0: no branch, so the loops over corners vectorise). The one formula of the
+    brick corners, the seeds' rays and lines and _corner_field: they round alike, so a seed
+    sees the signs its brick will."""
+    one = np.float32(1.0)
+    t = min(t, one)
+    return (one - t) * (one - t) * (one - np.float32(4.0 / 9.0) * t)
+
+
+@njit(cache=True, inline="always")
+def _add_wyvill_ball(vals, xy, d2x, d2y, d2z, qf):
+    """One Wyvill ball (weight qf, float32) added to the brick's corner values, plane by plane
+    (NN corners a loop, long enough to vectorise: 8 float32 lanes), its scaled squared
+    distances per axis in d2x, d2y, d2z, summed (d2y + d2z) + d2x as the seeds do."""
+    N = BRICK + 1
+    NN = N * N
+    for lj in range(N):
+        for li in range(N):
+            xy[0, li + lj * N] = d2x[li]
+            xy[1, li + lj * N] = d2y[lj]
+    for lk in range(N):
+        dz = d2z[lk]
+        if dz >= np.float32(1.0):
+            continue
+        plane = lk * NN
+        for r in range(NN):
+            vals[plane + r] += qf * wyvill32((xy[1, r] + dz) + xy[0, r])
+
+
+@njit(cache=True, inline="always")
+def _add_ball_rows(kind, vals, d2x, d2y, d2z, qb):
+    """One ball of another density added row by row (a row whose (d2y + d2z) is out of the
+    support is skipped, but for Blinn's, which has none)."""
+    N = BRICK + 1
+    NN = N * N
+    for lk in range(N):
+        for lj in range(N):
+            syz = d2y[lj] + d2z[lk]
+            if syz >= 1.0 and kind != BLINN:
+                continue
+            row = lj * N + lk * NN
+            for li in range(N):
+                vals[row + li] += qb * density(kind, syz + d2x[li])
+
+
+@njit(cache=True, inline="always")
+def _corner_values(fa, vals, xy, ccx, d2x, d2y, d2z, i0, j0, k0):
+    """The field on the (B + 1)^3 corners of the brick whose lowest corner is (i0, j0, k0) into
+    vals (float32, x fastest: as the peers' grids; the signs and the start of each vertex's
+    refinement need no more). Without a transform from the candidate balls (those reaching the
+    brick, in ball order, into the columns of ccx: also the vertex batch's), else every corner
+    through the transform and the culling index. Returns the candidates' count (0 with a
+    transform)."""
+    kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
+    h = fa[FA_H]
+    B = BRICK
+    N = B + 1
+    NN = N * N
+    for c in range(NN * N):
+        vals[c] = 0.0
+    if tkind != KIND_IDENTITY:
+        for lk in range(N):
+            for lj in range(N):
+                for li in range(N):
+                    r = apply(tkind, tparams, (i0 + li) * h, (j0 + lj) * h, (k0 + lk) * h)
+                    vals[li + lj * N + lk * NN] = field_at(kind, packed, meta, dims, starts, items,
+                                                           r[0], r[1], r[2])
+        return 0
+    nc = _balls_reaching(packed, ccx, i0 * h, (i0 + B) * h, j0 * h, (j0 + B) * h, k0 * h,
+                         (k0 + B) * h)
+    for b in range(nc):
+        cx, cy, cz, inv, qb = ccx[0, b], ccx[1, b], ccx[2, b], ccx[3, b], ccx[4, b]
+        for m in range(N):
+            d = (i0 + m) * h - cx
+            d2x[m] = d * d * inv
+            d = (j0 + m) * h - cy
+            d2y[m] = d * d * inv
+            d = (k0 + m) * h - cz
+            d2z[m] = d * d * inv
+        if kind == WYVILL:
+            _add_wyvill_ball(vals, xy, d2x, d2y, d2z, np.float32(qb))
+        else:
+            _add_ball_rows(kind, vals, d2x, d2y, d2z, qb)
+    return nc
+
+
+@njit(cache=True, inline="always")
+def _row_bits(vals, rowbits, T0):
+    """The inside bits of each corner row along x (bit li), so that crossed edges, faces and
+    cell cases come from a few bit operations per row instead of a load per corner."""
+    N = BRICK + 1
+    for row_i in range(N * N):
+        bits = 0
+        for li in range(N):
+            bits |= (1 if vals[row_i * N + li] > T0 else 0) << li
+        rowbits[row_i] = bits
+
+
+@njit(cache=True, inline="always")
+def _row_masks(rowbits, masks):
+    """The crossed edges of each row (masks[ax, row]: bit a for the edge from corner a of the
+    row along ax) and the cells with both signs (masks[3, lj + lk * B]: bit li; a cell is
+    uniform when its 8 corners, bits li, li + 1 of its 4 rows, are all in or all out).
+    Returns (crossed edges, mixed cells)."""
+    B = BRICK
+    N = B + 1
+    full_b = (1 << B) - 1
+    n_cross = 0
+    n_mixed = 0
+    for cc in range(N):
+        for bb in range(N):
+            r0 = rowbits[bb + cc * N]
+            m = (r0 ^ (r0 >> 1)) & full_b
+            masks[0, bb + cc * N] = m
+            n_cross += popcount(m)
+            if bb < B:
+                m = r0 ^ rowbits[bb + 1 + cc * N]
+                masks[1, bb + cc * N] = m
+                n_cross += popcount(m)
+            if cc < B:
+                m = r0 ^ rowbits[bb + (cc + 1) * N]
+                masks[2, bb + cc * N] = m
+                n_cross += popcount(m)
+            if bb < B and cc < B:
+                r1, r2, r3 = rowbits[bb + 1 + cc * N], rowbits[bb + (cc + 1) * N], rowbits[bb + 1 + (cc + 1) * N]
+                all_in = r0 & r1 & r2 & r3
+                any_in = r0 | r1 | r2 | r3
+                m = ~(all_in & (all_in >> 1)) & (any_in | (any_in >> 1)) & full_b
+                masks[3, bb + cc * B] = m
+                n_mixed += popcount(m)
+    return n_cross, n_mixed
+
+
+@njit(cache=True, inline="always")
+def _lacks_room(verts, tris, centres, nv, nt, ncen, n_new, max_c, max_t):
+    """Whether the mesh buffers may lack room for n_new more vertices, max_c centres and max_t
+    triangles."""
+    return (nv + n_new + max_c > verts.shape[0] or nt + max_t > tris.shape[0]
+            or ncen + max_c > centres.shape[0])
+
+
+@njit(cache=True, inline="always")
+def _mixed_faces(rowbits):
+    """The brick's faces whose corners have both signs (bit 2 axis + side): a face has both when
+    its rows' OR is not all 0 and their AND not all 1. Faces x = 0, B are bits 0, B of every
+    row; y = 0, B the rows lj = 0, B; z = 0, B the rows lk = 0, B."""
+    B = BRICK
+    N = B + 1
+    full_n = (1 << N) - 1
+    or_x, and_x = 0, full_n
+    for row_i in range(N * N):
+        or_x |= rowbits[row_i]
+        and_x &= rowbits[row_i]
+    or_y0, and_y0, or_y1, and_y1 = 0, full_n, 0, full_n
+    or_z0, and_z0, or_z1, and_z1 = 0, full_n, 0, full_n
+    for u in range(N):
+        or_y0 |= rowbits[u * N]
+        and_y0 &= rowbits[u * N]
+        or_y1 |= rowbits[B + u * N]
+        and_y1 &= rowbits[B + u * N]
+        or_z0 |= rowbits[u]
+        and_z0 &= rowbits[u]
+        or_z1 |= rowbits[u + B * N]
+        and_z1 &= rowbits[u + B * N]
+    return ((1 if (or_x & 1) != 0 and (and_x & 1) == 0 else 0)
+            | (2 if (or_x >> B) & 1 != 0 and (and_x >> B) & 1 == 0 else 0)
+            | (4 if or_y0 != 0 and and_y0 != full_n else 0)
+            | (8 if or_y1 != 0 and and_y1 != full_n else 0)
+            | (16 if or_z0 != 0 and and_z0 != full_n else 0)
+            | (32 if or_z1 != 0 and and_z1 != full_n else 0))
+
+
+@njit(cache=True, inline="always")
+def _neighbour_record(bkeys, bval, brkey, brec, nrec, ni, nj, nk):
+    """The record of brick (ni, nj, nk), queued (a new record at the end) if it is new, or -1
+    beyond the key range. Returns (record, records)."""
+    B = BRICK
+    if not (abs(ni * B) <= COORD_LIMIT and abs(nj * B) <= COORD_LIMIT and abs(nk * B) <= COORD_LIMIT):
+        return -1, nrec
+    key = pack(ni, nj, nk)
+    s = _probe(bkeys, key)
+    if bkeys[s] == EMPTY:
+        bkeys[s] = key
+        bval[s] = nrec
+        brkey[nrec] = key
+        for m in range(6):
+            brec[nrec, m] = -1
+        nrec += 1
+    return bval[s], nrec
+
+
+@njit(cache=True, inline="always")
+def _link_faces(bkeys, bval, brkey, brec, frec, handoff, rec, I, J, K, mixed_faces, sa, lo_i,
+                hi_i, nrec, nh, nf, fhead):
+    """Each face of brick record rec whose corners have both signs: the surface leaves the brick
+    there, so the neighbour is queued (or handed off, beyond the region's bounds lo_i .. hi_i - 1
+    along sa), and the face gets the record of vertex ids shared by both bricks (the
+    neighbour's if it has one, else one from the free list or a new one). Returns (records,
+    handoffs, face records, first free face record, kept: the faces whose record was made here
+    for a neighbour that will read it)."""
+    FL = 2 * BRICK * (BRICK - 1)  # face-interior edges of one brick face
+    kept = 0
+    for fc in range(6):
+        if (mixed_faces >> fc) & 1 == 0:
+            continue
+        ax = fc >> 1
+        d = 1 if (fc & 1) else -1
+        ni, nj, nk = I + d if ax == 0 else I, J + d if ax == 1 else J, K + d if ax == 2 else K
+        nrec_n = -1
+        n_along = ni if sa == 0 else (nj if sa == 1 else nk)
+        if n_along < lo_i or n_along >= hi_i:
+            handoff[nh] = pack(ni, nj, nk)
+            nh += 1
+        else:
+            nrec_n, nrec = _neighbour_record(bkeys, bval, brkey, brec, nrec, ni, nj, nk)
+        fr = brec[rec, fc]
+        if fr >= 0:
+            continue
+        if nrec_n >= 0:
+            fr = brec[nrec_n, fc ^ 1]
+        if fr < 0:
+            if fhead >= 0:
+                fr = fhead
+                fhead = frec[fr, 0]
+            else:
+                fr = nf
+                nf += 1
+            for m in range(FL):
+                frec[fr, m] = -1
+            if nrec_n >= 0:
+                kept |= 1 << fc
+        brec[rec, fc] = fr
+        if nrec_n >= 0:
+            brec[nrec_n, fc ^ 1] = fr
+    return nrec, nh, nf, fhead, kept
+
+
+@njit(cache=True, inline="always")
+def _free_faces(frec, brec, rec, mixed_faces, kept, fhead):
+    """The face records of brick rec that no other brick will read back on the free list (threaded
+    through their first slot). Returns the new head."""
+    for fc in range(6):
+        if (mixed_faces >> fc) & 1 and not (kept >> fc) & 1:
+            fr = brec[rec, fc]
+            frec[fr, 0] = fhead
+            fhead = fr
+    return fhead
+
+
+@njit(cache=True, inline="always")
+def _edge_line_vertex(ekeys, eax, eval_, key, ax, vid_new):
+    """The vertex of the edge from corner `key` along ax on a line where four bricks meet, from
+    the edge-line table, or vid_new entered for it. Returns (vertex id, 1 if entered here)."""
+    emask = ekeys.shape[0] - 1
+    slot = (home_slot(key, emask) + ax) & emask
+    while ekeys[slot] != EMPTY and not (ekeys[slot] == key and eax[slot] == ax):
+        slot = (slot + 1) & emask
+    if ekeys[slot] != EMPTY:
+        return eval_[slot], 0
+    ekeys[slot] = key
+    eax[slot] = ax
+    eval_[slot] = vid_new
+    return vid_new, 1
+
+
+@njit(cache=True, inline="always")
+def _face_vertex(frec, brec, rec, ax, f1, f2, p1, p2, along, vid_new):
+    """The vertex of an edge inside a face of brick record rec (along ax; p1 on axis f1 and p2 on
+    f2 are its local coordinates across it, one of them 0 or B) from the face's record, or
+    vid_new entered there."""
+    B = BRICK
+    if p1 == 0 or p1 == B:
+        fc = 2 * f1 + (1 if p1 == B else 0)
+        other = p2
+    else:
+        fc = 2 * f2 + (1 if p2 == B else 0)
+        other = p1
+    lower_axis = 1 if fc >> 1 == 0 else 0
+    fslot = (0 if ax == lower_axis else B * (B - 1)) + along + B * (other - 1)
+    fr = brec[rec, fc]
+    vid = frec[fr, fslot]
+    if vid < 0:
+        vid = vid_new
+        frec[fr, fslot] = vid
+    return vid
+
+
+@njit(cache=True, inline="always")
+def _start_vertex(pp, pend, u, vals, q, ax, gi, gj, gk, h, T0):
+    """Row u of the vertex scratch for a new vertex on the edge from corner q (global corner
+    (gi, gj, gk)) along ax: its linear-interpolation start (rounded to float32 as stored), the
+    bracket of steps along the edge, the edge's axis and whether its lower corner is inside."""
+    N = BRICK + 1
+    v0 = vals[q]
+    v1 = vals[q + (1 if ax == 0 else (N if ax == 1 else N * N))]
+    tt = min(1.0, max(0.0, (T0 - v0) / (v1 - v0)))
+    sx = np.float32(gi * h)
+    sy = np.float32(gj * h)
+    sz = np.float32(gk * h)
+    if ax == 0:
+        sx = np.float32(np.float64(sx) + tt * h)
+        pp[P_LO, u] = gi * h - np.float64(sx)
+    elif ax == 1:
+        sy = np.float32(np.float64(sy) + tt * h)
+        pp[P_LO, u] = gj * h - np.float64(sy)
+    else:
+        sz = np.float32(np.float64(sz) + tt * h)
+        pp[P_LO, u] = gk * h - np.float64(sz)
+    pp[P_HI, u] = pp[P_LO, u] + h
+    pp[P_X, u] = sx
+    pp[P_Y, u] = sy
+    pp[P_Z, u] = sz
+    pend[0, u] = ax
+    pend[1, u] = 1 if v0 > T0 else 0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _crossings(fa, ccx, nc, masks, vals, ev, ekeys, eax, eval_, frec, brec, rec, seam, pp, pend, todo,
+               verts, norms, i0, j0, k0, b_along, sa, lo_i, hi_i, ne, nv, ns):
+    """One pass over the brick's crossed edges (its lowest corner (i0, j0, k0), its face records
+    brec[rec, 0:6]): an edge inside the brick gets a new vertex; one inside a face looks its vertex up
+    in the face record; one on a line where two faces meet (shared by four bricks) in the
+    edge-line table. ev[3 q + ax] gets the vertex id of the edge from corner q along ax (no reset
+    is needed: the cells read only crossed edges). New vertices get their ids now (nv + their
+    rank) and are refined in chunks of CHUNK (_refine_new_vertices); a new one on the region's
+    bounding planes (index lo_i * B or hi_i * B along sa) is listed in `seam`. Returns (edge-line
+    edges, vertices, seam entries, field evaluations)."""
+    T0, h = fa[FA_T0], fa[FA_H]
+    B = BRICK
+    N = B + 1
+    NN = N * N
+    evals = 0
+    npend = 0
+    for ax in range(3):
+        for cc in range(B if ax == 2 else N):
+            for bb in range(B if ax == 1 else N):
+                crossed = masks[ax, bb + cc * N]
+                row_q = bb * N + cc * NN
+                # the crossed edges of the row, lowest first (no test per bit)
+                while crossed != 0:
+                    a = trailing_zeros(crossed)
+                    crossed &= crossed - 1
+                    q = a + row_q
+                    # local coordinates across the edge (p1 on axis f1, p2 on f2) and along it
+                    if ax == 0:
+                        p1, p2, f1, f2, along = bb, cc, 1, 2, a
+                    elif ax == 1:
+                        p1, p2, f1, f2, along = a, cc, 0, 2, bb
+                    else:
+                        p1, p2, f1, f2, along = a, bb, 0, 1, cc
+                    on1 = p1 == 0 or p1 == B
+                    on2 = p2 == 0 or p2 == B
+                    vid = nv + npend
+                    if on1 and on2:
+                        vid, added = _edge_line_vertex(ekeys, eax, eval_,
+                                                       pack(i0 + a, j0 + bb, k0 + cc), ax, vid)
+                        ne += added
+                    elif on1 or on2:
+                        vid = _face_vertex(frec, brec, rec, ax, f1, f2, p1, p2, along, vid)
+                    ev[3 * q + ax] = vid
+                    if vid != nv + npend:
+                        continue
+                    c_along = a if sa == 0 else (bb if sa == 1 else cc)
+                    if ax != sa and ((c_along == 0 and b_along == lo_i)
+                                     or (c_along == B and b_along == hi_i - 1)):
+                        seam[ns, 0] = pack(i0 + a, j0 + bb, k0 + cc)
+                        seam[ns, 1] = ax
+                        seam[ns, 2] = vid
+                        ns += 1
+                    _start_vertex(pp, pend, npend, vals, q, ax, i0 + a, j0 + bb, k0 + cc, h, T0)
+                    npend += 1
+                    if npend == CHUNK:
+                        evals += _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend,
+                                                      verts, norms, nv)
+                        nv += npend
+                        npend = 0
+    # the rest of the new vertices (a full chunk was refined as it filled)
+    evals += _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv)
+    return ne, nv + npend, ns, evals
+
+
+@njit(cache=True, inline="always")
+def _brick_triangles(loop_t, eoff, rowbits, masks, ev, lv, verts, norms, tris, centres, nv, nt,
+                     ncen, sag_tol, sag_limit):
+    """The loops of crossing vertices of the brick's mixed cells as triangles: a fan around a
+    new centre vertex (listed in centres, refined later) when the loop bends more than the sag
+    tolerance allows (cells.loop_sag, as the cell flood decides), else a fan from the loop's
+    first vertex. Returns (vertices, triangles, centres)."""
+    B = BRICK
+    N = B + 1
+    NN = N * N
+    for lk in range(B):
+        for lj in range(B):
+            ra, rb, rc, rd = _cell_rows(rowbits, lj, lk)
+            mixed = masks[3, lj + lk * B]
+            while mixed != 0:
+                li = trailing_zeros(mixed)
+                mixed &= mixed - 1
+                base3 = 3 * (li + lj * N + lk * NN)
+                cube = _cell_case(ra, rb, rc, rd, li)
+                pos = 1
+                for _lp in range(loop_t[cube, 0]):
+                    n = loop_t[cube, pos]
+                    for m in range(n):
+                        lv[m] = ev[base3 + eoff[loop_t[cube, pos + 1 + m]]]
+                    pos += n + 1
+                    if n > 3 and sag_tol < 1e30 and loop_sag(verts, norms, lv, 0, n) > sag_limit:
+                        cx, cy, cz, mx, my, mz = loop_sums(verts, norms, lv, 0, n)
+                        ml = math.sqrt(mx * mx + my * my + mz * mz)
+                        if ml > 0.0:
+                            verts[nv, 0] = cx / n
+                            verts[nv, 1] = cy / n
+                            verts[nv, 2] = cz / n
+                            norms[nv, 0] = mx / ml
+                            norms[nv, 1] = my / ml
+                            norms[nv, 2] = mz / ml
+                            centres[ncen] = nv
+                            ncen += 1
+                            nt = fan_around(tris, nt, nv, lv, 0, n)
+                            nv += 1
+                            continue
+                    nt = fan_from_first(tris, nt, lv, 0, n)
+    return nv, nt, ncen
+
+
 @njit(cache=True, error_model="numpy")
 def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
                  frec, nf_in, fhead_in, ekeys, eax, eval_, ne_in, verts, norms, nv_in, tris, nt_in,
@@ -446,405 +883,73 @@ def _brick_batch(fa, loop_t, eoff, bkeys, bval, brkey, brec, nrec_in, head_in,
     """Process queued bricks until the queue is empty or a buffer could overflow in the next
     brick (the caller grows it). The queue is the brick records from head on: bricks are
     flooded breadth first, in the order they were found; a brick's record keeps its six face
-    records and the vertex and triangle counts when it began (columns 6, 7). Only bricks whose
-    index along axis sa (0, 1, 2: x, y, z) is in lo_i .. hi_i - 1 belong to this region: a
-    neighbour beyond goes to `handoff` (its key), and each new vertex on an edge in the region's
-    bounding planes (index lo_i * B or hi_i * B along sa) goes to `seam` (key, axis, vertex id),
-    so two regions can be joined. A face record is needed only until both bricks of its face have
-    read it: the second frees it onto a list threaded through the records' first slot (head
-    fhead), so face records take the flood's front, not the whole surface. Returns (head,
-    n_records, face records used, first free face record, n_edge_line_edges,
-    n_verts, n_tris, n_centres, n_handoff, n_seam, and the vertices, triangles and centres that
-    the mesh buffers lacked room for, 0 if they did not). Arrays are never reassigned here (numba
-    would count references on every iteration)."""
-    kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
-    h = fa[12]
+    records and the vertex and triangle rows where it began (columns BR_VERT0, BR_TRI0). Only
+    bricks whose index along axis sa (0, 1, 2: x, y, z) is in lo_i .. hi_i - 1 belong to this
+    region: a neighbour beyond goes to `handoff` (its key), and each new vertex on an edge in the
+    region's bounding planes goes to `seam` (key, axis, vertex id), so two regions can be joined.
+    A face record is needed only until both bricks of its face have read it: the second frees it
+    onto a list threaded through the records' first slot (head fhead), so face records take the
+    flood's front, not the whole surface. Returns (head, n_records, face records used, first
+    free face record, n_edge_line_edges, n_verts, n_tris, n_centres, n_handoff, n_seam, and the
+    vertices, triangles and centres that the mesh buffers lacked room for, 0 if they did not).
+    Arrays are never reassigned here (numba would count references on every iteration)."""
+    packed, tkind, h = fa[FA_PACKED], fa[FA_TKIND], fa[FA_H]
     B = BRICK  # a compile-time constant: the loops over a brick's corners unroll
-    N = B + 1
-    NN = N * N
-    N3 = NN * N
-    FL = 2 * B * (B - 1)  # face-interior edges of one brick face
-    head = head_in
-    nh = nh_in
-    ns = ns_in
-    nrec = nrec_in
-    nf = nf_in
-    fhead = fhead_in
-    ne = ne_in
-    nv = nv_in
-    nt = nt_in
-    ncen = ncen_in
-    sag_tol = fa[13]
+    N3 = (B + 1) ** 3
+    head, nrec, nf, fhead, ne, nv, nt, ncen, nh, ns = (head_in, nrec_in, nf_in, fhead_in, ne_in,
+                                                       nv_in, nt_in, ncen_in, nh_in, ns_in)
+    sag_tol = fa[FA_SAG]
     sag_limit = (8.0 * sag_tol * h) ** 2
     lv = np.empty(12, np.int64)
     corners = 0
     evals = 0
     need_v = need_t = need_c = 0
-    full_b = (1 << B) - 1
-    full_n = (1 << N) - 1
-    PX, PY, PZ, PLO, PHI = pp[0], pp[1], pp[2], pp[7], pp[18]
     todo = np.empty(CHUNK, np.int64)
-    one = np.float32(1.0)
-    four_ninths = np.float32(4.0 / 9.0)
+    bounded = lo_i > -COORD_LIMIT or hi_i < COORD_LIMIT
     while head < nrec:
         if (nrec + 6) * 2 > bkeys.shape[0] or nrec + 6 > brkey.shape[0] or nf + 6 > frec.shape[0] \
                 or (ne + 12 * B) * 2 > ekeys.shape[0] \
-                or ((nh + 6 > handoff.shape[0] or ns + 2 * B * N > seam.shape[0])
-                    and (lo_i > -COORD_LIMIT or hi_i < COORD_LIMIT)):
+                or ((nh + 6 > handoff.shape[0] or ns + 2 * B * (B + 1) > seam.shape[0]) and bounded):
             break
         rec = head
         head += 1
         I, J, K = unpack(brkey[rec])
         i0, j0, k0 = I * B, J * B, K * B
-        b_along = I if sa == 0 else (J if sa == 1 else K)  # along the regions' split axis
-        # field on the brick's corners (float32, as the peers' grids: the signs and the start
-        # of each vertex's refinement need no more; the seeds sum the same way)
-        for c in range(N3):
-            vals[c] = 0.0
-        nc = 0
-        if tkind == KIND_IDENTITY:
-            x0, x1 = i0 * h, (i0 + B) * h
-            y0, y1 = j0 * h, (j0 + B) * h
-            z0, z1 = k0 * h, (k0 + B) * h
-            # the candidates in ball order (also the columns of the vertex batch below)
-            nc = _balls_reaching(packed, ccx, x0, x1, y0, y1, z0, z1)
-            for t in range(nc):
-                cx, cy, cz, inv, qb = ccx[0, t], ccx[1, t], ccx[2, t], ccx[3, t], ccx[4, t]
-                for m in range(N):
-                    d = (i0 + m) * h - cx
-                    d2x[m] = d * d * inv
-                    d = (j0 + m) * h - cy
-                    d2y[m] = d * d * inv
-                    d = (k0 + m) * h - cz
-                    d2z[m] = d * d * inv
-                if kind == WYVILL:
-                    # plane by plane (NN corners a loop, long enough to vectorise), in float32
-                    # (8 lanes), the terms summed as in the rows below: (d2y + d2z) + d2x.
-                    # (1 - s)^2 (1 - 4 s / 9) is exactly 0 from s = 1 on, so no branch
-                    qf = np.float32(qb)
-                    for lj in range(N):
-                        for li in range(N):
-                            xy[0, li + lj * N] = d2x[li]
-                            xy[1, li + lj * N] = d2y[lj]
-                    for lk in range(N):
-                        dz = d2z[lk]
-                        if dz >= one:
-                            continue
-                        plane = lk * NN
-                        for r in range(NN):
-                            t = min((xy[1, r] + dz) + xy[0, r], one)
-                            vals[plane + r] += qf * ((one - t) * (one - t) * (one - four_ninths * t))
-                    continue
-                for lk in range(N):
-                    for lj in range(N):
-                        syz = d2y[lj] + d2z[lk]
-                        if syz >= 1.0 and kind != BLINN:
-                            continue
-                        row = lj * N + lk * NN
-                        for li in range(N):
-                            vals[row + li] += qb * density(kind, syz + d2x[li])
-        else:
-            for lk in range(N):
-                for lj in range(N):
-                    for li in range(N):
-                        r = apply(tkind, tparams, (i0 + li) * h, (j0 + lj) * h, (k0 + lk) * h)
-                        vals[li + lj * N + lk * NN] = field_at(kind, packed, meta, dims, starts, items,
-                                                               r[0], r[1], r[2])
+        nc = _corner_values(fa, vals, xy, ccx, d2x, d2y, d2z, i0, j0, k0)
         corners += N3
-        # the inside bits of each corner row along x (bit li), so crossed edges, faces and cell
-        # cases come from a few bit operations per row instead of a load per corner
-        for row_i in range(NN):
-            bits = 0
-            for li in range(N):
-                bits |= (1 if vals[row_i * N + li] > T0 else 0) << li
-            rowbits[row_i] = bits
-        # the crossed edges of each row (masks[ax, row]: bit a for the edge from corner a of the
-        # row along ax) and the cells with both signs (masks[3, lj + lk * B]: bit li; a cell is
-        # uniform when its 8 corners, bits li, li + 1 of its 4 rows, are all in or all out)
-        n_cross = 0
-        n_mixed = 0
-        for cc in range(N):
-            for bb in range(N):
-                r0 = rowbits[bb + cc * N]
-                m = (r0 ^ (r0 >> 1)) & full_b
-                masks[0, bb + cc * N] = m
-                n_cross += popcount(m)
-                if bb < B:
-                    m = r0 ^ rowbits[bb + 1 + cc * N]
-                    masks[1, bb + cc * N] = m
-                    n_cross += popcount(m)
-                if cc < B:
-                    m = r0 ^ rowbits[bb + (cc + 1) * N]
-                    masks[2, bb + cc * N] = m
-                    n_cross += popcount(m)
-                if bb < B and cc < B:
-                    all_in = r0 & rowbits[bb + 1 + cc * N] & rowbits[bb + (cc + 1) * N] & rowbits[bb + 1 + (cc + 1) * N]
-                    any_in = r0 | rowbits[bb + 1 + cc * N] | rowbits[bb + (cc + 1) * N] | rowbits[bb + 1 + (cc + 1) * N]
-                    m = ~(all_in & (all_in >> 1)) & (any_in | (any_in >> 1)) & full_b
-                    masks[3, bb + cc * B] = m
-                    n_mixed += popcount(m)
+        _row_bits(vals, rowbits, fa[FA_T0])
+        n_cross, n_mixed = _row_masks(rowbits, masks)
         # room in the mesh buffers for this brick: a new vertex per crossed edge at most; a
         # cell with both signs has at most 4 loops (centres) and 12 triangles, and as each
         # crossed edge is in at most 4 cells' loops, the loops have at most 4 n_cross vertices
-        # in all, so at most n_cross loops of 4 or more (centres) and 4 n_cross triangles. If
-        # short, the brick goes back on the queue and the caller grows the buffers (need_*)
-        max_c = min(4 * n_mixed, n_cross)
-        max_t = min(12 * n_mixed, 4 * n_cross)
-        if nv + n_cross + max_c > verts.shape[0] or nt + max_t > tris.shape[0] \
-                or ncen + max_c > centres.shape[0]:
-            # near the end of a buffer: the brick's own loops bound it closer (a growth copies
-            # the buffers: ~10 us at 1,000 vertices)
+        # in all, so at most n_cross loops of 4 or more (centres) and 4 n_cross triangles. Near
+        # the end of a buffer the brick's own loops bound it closer (a growth copies the
+        # buffers); if still short, the brick goes back on the queue and the caller grows them
+        max_c, max_t = min(4 * n_mixed, n_cross), min(12 * n_mixed, 4 * n_cross)
+        if _lacks_room(verts, tris, centres, nv, nt, ncen, n_cross, max_c, max_t):
             max_c, max_t = _loop_bounds(loop_t, rowbits, masks)
-            if nv + n_cross + max_c > verts.shape[0] or nt + max_t > tris.shape[0] \
-                    or ncen + max_c > centres.shape[0]:
+            if _lacks_room(verts, tris, centres, nv, nt, ncen, n_cross, max_c, max_t):
                 need_v, need_t, need_c = n_cross + max_c, max_t, max_c
                 corners -= N3
                 head -= 1
                 break
         # where this brick's vertices and triangles begin (its triangles are one run: the join
         # of two regions finds through these the triangles that can hold a given vertex)
-        brec[rec, 6] = nv
-        brec[rec, 7] = nt
-        # a face has both signs when its rows' OR is not all 0 and their AND not all 1: faces
-        # x = 0, B are bits 0, B of every row; y = 0, B rows lj = 0, B; z = 0, B rows lk = 0, B
-        or_x, and_x = 0, full_n
-        for row_i in range(NN):
-            or_x |= rowbits[row_i]
-            and_x &= rowbits[row_i]
-        or_y0, and_y0, or_y1, and_y1 = 0, full_n, 0, full_n
-        or_z0, and_z0, or_z1, and_z1 = 0, full_n, 0, full_n
-        for u in range(N):
-            or_y0 |= rowbits[u * N]
-            and_y0 &= rowbits[u * N]
-            or_y1 |= rowbits[B + u * N]
-            and_y1 &= rowbits[B + u * N]
-            or_z0 |= rowbits[u]
-            and_z0 &= rowbits[u]
-            or_z1 |= rowbits[u + B * N]
-            and_z1 &= rowbits[u + B * N]
-        mixed_faces = ((1 if (or_x & 1) != 0 and (and_x & 1) == 0 else 0)
-                       | (2 if (or_x >> B) & 1 != 0 and (and_x >> B) & 1 == 0 else 0)
-                       | (4 if or_y0 != 0 and and_y0 != full_n else 0)
-                       | (8 if or_y1 != 0 and and_y1 != full_n else 0)
-                       | (16 if or_z0 != 0 and and_z0 != full_n else 0)
-                       | (32 if or_z1 != 0 and and_z1 != full_n else 0))
-        # faces whose corners have both signs: the surface leaves the brick there, so the
-        # neighbour is queued, and the face gets the record of vertex ids shared by both bricks
-        # (kept: those made here for a neighbour that will read them)
-        kept = 0
-        for fc in range(6):
-            if (mixed_faces >> fc) & 1 == 0:
-                continue
-            ax = fc >> 1
-            d = 1 if (fc & 1) else -1
-            ni, nj, nk = I + d if ax == 0 else I, J + d if ax == 1 else J, K + d if ax == 2 else K
-            nrec_n = -1
-            n_along = ni if sa == 0 else (nj if sa == 1 else nk)
-            if n_along < lo_i or n_along >= hi_i:
-                handoff[nh] = pack(ni, nj, nk)
-                nh += 1
-            elif abs(ni * B) <= COORD_LIMIT and abs(nj * B) <= COORD_LIMIT and abs(nk * B) <= COORD_LIMIT:
-                key = pack(ni, nj, nk)
-                s = _probe(bkeys, key)
-                if bkeys[s] == EMPTY:
-                    bkeys[s] = key
-                    bval[s] = nrec
-                    brkey[nrec] = key
-                    for m in range(6):
-                        brec[nrec, m] = -1
-                    nrec += 1
-                nrec_n = bval[s]
-            fr = brec[rec, fc]
-            if fr < 0:
-                if nrec_n >= 0:
-                    fr = brec[nrec_n, fc ^ 1]
-                if fr < 0:
-                    if fhead >= 0:
-                        fr = fhead
-                        fhead = frec[fr, 0]
-                    else:
-                        fr = nf
-                        nf += 1
-                    for m in range(FL):
-                        frec[fr, m] = -1
-                    if nrec_n >= 0:
-                        kept |= 1 << fc
-                brec[rec, fc] = fr
-                if nrec_n >= 0:
-                    brec[nrec_n, fc ^ 1] = fr
-        # crossings: one pass over the brick's edges. A crossed edge inside the brick gets a new
-        # vertex; one inside a face looks its vertex up in the face record; one on a line where
-        # two faces meet (shared by four bricks) in the edge-line table. New vertices get their
-        # ids now (nv + their rank) and are refined together below. No reset of ev is needed:
-        # the cells read only crossed edges.
-        npend = 0
-        for ax in range(3):
-            for cc in range(B if ax == 2 else N):
-                for bb in range(B if ax == 1 else N):
-                    crossed = masks[ax, bb + cc * N]
-                    row_q = bb * N + cc * NN
-                    # the crossed edges of the row, lowest first (no test per bit)
-                    while crossed != 0:
-                        a = trailing_zeros(crossed)
-                        crossed &= crossed - 1
-                        q = a + row_q
-                        # local coordinates across the edge (p1 on axis f1, p2 on f2) and along it
-                        if ax == 0:
-                            p1, p2, f1, f2, along = bb, cc, 1, 2, a
-                        elif ax == 1:
-                            p1, p2, f1, f2, along = a, cc, 0, 2, bb
-                        else:
-                            p1, p2, f1, f2, along = a, bb, 0, 1, cc
-                        on1 = p1 == 0 or p1 == B
-                        on2 = p2 == 0 or p2 == B
-                        vid = -1
-                        if on1 and on2:
-                            key = pack(i0 + a, j0 + bb, k0 + cc)
-                            emask = ekeys.shape[0] - 1
-                            slot = (home_slot(key, emask) + ax) & emask
-                            while ekeys[slot] != EMPTY and not (ekeys[slot] == key and eax[slot] == ax):
-                                slot = (slot + 1) & emask
-                            if ekeys[slot] != EMPTY:
-                                vid = eval_[slot]
-                            else:
-                                vid = nv + npend
-                                ekeys[slot] = key
-                                eax[slot] = ax
-                                eval_[slot] = vid
-                                ne += 1
-                        elif on1 or on2:
-                            if on1:
-                                fc = 2 * f1 + (1 if p1 == B else 0)
-                                other = p2
-                            else:
-                                fc = 2 * f2 + (1 if p2 == B else 0)
-                                other = p1
-                            face_axis = fc >> 1
-                            lower_axis = 1 if face_axis == 0 else 0
-                            fslot = (0 if ax == lower_axis else B * (B - 1)) + along + B * (other - 1)
-                            fr = brec[rec, fc]
-                            vid = frec[fr, fslot]
-                            if vid < 0:
-                                vid = nv + npend
-                                frec[fr, fslot] = vid
-                        else:
-                            vid = nv + npend
-                        ev[3 * q + ax] = vid
-                        if vid != nv + npend:
-                            continue
-                        c_along = a if sa == 0 else (bb if sa == 1 else cc)
-                        if ax != sa and ((c_along == 0 and b_along == lo_i)
-                                         or (c_along == B and b_along == hi_i - 1)):
-                            seam[ns, 0] = pack(i0 + a, j0 + bb, k0 + cc)
-                            seam[ns, 1] = ax
-                            seam[ns, 2] = vid
-                            ns += 1
-                        # a new vertex: linear interpolation first (rounded to float32 as stored)
-                        v0 = vals[q]
-                        v1 = vals[q + (1 if ax == 0 else (N if ax == 1 else NN))]
-                        tt = min(1.0, max(0.0, (T0 - v0) / (v1 - v0)))
-                        gi, gj, gk = i0 + a, j0 + bb, k0 + cc
-                        sx = np.float32(gi * h)
-                        sy = np.float32(gj * h)
-                        sz = np.float32(gk * h)
-                        if ax == 0:
-                            sx = np.float32(np.float64(sx) + tt * h)
-                            PLO[npend] = gi * h - np.float64(sx)
-                        elif ax == 1:
-                            sy = np.float32(np.float64(sy) + tt * h)
-                            PLO[npend] = gj * h - np.float64(sy)
-                        else:
-                            sz = np.float32(np.float64(sz) + tt * h)
-                            PLO[npend] = gk * h - np.float64(sz)
-                        PHI[npend] = PLO[npend] + h
-                        PX[npend] = sx
-                        PY[npend] = sy
-                        PZ[npend] = sz
-                        pend[0, npend] = ax
-                        pend[1, npend] = 1 if v0 > T0 else 0
-                        npend += 1
-                        if npend == CHUNK:
-                            evals += _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend,
-                                                          verts, norms, nv)
-                            nv += npend
-                            npend = 0
-        # the rest of the new vertices (a full chunk was refined as it filled)
-        evals += _refine_new_vertices(fa, ccx, nc, pp, pend, todo, npend, verts, norms, nv)
-        nv += npend
-        # the face records no other brick will read go back on the free list
-        for fc in range(6):
-            if (mixed_faces >> fc) & 1 and not (kept >> fc) & 1:
-                fr = brec[rec, fc]
-                frec[fr, 0] = fhead
-                fhead = fr
-        # cells: their loops of crossing vertices
+        brec[rec, BR_VERT0] = nv
+        brec[rec, BR_TRI0] = nt
+        mixed_faces = _mixed_faces(rowbits)
+        nrec, nh, nf, fhead, kept = _link_faces(bkeys, bval, brkey, brec, frec, handoff, rec,
+                                                I, J, K, mixed_faces, sa, lo_i, hi_i, nrec, nh,
+                                                nf, fhead)
+        b_along = I if sa == 0 else (J if sa == 1 else K)  # along the regions' split axis
+        ne, nv, ns, ev_ = _crossings(fa, ccx, nc, masks, vals, ev, ekeys, eax, eval_, frec, brec,
+                                     rec, seam, pp, pend, todo, verts, norms, i0, j0, k0, b_along,
+                                     sa, lo_i, hi_i, ne, nv, ns)
+        evals += ev_
+        fhead = _free_faces(frec, brec, rec, mixed_faces, kept, fhead)
         first_centre = ncen
-        for lk in range(B):
-            for lj in range(B):
-                ra, rb, rc, rd = _cell_rows(rowbits, lj, lk)
-                mixed = masks[3, lj + lk * B]
-                while mixed != 0:
-                    li = trailing_zeros(mixed)
-                    mixed &= mixed - 1
-                    base3 = 3 * (li + lj * N + lk * NN)
-                    cube = _cell_case(ra, rb, rc, rd, li)
-                    nloops = loop_t[cube, 0]
-                    pos = 1
-                    for lp in range(nloops):
-                        n = loop_t[cube, pos]
-                        for m in range(n):
-                            lv[m] = ev[base3 + eoff[loop_t[cube, pos + 1 + m]]]
-                        pos += n + 1
-                        # a fan around a centre vertex when the loop bends more than the sag
-                        # tolerance allows (cells.flood's rule; the centre is refined below,
-                        # or by _refine_centres with a transform), else a fan from the loop's
-                        # first vertex
-                        if n > 3 and sag_tol < 1e30:
-                            worst = 0.0
-                            half = n // 2
-                            for m in range(n - half):
-                                va = lv[m]
-                                vb = lv[m + half]
-                                ex = verts[va, 0] - verts[vb, 0]
-                                ey = verts[va, 1] - verts[vb, 1]
-                                ez = verts[va, 2] - verts[vb, 2]
-                                mx = norms[va, 0] - norms[vb, 0]
-                                my = norms[va, 1] - norms[vb, 1]
-                                mz = norms[va, 2] - norms[vb, 2]
-                                worst = max(worst, (ex * ex + ey * ey + ez * ez) * (mx * mx + my * my + mz * mz))
-                            if worst > sag_limit:
-                                cx = cy = cz = mx = my = mz = 0.0
-                                for m in range(n):
-                                    va = lv[m]
-                                    cx += verts[va, 0]
-                                    cy += verts[va, 1]
-                                    cz += verts[va, 2]
-                                    mx += norms[va, 0]
-                                    my += norms[va, 1]
-                                    mz += norms[va, 2]
-                                ml = math.sqrt(mx * mx + my * my + mz * mz)
-                                if ml > 0.0:
-                                    verts[nv, 0] = cx / n
-                                    verts[nv, 1] = cy / n
-                                    verts[nv, 2] = cz / n
-                                    norms[nv, 0] = mx / ml
-                                    norms[nv, 1] = my / ml
-                                    norms[nv, 2] = mz / ml
-                                    centres[ncen] = nv
-                                    ncen += 1
-                                    for m in range(n):
-                                        tris[nt, 0] = nv
-                                        tris[nt, 1] = lv[m]
-                                        tris[nt, 2] = lv[m + 1 if m + 1 < n else 0]
-                                        nt += 1
-                                    nv += 1
-                                    continue
-                        v0 = lv[0]
-                        for m in range(1, n - 1):
-                            tris[nt, 0] = v0
-                            tris[nt, 1] = lv[m]
-                            tris[nt, 2] = lv[m + 1]
-                            nt += 1
+        nv, nt, ncen = _brick_triangles(loop_t, eoff, rowbits, masks, ev, lv, verts, norms, tris,
+                                        centres, nv, nt, ncen, sag_tol, sag_limit)
         if ncen > first_centre and tkind == KIND_IDENTITY:
             # the brick's centre vertices onto the surface, in one batch; their Newton steps
             # stay within h of their cell, so the candidates are the balls reaching the brick
@@ -907,7 +1012,7 @@ def _refine_centres(fa, verts, norms, centres, n_centres, counters):
     """Centre vertices centres[:n_centres] onto the surface along the unit direction held in
     their normal rows (within h), with their analytic normals."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
-    h = fa[12]
+    h = fa[FA_H]
     evals = 0
     for c in range(n_centres):
         v = centres[c]
@@ -930,8 +1035,6 @@ def _corner_field(kind, packed, cand, nc, h, i, j, k):
     """The field at grid corner (i, j, k) as _brick_batch computes it (float32, the candidate
     balls cand[:nc] in ball order, the terms summed (d2y + d2z) + d2x), so the seeds see the
     bricks' signs."""
-    one = np.float32(1.0)
-    four_ninths = np.float32(4.0 / 9.0)
     f = np.float32(0.0)
     for t in range(nc):
         ob = cand[t]
@@ -944,8 +1047,7 @@ def _corner_field(kind, packed, cand, nc, h, i, j, k):
         d2z = np.float32(d * d * inv)
         syz = d2y + d2z
         if kind == WYVILL:
-            t = min(syz + d2x, one)
-            f += np.float32(packed[ob, 4]) * ((one - t) * (one - t) * (one - four_ninths * t))
+            f += np.float32(packed[ob, 4]) * wyvill32(syz + d2x)
         elif syz < 1.0 or kind == BLINN:
             # rounded to float32 after each ball, as the bricks' stores are
             f = np.float32(f + packed[ob, 4] * density(kind, syz + d2x))
@@ -959,9 +1061,9 @@ def _seed_identity(fa, reach, axis):
     from that corner; only the other balls scan their three whole lines. The field is summed
     with the corner formula of _brick_batch (same float32 terms in the same order, so a seed
     brick's own corners show the same signs). Returns (keys, evaluations)."""
-    kind, packed = fa[0], fa[1]
-    T0 = fa[6]
-    h = fa[12]
+    kind, packed = fa[FA_KIND], fa[FA_PACKED]
+    T0 = fa[FA_T0]
+    h = fa[FA_H]
     B = BRICK
     nb = packed.shape[0]
     keys = np.full(64, EMPTY, np.int64)
@@ -970,8 +1072,6 @@ def _seed_identity(fa, reach, axis):
     evals = 0
     line = np.empty(16, np.float32)
     cand = np.empty(nb, np.int64)
-    one = np.float32(1.0)
-    four_ninths = np.float32(4.0 / 9.0)
     for b in range(nb):
         cx, cy, cz = packed[b, 0], packed[b, 1], packed[b, 2]
         ci = int(math.floor(cx / h + 0.5))  # the nearest corner (see marching.seed_and_flood)
@@ -1051,8 +1151,7 @@ def _seed_identity(fa, reach, axis):
                         syz = gy + a2
                         t = syz + gx
                     if kind == WYVILL:
-                        t = min(t, one)
-                        line[s] += qf * ((one - t) * (one - t) * (one - four_ninths * t))
+                        line[s] += qf * wyvill32(t)
                     elif syz < 1.0 or kind == BLINN:
                         line[s] += qb * density(kind, t)
             evals += steps
@@ -1072,6 +1171,6 @@ def seed_keys(fa, reach, axis):
     """The seed bricks (keys, each once) of sim.surface.marching's axis scans (without a
     transform, the inside balls' rays along `axis`: _seed_identity), and the field evaluations
     they took."""
-    if fa[7] == KIND_IDENTITY:
+    if fa[FA_TKIND] == KIND_IDENTITY:
         return _seed_identity(fa, reach, axis)
     return _seed(fa, reach)

@@ -1,5 +1,7 @@
-"""The shared cell machinery of both extractors: a sparse store of grid corners, the
-marching-cubes step of one cell, and the surface-following flood.
+"""The cell machinery shared by the surface code: grid keys and their hash (pack, home_slot),
+the refinement steps of a vertex (bracketed_step, newton_step, settle_on_surface), the sag test
+of a loop, and the cell-by-cell surface-following flood that triangulates the octree's leaves
+(sim.surface.octree; the default extractor, sim.surface.bricks, floods bricks instead).
 
 Grid: corner (i, j, k) sits at origin + h * (i, j, k); cell (i, j, k) is the cube whose lowest
 corner is corner (i, j, k). Indices are unbounded in practice (|i| < 2^20, about 10^6 cells per
@@ -11,16 +13,15 @@ with this lowest corner was visited, i.e. the thesis's timestamp) and the vertex
 crossing on each of the three edges leaving the corner along +x, +y, +z (-1: none yet). So each
 edge crossing is computed once and shared by the (up to four) cells around the edge, and the
 corners of a cell lie in at most 8 pages, which an 8-entry cache (one per block parity) keeps at
-hand. (Hashing single corners made every cell touch 14 random cache lines: 1.5 us per cell.)
+hand (hashing single corners made every cell touch 14 random cache lines).
 
-Workspace tuple `ws`: block_keys, block_pages, vals, flags, edges, verts, norms, tris, stack,
-counters = [n_pages, n_verts, n_tris, stack_top, block_mask, field_evals, n_blocks].
-Field arguments `fa`: (density kind, packed balls, index meta, dims, starts, items, T0,
-transform kind, transform params, origin x, y, z, h, sag tolerance).
+Workspace tuple `ws` (slots WS_*): block_keys, block_pages, vals, flags, edges, verts, norms,
+tris, stack, counters (slots N_PAGES, N_VERTS, N_TRIS, TOP, MASK, EVALS, N_BLOCKS). Field
+arguments `fa`: sim.surface.args.field_args (slots FA_*).
 
-Performance note: numba increments and decrements reference counts (atomic calls) for every array
-handed to a helper function, even an inlined one, which cost about 50 ns per call here. So the
-per-cell path (`flood`) is one function working on local arrays; its helpers take scalars only.
+numba increments and decrements reference counts (atomic calls) for every array handed to a
+helper function that is not inlined, so the per-cell path (`_flood_batch`) works on local
+arrays and calls helpers that are inlined or take scalars only.
 """
 from __future__ import annotations
 
@@ -31,12 +32,17 @@ from numba import njit
 
 from sim.fields.cull import field_at, field_grad_at
 from sim.fields.density import density, density_ds
+from sim.surface.args import (COORD_LIMIT, FA_DIMS, FA_H, FA_ITEMS, FA_KIND, FA_META, FA_OX,
+                              FA_OY, FA_OZ, FA_PACKED, FA_SAG, FA_STARTS, FA_T0, FA_TKIND,
+                              FA_TPARAMS)
 from sim.surface.transform import KIND_IDENTITY, apply
 
 EMPTY = -1
-OFFSET = 1 << 20
-COORD_LIMIT = OFFSET - 2
+OFFSET = 1 << 20  # added to each index of a key (COORD_LIMIT = OFFSET - 2)
 N_PAGES, N_VERTS, N_TRIS, TOP, MASK, EVALS, N_BLOCKS = range(7)
+# the workspace's slots (new_workspace)
+(WS_BKEYS, WS_BPAGES, WS_VALS, WS_FLAGS, WS_EDGES, WS_VERTS, WS_NORMS, WS_TRIS, WS_STACK,
+ WS_COUNTERS) = range(10)
 PAGE = 64
 NEWTON_TOL = 0.05  # stop refining a vertex once a Newton step is below this fraction of h
 # the same for a centre vertex: it starts within the loop's sag (a few hundredths of h) of the
@@ -163,14 +169,14 @@ def corner_index(ws, i, j, k):
 def push(ws, i, j, k):
     """Queue cell (i, j, k) unless visited; returns ws (not for the hot path)."""
     ws, idx = corner_index(ws, i, j, k)
-    flags = ws[3]
-    stack = ws[8]
-    cnt = ws[9]
+    flags = ws[WS_FLAGS]
+    stack = ws[WS_STACK]
+    cnt = ws[WS_COUNTERS]
     if (flags[idx] & 2) == 0:
         flags[idx] |= 2
         if cnt[TOP] + 1 > stack.shape[0]:
             stack = _grow_stack(stack, cnt[TOP], 1)
-            ws = (ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6], ws[7], stack, cnt)
+            ws = ws[:WS_STACK] + (stack, cnt)
         stack[cnt[TOP]] = pack(i, j, k)
         cnt[TOP] += 1
     return ws
@@ -179,10 +185,10 @@ def push(ws, i, j, k):
 @njit(cache=True)
 def value_at(fa, x, y, z):
     """Field at world point (x, y, z) (through the transform); not for the hot path."""
-    if fa[7] != KIND_IDENTITY:
-        r = apply(fa[7], fa[8], x, y, z)
+    if fa[FA_TKIND] != KIND_IDENTITY:
+        r = apply(fa[FA_TKIND], fa[FA_TPARAMS], x, y, z)
         x, y, z = r[0], r[1], r[2]
-    return field_at(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], x, y, z)
+    return field_at(fa[FA_KIND], fa[FA_PACKED], fa[FA_META], fa[FA_DIMS], fa[FA_STARTS], fa[FA_ITEMS], x, y, z)
 
 
 @njit(cache=True, inline="always")
@@ -322,321 +328,413 @@ def flood(ws, fa, loop_t, edge_t, face_m):
     return (bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt)
 
 
+@njit(cache=True, inline="always")
+def loop_sag(verts, norms, lv, base, n):
+    """How much the loop of the n vertices lv[base:base + n] bends: the largest, over pairs of
+    opposite vertices a, b, of |v_a - v_b|^2 |n_a - n_b|^2 (m^2). The floods give a loop a centre
+    vertex when this exceeds (8 sag_tol h)^2, the sag tolerance's bound."""
+    worst = 0.0
+    half = n // 2
+    for a in range(n - half):
+        va = lv[base + a]
+        vb = lv[base + a + half]
+        ex = verts[va, 0] - verts[vb, 0]
+        ey = verts[va, 1] - verts[vb, 1]
+        ez = verts[va, 2] - verts[vb, 2]
+        mx = norms[va, 0] - norms[vb, 0]
+        my = norms[va, 1] - norms[vb, 1]
+        mz = norms[va, 2] - norms[vb, 2]
+        worst = max(worst, (ex * ex + ey * ey + ez * ez) * (mx * mx + my * my + mz * mz))
+    return worst
+
+
+@njit(cache=True, inline="always")
+def loop_sums(verts, norms, lv, base, n):
+    """The sums of the positions and of the normals of the loop's vertices lv[base:base + n]
+    (a centre vertex starts at their mean, along their mean normal): (cx, cy, cz, mx, my, mz)."""
+    cx = cy = cz = mx = my = mz = 0.0
+    for m in range(n):
+        va = lv[base + m]
+        cx += verts[va, 0]
+        cy += verts[va, 1]
+        cz += verts[va, 2]
+        mx += norms[va, 0]
+        my += norms[va, 1]
+        mz += norms[va, 2]
+    return cx, cy, cz, mx, my, mz
+
+
+@njit(cache=True, inline="always")
+def fan_around(tris, nt, c, lv, base, n):
+    """The loop lv[base:base + n] as n triangles around its centre vertex c from row nt on;
+    returns the next row."""
+    for m in range(n):
+        tris[nt, 0] = c
+        tris[nt, 1] = lv[base + m]
+        tris[nt, 2] = lv[base + (m + 1 if m + 1 < n else 0)]
+        nt += 1
+    return nt
+
+
+@njit(cache=True, inline="always")
+def fan_from_first(tris, nt, lv, base, n):
+    """The loop lv[base:base + n] as n - 2 triangles fanned from its first vertex from row nt on
+    (the diagonals change neither area nor volume measurably); returns the next row."""
+    v0 = lv[base]
+    for m in range(1, n - 1):
+        tris[nt, 0] = v0
+        tris[nt, 1] = lv[base + m]
+        tris[nt, 2] = lv[base + m + 1]
+        nt += 1
+    return nt
+
+
+@njit(cache=True, inline="always")
+def _page_of(bkeys, bpages, flags, edges, cache_key, cache_page, mask, npages, bi, bj, bk):
+    """The page of corner block (bi, bj, bk), through the 8-entry cache (one slot per block
+    parity), else the block table, where a missing block gets the next page (flags and edge
+    vertices cleared). Returns (page, pages)."""
+    slot8 = (bi & 1) | ((bj & 1) << 1) | ((bk & 1) << 2)
+    bkey = pack(bi, bj, bk)
+    if cache_key[slot8] == bkey:
+        return cache_page[slot8], npages
+    s = home_slot(bkey, mask)
+    while bkeys[s] != EMPTY and bkeys[s] != bkey:
+        s = (s + 1) & mask
+    if bkeys[s] == EMPTY:
+        bkeys[s] = bkey
+        bpages[s] = npages
+        flags[npages * PAGE:(npages + 1) * PAGE] = 0
+        edges[npages * PAGE * 3:(npages + 1) * PAGE * 3] = -1
+        npages += 1
+    p = bpages[s]
+    cache_key[slot8] = bkey
+    cache_page[slot8] = p
+    return p, npages
+
+
+@njit(cache=True, inline="always")
+def _cell_corners(bkeys, bpages, flags, edges, cache_key, cache_page, mask, npages, idx, i, j, k):
+    """The page-array indices of the 8 corners of cell (i, j, k) into idx (corner c = (x, y, z)
+    bits), pages made as needed; most cells lie inside one block, whose page holds all 8.
+    Returns the pages."""
+    single = (i & 3) != 3 and (j & 3) != 3 and (k & 3) != 3
+    for c in range(1 if single else 8):
+        ci = i + (c & 1)
+        cj = j + ((c >> 1) & 1)
+        ck = k + (c >> 2)
+        p, npages = _page_of(bkeys, bpages, flags, edges, cache_key, cache_page, mask, npages,
+                             ci >> 2, cj >> 2, ck >> 2)
+        idx[c] = p * PAGE + ((ci & 3) | ((cj & 3) << 2) | ((ck & 3) << 4))
+    if single:
+        base = idx[0]
+        for c in range(1, 8):
+            idx[c] = base + (c & 1) + ((c & 2) << 1) + ((c & 4) << 2)
+    return npages
+
+
+@njit(cache=True, inline="always")
+def _corner_value(fa, x, y, z):
+    """The field at the mesh-space point (x, y, z) (through the transform), summed over the balls
+    of its culling cell in ball order."""
+    kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
+    if tkind != KIND_IDENTITY:
+        r = apply(tkind, tparams, x, y, z)
+        x, y, z = r[0], r[1], r[2]
+    f = 0.0
+    cell = culling_cell(meta[0], meta[1], meta[2], meta[3], dims[0], dims[1], dims[2], x, y, z)
+    if cell >= 0:
+        for t in range(starts[cell], starts[cell + 1]):
+            b = items[t]
+            dx = x - packed[b, 0]
+            dy = y - packed[b, 1]
+            dz = z - packed[b, 2]
+            dd = dx * dx + dy * dy + dz * dz
+            if dd < packed[b, 5]:
+                f += packed[b, 4] * density(kind, dd * packed[b, 3])
+    return f
+
+
+@njit(cache=True, inline="always")
+def _cell_values(fa, vals, flags, idx, sv, i, j, k):
+    """The field at the cell's 8 corners into sv (each corner computed once, kept in its page)
+    and the cell's case (bit c: corner c inside). Returns (case, evaluations)."""
+    ox, oy, oz, h = fa[FA_OX], fa[FA_OY], fa[FA_OZ], fa[FA_H]
+    cube = 0
+    evals = 0
+    for c in range(8):
+        q = idx[c]
+        if (flags[q] & 1) == 0:
+            vals[q] = _corner_value(fa, ox + (i + (c & 1)) * h, oy + (j + ((c >> 1) & 1)) * h,
+                                    oz + (k + (c >> 2)) * h)
+            flags[q] |= 1
+            evals += 1
+        v = np.float64(vals[q])
+        sv[c] = v
+        cube |= np.int64(v > fa[FA_T0]) << c
+    return cube, evals
+
+
+@njit(cache=True, inline="always")
+def _loop_vertices(fa, loop_t, edge_t, edges, verts, idx, sv, cube, i, j, k, loop_len, loop_v,
+                   loop_c, pend, pdir, plim, pout, nv):
+    """The cell's loops (loop_len, loop_v[12 lp + m]; loop_c -1: no centre yet): each crossing's
+    vertex looked up in its corner's page, or started at the linear interpolation along its
+    edge and listed for refinement (pend, direction pdir, step range plim, pout +1: from inside
+    out). Returns (vertices, pending, loops)."""
+    ox, oy, oz, h, T0 = fa[FA_OX], fa[FA_OY], fa[FA_OZ], fa[FA_H], fa[FA_T0]
+    npend = 0
+    nloops = loop_t[cube, 0]
+    pos = 1
+    for lp in range(nloops):
+        n = loop_t[cube, pos]
+        loop_len[lp] = n
+        loop_c[lp] = -1
+        for m in range(n):
+            e = loop_t[cube, pos + 1 + m]
+            lc = edge_t[e, 0]
+            ax = edge_t[e, 1]
+            q = idx[lc]
+            vid = edges[3 * q + ax]
+            if vid < 0:
+                v0 = sv[lc]
+                v1 = sv[lc | (1 << ax)]
+                tt = min(1.0, max(0.0, (T0 - v0) / (v1 - v0)))
+                verts[nv, 0] = ox + (i + (lc & 1)) * h
+                verts[nv, 1] = oy + (j + ((lc >> 1) & 1)) * h
+                verts[nv, 2] = oz + (k + (lc >> 2)) * h
+                verts[nv, ax] += tt * h
+                pend[npend] = nv
+                pdir[npend, 0] = 0.0
+                pdir[npend, 1] = 0.0
+                pdir[npend, 2] = 0.0
+                pdir[npend, ax] = 1.0
+                plim[npend, 0] = -tt * h
+                plim[npend, 1] = (1.0 - tt) * h
+                pout[npend] = 1.0 if v0 > T0 else -1.0
+                npend += 1
+                vid = nv
+                nv += 1
+                edges[3 * q + ax] = vid
+            loop_v[12 * lp + m] = vid
+        pos += n + 1
+    return nv, npend, nloops
+
+
+@njit(cache=True, inline="always")
+def _loop_centres(fa, verts, norms, nloops, loop_len, loop_v, loop_c, pend, pdir, plim, pout, nv,
+                  sag_limit):
+    """A centre vertex for each loop of 4 or more that bends more than the sag tolerance allows
+    (loop_sag; it needs the loop's final edge vertices): at the loop's mean, listed for
+    refinement along the mean normal within h. Returns (vertices, pending)."""
+    h = fa[FA_H]
+    npend = 0
+    for lp in range(nloops):
+        n = loop_len[lp]
+        if n <= 3 or fa[FA_SAG] >= 1e30:
+            continue
+        if loop_sag(verts, norms, loop_v, 12 * lp, n) <= sag_limit:
+            continue
+        cx, cy, cz, nx, ny, nz = loop_sums(verts, norms, loop_v, 12 * lp, n)
+        nl = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if nl == 0.0:
+            continue
+        verts[nv, 0] = cx / n
+        verts[nv, 1] = cy / n
+        verts[nv, 2] = cz / n
+        pend[npend] = nv
+        pdir[npend, 0] = nx / nl
+        pdir[npend, 1] = ny / nl
+        pdir[npend, 2] = nz / nl
+        plim[npend, 0] = -h
+        plim[npend, 1] = h
+        pout[npend] = 1.0
+        npend += 1
+        loop_c[lp] = nv
+        nv += 1
+    return nv, npend
+
+
+@njit(cache=True, inline="always")
+def _field_grad_culled(fa, x, y, z):
+    """Field and gradient (1/m) at the mesh-space point (x, y, z): at T(p), summed over its
+    culling cell's balls, the gradient through T's Jacobian."""
+    kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
+    X, Y, Z = x, y, z
+    j00 = j11 = j22 = 1.0
+    j01 = j02 = j10 = j12 = j20 = j21 = 0.0
+    if tkind != KIND_IDENTITY:
+        X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22 = apply(tkind, tparams, x, y, z)
+    f = 0.0
+    gx = gy = gz = 0.0
+    cell = culling_cell(meta[0], meta[1], meta[2], meta[3], dims[0], dims[1], dims[2], X, Y, Z)
+    if cell >= 0:
+        for t in range(starts[cell], starts[cell + 1]):
+            b = items[t]
+            dx = X - packed[b, 0]
+            dy = Y - packed[b, 1]
+            dz = Z - packed[b, 2]
+            dd = dx * dx + dy * dy + dz * dz
+            if dd < packed[b, 5]:
+                inv = packed[b, 3]
+                dv0, dv1 = density_ds(kind, dd * inv)
+                qb = packed[b, 4]
+                f += qb * dv0
+                kk = 2.0 * qb * dv1 * inv
+                gx += kk * dx
+                gy += kk * dy
+                gz += kk * dz
+    if tkind != KIND_IDENTITY:
+        gx, gy, gz = (j00 * gx + j10 * gy + j20 * gz, j01 * gx + j11 * gy + j21 * gz,
+                      j02 * gx + j12 * gy + j22 * gz)
+    return f, gx, gy, gz
+
+
+@njit(cache=True, inline="always")
+def _refine_pending(fa, verts, norms, pend, pdir, plim, pout, npend):
+    """Newton steps along each pending vertex's direction (until a step is under NEWTON_TOL * h,
+    CENTRE_TOL * h for a centre, at most 4 evaluations; settle_on_surface), then its normal:
+    -grad f / |grad f| (outward) wherever Newton converged (within about h / 20 of the surface).
+    Where it could not (the field jumps, as Nishimura's does at R/3) the gradient says nothing
+    about the crossing: the normal is oriented towards the outside end of the edge instead.
+    Returns the field evaluations."""
+    kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
+    h = fa[FA_H]
+    evals = 0
+    for w in range(npend):
+        vid = pend[w]
+        px = np.float64(verts[vid, 0])
+        py = np.float64(verts[vid, 1])
+        pz = np.float64(verts[vid, 2])
+        lo_s = plim[w, 0]
+        hi_s = plim[w, 1]
+        on_edge = hi_s - lo_s < 1.5 * h  # an edge spans h, a centre's range 2h
+        landed = False
+        f = gx = gy = gz = 0.0
+        for _it in range(4):
+            f, gx, gy, gz = _field_grad_culled(fa, px, py, pz)
+            evals += 1
+            slope = gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]
+            lo_s, hi_s, step, stop = newton_step(f - T0, slope, lo_s, hi_s, on_edge, pout[w] > 0.0)
+            if stop:
+                break
+            px += step * pdir[w, 0]
+            py += step * pdir[w, 1]
+            pz += step * pdir[w, 2]
+            lo_s -= step
+            hi_s -= step
+            if abs(step) < (NEWTON_TOL if on_edge else CENTRE_TOL) * h:
+                landed = lands_on_surface(f - T0, slope, step, gx * gx + gy * gy + gz * gz, h)
+                break
+        px, py, pz, f, gx, gy, gz, reached, ne_ = settle_on_surface(
+            kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz,
+            f, gx, gy, gz, landed, on_edge)
+        evals += ne_
+        verts[vid, 0] = px
+        verts[vid, 1] = py
+        verts[vid, 2] = pz
+        gl = math.sqrt(gx * gx + gy * gy + gz * gz)
+        along = gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]
+        if gl > 0.0 and (reached or -along * pout[w] >= 0.0):
+            norms[vid, 0] = -gx / gl
+            norms[vid, 1] = -gy / gl
+            norms[vid, 2] = -gz / gl
+        elif gl > 0.0:
+            norms[vid, 0] = gx / gl
+            norms[vid, 1] = gy / gl
+            norms[vid, 2] = gz / gl
+        else:
+            norms[vid, 0] = pout[w] * pdir[w, 0]
+            norms[vid, 1] = pout[w] * pdir[w, 1]
+            norms[vid, 2] = pout[w] * pdir[w, 2]
+    return evals
+
+
+@njit(cache=True, inline="always")
+def _queue_neighbours(bkeys, bpages, flags, edges, cache_key, cache_page, mask, npages, stack,
+                      top, face_m, idx, cube, i, j, k):
+    """Queue the neighbours across the cell's faces with both signs, unless visited (the flag
+    at the neighbour's lowest corner: one of this cell's corners for +x, +y, +z; looked up for
+    -x, -y, -z). Returns (queue top, pages)."""
+    for fc in range(6):
+        fm = face_m[fc]
+        bits = cube & fm
+        if bits == 0 or bits == fm:
+            continue
+        d = 1 if (fc & 1) else -1
+        ax = fc >> 1
+        ni = i + d if ax == 0 else i
+        nj = j + d if ax == 1 else j
+        nk = k + d if ax == 2 else k
+        if fc & 1:
+            q = idx[1 << ax]
+        else:
+            p, npages = _page_of(bkeys, bpages, flags, edges, cache_key, cache_page, mask, npages,
+                                 ni >> 2, nj >> 2, nk >> 2)
+            q = p * PAGE + ((ni & 3) | ((nj & 3) << 2) | ((nk & 3) << 4))
+        if (flags[q] & 2) != 0:
+            continue
+        if abs(ni) <= COORD_LIMIT and abs(nj) <= COORD_LIMIT and abs(nk) <= COORD_LIMIT:
+            flags[q] |= 2
+            stack[top] = pack(ni, nj, nk)
+            top += 1
+    return top, npages
+
+
 @njit(cache=True, error_model="numpy")
 def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, cnt, fa, loop_t, edge_t, face_m):
     """The flood proper, until the queue is empty or some buffer could overflow (then the caller
     grows it). Arrays are never reassigned here: numba would otherwise adjust their reference
-    counts on every iteration (about 200 ns per cell)."""
-    kind, packed, meta, dims, starts, items, T0, tkind, tparams, ox, oy, oz, h, sag_tol = fa
+    counts on every iteration."""
     mask = cnt[MASK]
     npages = cnt[N_PAGES]
-    nblocks = cnt[N_BLOCKS]
     nv = cnt[N_VERTS]
     nt = cnt[N_TRIS]
     top = cnt[TOP]
     evals = cnt[EVALS]
-    g0, g1, g2, ginv = meta[0], meta[1], meta[2], meta[3]
-    d0, d1, d2 = dims[0], dims[1], dims[2]
     idx = np.empty(8, np.int64)
     sv = np.empty(8)
     cache_key = np.full(8, EMPTY, np.int64)
     cache_page = np.zeros(8, np.int64)
     loop_len = np.empty(4, np.int64)
-    loop_v = np.empty((4, 12), np.int64)
+    loop_v = np.empty(4 * 12, np.int64)  # loop lp's vertices from 12 lp on
     loop_c = np.empty(4, np.int64)
     pend = np.empty(16, np.int64)        # vertex ids waiting for their Newton step
     pdir = np.empty((16, 3))             # step direction (unit)
     plim = np.empty((16, 2))             # allowed step range along it (m)
     pout = np.empty(16)                  # +1 / -1: pdir points from inside to outside / back
-    sag_limit = (8.0 * sag_tol * h) ** 2
+    sag_limit = (8.0 * fa[FA_SAG] * fa[FA_H]) ** 2
     while top > 0:
+        # each new page is a new block: the blocks are counted as pages (cnt[N_BLOCKS])
+        nblocks = cnt[N_BLOCKS] + npages - cnt[N_PAGES]
         if ((nblocks + 11) * 2 > bkeys.shape[0] or (npages + 11) * PAGE > vals.shape[0]
                 or nv + 16 > verts.shape[0] or nt + 12 > tris.shape[0] or top + 6 > stack.shape[0]):
             break
         top -= 1
         i, j, k = unpack(stack[top])
-        # the 8 corners: page lookup (8-entry block cache); most cells lie inside one block
-        single = (i & 3) != 3 and (j & 3) != 3 and (k & 3) != 3
-        for c in range(1 if single else 8):
-            ci = i + (c & 1)
-            cj = j + ((c >> 1) & 1)
-            ck = k + (c >> 2)
-            bi, bj, bk = ci >> 2, cj >> 2, ck >> 2
-            slot8 = (bi & 1) | ((bj & 1) << 1) | ((bk & 1) << 2)
-            bkey = pack(bi, bj, bk)
-            if cache_key[slot8] == bkey:
-                p = cache_page[slot8]
-            else:
-                s = home_slot(bkey, mask)
-                while bkeys[s] != EMPTY and bkeys[s] != bkey:
-                    s = (s + 1) & mask
-                if bkeys[s] == EMPTY:
-                    bkeys[s] = bkey
-                    bpages[s] = npages
-                    flags[npages * PAGE:(npages + 1) * PAGE] = 0
-                    edges[npages * PAGE * 3:(npages + 1) * PAGE * 3] = -1
-                    npages += 1
-                    nblocks += 1
-                p = bpages[s]
-                cache_key[slot8] = bkey
-                cache_page[slot8] = p
-            idx[c] = p * PAGE + ((ci & 3) | ((cj & 3) << 2) | ((ck & 3) << 4))
-        if single:
-            base = idx[0]
-            for c in range(1, 8):
-                idx[c] = base + (c & 1) + ((c & 2) << 1) + ((c & 4) << 2)
-        # field values (computed once per corner) and the cube's case
-        cube = 0
-        for c in range(8):
-            q = idx[c]
-            if (flags[q] & 1) == 0:
-                x = ox + (i + (c & 1)) * h
-                y = oy + (j + ((c >> 1) & 1)) * h
-                z = oz + (k + (c >> 2)) * h
-                if tkind != KIND_IDENTITY:
-                    r = apply(tkind, tparams, x, y, z)
-                    x, y, z = r[0], r[1], r[2]
-                f = 0.0
-                cell = culling_cell(g0, g1, g2, ginv, d0, d1, d2, x, y, z)
-                if cell >= 0:
-                    for t in range(starts[cell], starts[cell + 1]):
-                        b = items[t]
-                        dx = x - packed[b, 0]
-                        dy = y - packed[b, 1]
-                        dz = z - packed[b, 2]
-                        dd = dx * dx + dy * dy + dz * dz
-                        if dd < packed[b, 5]:
-                            f += packed[b, 4] * density(kind, dd * packed[b, 3])
-                vals[q] = f
-                flags[q] |= 1
-                evals += 1
-            v = np.float64(vals[q])
-            sv[c] = v
-            cube |= np.int64(v > T0) << c
+        npages = _cell_corners(bkeys, bpages, flags, edges, cache_key, cache_page, mask, npages,
+                               idx, i, j, k)
+        cube, ev_ = _cell_values(fa, vals, flags, idx, sv, i, j, k)
+        evals += ev_
         if cube == 0 or cube == 255:
             continue
-        # loops: look up or start each crossing's vertex (linear interpolation first)
-        npend = 0
-        nloops = loop_t[cube, 0]
-        pos = 1
-        for lp in range(nloops):
-            n = loop_t[cube, pos]
-            loop_len[lp] = n
-            loop_c[lp] = -1
-            for m in range(n):
-                e = loop_t[cube, pos + 1 + m]
-                lc = edge_t[e, 0]
-                ax = edge_t[e, 1]
-                q = idx[lc]
-                vid = edges[3 * q + ax]
-                if vid < 0:
-                    v0 = sv[lc]
-                    v1 = sv[lc | (1 << ax)]
-                    tt = min(1.0, max(0.0, (T0 - v0) / (v1 - v0)))
-                    verts[nv, 0] = ox + (i + (lc & 1)) * h
-                    verts[nv, 1] = oy + (j + ((lc >> 1) & 1)) * h
-                    verts[nv, 2] = oz + (k + (lc >> 2)) * h
-                    verts[nv, ax] += tt * h
-                    pend[npend] = nv
-                    pdir[npend, 0] = 0.0
-                    pdir[npend, 1] = 0.0
-                    pdir[npend, 2] = 0.0
-                    pdir[npend, ax] = 1.0
-                    plim[npend, 0] = -tt * h
-                    plim[npend, 1] = (1.0 - tt) * h
-                    pout[npend] = 1.0 if v0 > T0 else -1.0
-                    npend += 1
-                    vid = nv
-                    nv += 1
-                    edges[3 * q + ax] = vid
-                loop_v[lp, m] = vid
-            pos += n + 1
-        for phase in range(2):
-            if phase == 1:
-                # loops that bend too much get a centre vertex (needs the final edge vertices)
-                npend = 0
-                for lp in range(nloops):
-                    n = loop_len[lp]
-                    if n <= 3 or sag_tol >= 1e30:
-                        continue
-                    worst = 0.0
-                    half = n // 2
-                    for a in range(n - half):
-                        va = loop_v[lp, a]
-                        vb = loop_v[lp, a + half]
-                        ex = verts[va, 0] - verts[vb, 0]
-                        ey = verts[va, 1] - verts[vb, 1]
-                        ez = verts[va, 2] - verts[vb, 2]
-                        nx = norms[va, 0] - norms[vb, 0]
-                        ny = norms[va, 1] - norms[vb, 1]
-                        nz = norms[va, 2] - norms[vb, 2]
-                        worst = max(worst, (ex * ex + ey * ey + ez * ez) * (nx * nx + ny * ny + nz * nz))
-                    if worst <= sag_limit:
-                        continue
-                    cx = cy = cz = nx = ny = nz = 0.0
-                    for m in range(n):
-                        va = loop_v[lp, m]
-                        cx += verts[va, 0]
-                        cy += verts[va, 1]
-                        cz += verts[va, 2]
-                        nx += norms[va, 0]
-                        ny += norms[va, 1]
-                        nz += norms[va, 2]
-                    nl = math.sqrt(nx * nx + ny * ny + nz * nz)
-                    if nl == 0.0:
-                        continue
-                    verts[nv, 0] = cx / n
-                    verts[nv, 1] = cy / n
-                    verts[nv, 2] = cz / n
-                    pend[npend] = nv
-                    pdir[npend, 0] = nx / nl
-                    pdir[npend, 1] = ny / nl
-                    pdir[npend, 2] = nz / nl
-                    plim[npend, 0] = -h
-                    plim[npend, 1] = h
-                    pout[npend] = 1.0
-                    npend += 1
-                    loop_c[lp] = nv
-                    nv += 1
-            # Newton steps along each pending vertex's direction (until a step is under
-            # NEWTON_TOL * h, CENTRE_TOL * h for a centre, at most 4 evaluations); the normal is
-            # -grad f at the last point
-            for w in range(npend):
-                vid = pend[w]
-                px = np.float64(verts[vid, 0])
-                py = np.float64(verts[vid, 1])
-                pz = np.float64(verts[vid, 2])
-                lo_s = plim[w, 0]
-                hi_s = plim[w, 1]
-                on_edge = hi_s - lo_s < 1.5 * h  # an edge spans h, a centre's range 2h
-                landed = False
-                for _it in range(4):
-                    X, Y, Z = px, py, pz
-                    j00 = j11 = j22 = 1.0
-                    j01 = j02 = j10 = j12 = j20 = j21 = 0.0
-                    if tkind != KIND_IDENTITY:
-                        X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22 = apply(tkind, tparams, px, py, pz)
-                    f = 0.0
-                    gx = gy = gz = 0.0
-                    cell = culling_cell(g0, g1, g2, ginv, d0, d1, d2, X, Y, Z)
-                    if cell >= 0:
-                        for t in range(starts[cell], starts[cell + 1]):
-                            b = items[t]
-                            dx = X - packed[b, 0]
-                            dy = Y - packed[b, 1]
-                            dz = Z - packed[b, 2]
-                            dd = dx * dx + dy * dy + dz * dz
-                            if dd < packed[b, 5]:
-                                inv = packed[b, 3]
-                                dv0, dv1 = density_ds(kind, dd * inv)
-                                qb = packed[b, 4]
-                                f += qb * dv0
-                                kk = 2.0 * qb * dv1 * inv
-                                gx += kk * dx
-                                gy += kk * dy
-                                gz += kk * dz
-                    if tkind != KIND_IDENTITY:
-                        gx, gy, gz = (j00 * gx + j10 * gy + j20 * gz, j01 * gx + j11 * gy + j21 * gz,
-                                      j02 * gx + j12 * gy + j22 * gz)
-                    evals += 1
-                    slope = gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]
-                    lo_s, hi_s, step, stop = newton_step(f - T0, slope, lo_s, hi_s, on_edge,
-                                                         pout[w] > 0.0)
-                    if stop:
-                        break
-                    px += step * pdir[w, 0]
-                    py += step * pdir[w, 1]
-                    pz += step * pdir[w, 2]
-                    lo_s -= step
-                    hi_s -= step
-                    if abs(step) < (NEWTON_TOL if on_edge else CENTRE_TOL) * h:
-                        landed = lands_on_surface(f - T0, slope, step, gx * gx + gy * gy + gz * gz, h)
-                        break
-                px, py, pz, f, gx, gy, gz, reached, ne_ = settle_on_surface(
-                    kind, packed, meta, dims, starts, items, T0, tkind, tparams, h, px, py, pz,
-                    f, gx, gy, gz, landed, on_edge)
-                evals += ne_
-                verts[vid, 0] = px
-                verts[vid, 1] = py
-                verts[vid, 2] = pz
-                gl = math.sqrt(gx * gx + gy * gy + gz * gz)
-                # -grad f is the outward normal wherever Newton converged (within about h / 20
-                # of the surface). Where it could not (the field jumps, as Nishimura's does at
-                # R/3) the gradient says nothing about the crossing: orient it towards the
-                # outside end of the edge instead
-                along = gx * pdir[w, 0] + gy * pdir[w, 1] + gz * pdir[w, 2]
-                if gl > 0.0 and (reached or -along * pout[w] >= 0.0):
-                    norms[vid, 0] = -gx / gl
-                    norms[vid, 1] = -gy / gl
-                    norms[vid, 2] = -gz / gl
-                elif gl > 0.0:
-                    norms[vid, 0] = gx / gl
-                    norms[vid, 1] = gy / gl
-                    norms[vid, 2] = gz / gl
-                else:
-                    norms[vid, 0] = pout[w] * pdir[w, 0]
-                    norms[vid, 1] = pout[w] * pdir[w, 1]
-                    norms[vid, 2] = pout[w] * pdir[w, 2]
+        nv, npend, nloops = _loop_vertices(fa, loop_t, edge_t, edges, verts, idx, sv, cube, i, j,
+                                           k, loop_len, loop_v, loop_c, pend, pdir, plim, pout, nv)
+        evals += _refine_pending(fa, verts, norms, pend, pdir, plim, pout, npend)
+        nv, npend = _loop_centres(fa, verts, norms, nloops, loop_len, loop_v, loop_c, pend, pdir,
+                                  plim, pout, nv, sag_limit)
+        evals += _refine_pending(fa, verts, norms, pend, pdir, plim, pout, npend)
         # triangles: a fan around the centre vertex, or from the loop's first vertex
         for lp in range(nloops):
-            n = loop_len[lp]
-            c = loop_c[lp]
-            if c >= 0:
-                for m in range(n):
-                    tris[nt, 0] = c
-                    tris[nt, 1] = loop_v[lp, m]
-                    tris[nt, 2] = loop_v[lp, m + 1 if m + 1 < n else 0]
-                    nt += 1
-                continue
-            for m in range(1, n - 1):
-                tris[nt, 0] = loop_v[lp, 0]
-                tris[nt, 1] = loop_v[lp, m]
-                tris[nt, 2] = loop_v[lp, m + 1]
-                nt += 1
-        # neighbours across faces with both signs (visited flag at the neighbour's lowest corner:
-        # one of this cell's corners for +x, +y, +z; looked up for -x, -y, -z)
-        for fc in range(6):
-            fm = face_m[fc]
-            bits = cube & fm
-            if bits == 0 or bits == fm:
-                continue
-            d = 1 if (fc & 1) else -1
-            ax = fc >> 1
-            ni = i + d if ax == 0 else i
-            nj = j + d if ax == 1 else j
-            nk = k + d if ax == 2 else k
-            if fc & 1:
-                q = idx[1 << ax]
+            if loop_c[lp] >= 0:
+                nt = fan_around(tris, nt, loop_c[lp], loop_v, 12 * lp, loop_len[lp])
             else:
-                bi, bj, bk = ni >> 2, nj >> 2, nk >> 2
-                slot8 = (bi & 1) | ((bj & 1) << 1) | ((bk & 1) << 2)
-                bkey = pack(bi, bj, bk)
-                if cache_key[slot8] == bkey:
-                    p = cache_page[slot8]
-                else:
-                    s = home_slot(bkey, mask)
-                    while bkeys[s] != EMPTY and bkeys[s] != bkey:
-                        s = (s + 1) & mask
-                    if bkeys[s] == EMPTY:
-                        bkeys[s] = bkey
-                        bpages[s] = npages
-                        flags[npages * PAGE:(npages + 1) * PAGE] = 0
-                        edges[npages * PAGE * 3:(npages + 1) * PAGE * 3] = -1
-                        npages += 1
-                        nblocks += 1
-                    p = bpages[s]
-                    cache_key[slot8] = bkey
-                    cache_page[slot8] = p
-                q = p * PAGE + ((ni & 3) | ((nj & 3) << 2) | ((nk & 3) << 4))
-            if (flags[q] & 2) != 0:
-                continue
-            if abs(ni) <= COORD_LIMIT and abs(nj) <= COORD_LIMIT and abs(nk) <= COORD_LIMIT:
-                flags[q] |= 2
-                stack[top] = pack(ni, nj, nk)
-                top += 1
+                nt = fan_from_first(tris, nt, loop_v, 12 * lp, loop_len[lp])
+        top, npages = _queue_neighbours(bkeys, bpages, flags, edges, cache_key, cache_page, mask,
+                                        npages, stack, top, face_m, idx, cube, i, j, k)
     cnt[MASK] = mask
+    cnt[N_BLOCKS] += npages - cnt[N_PAGES]
     cnt[N_PAGES] = npages
-    cnt[N_BLOCKS] = nblocks
     cnt[N_VERTS] = nv
     cnt[N_TRIS] = nt
     cnt[TOP] = top
@@ -660,5 +758,5 @@ def culling_cell(g0, g1, g2, ginv, d0, d1, d2, x, y, z):
 def workspace_bytes(ws) -> int:
     """Bytes of the workspace's arrays except the used parts of the mesh buffers."""
     total = sum(a.nbytes for a in ws)
-    cnt = ws[9]
+    cnt = ws[WS_COUNTERS]
     return total - int(cnt[N_VERTS]) * 24 - int(cnt[N_TRIS]) * 12

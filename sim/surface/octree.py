@@ -24,6 +24,7 @@ from numba import njit
 
 from sim.fields.cull import cell_of
 from sim.fields.density import density_bounds
+from sim.surface.args import FA_H, FA_OX, FA_OY, FA_OZ
 from sim.surface.cells import flood, push
 from sim.surface.transform import KIND_IDENTITY, apply
 
@@ -86,7 +87,7 @@ def _may_hold_surface(fa, cx, cy, cz, radius):
 def _traverse(fa, depth, nodes, state, leaves):
     """Continue the depth-first traversal (node stack `nodes`, its height in state[0]) until the
     stack is empty or `leaves` is full; returns how many leaf cells were written."""
-    ox, oy, oz, h = fa[9], fa[10], fa[11], fa[12]
+    ox, oy, oz, h = fa[FA_OX], fa[FA_OY], fa[FA_OZ], fa[FA_H]
     top = state[0]
     n = 0
     while top > 0 and n < leaves.shape[0]:

@@ -15,33 +15,44 @@ from __future__ import annotations
 
 import math
 import os
-import threading
 
 import numpy as np
 from numba import njit
 
-from sim.surface.bricks import (BRICK, CHUNK, N_BRICKS, N_CORNERS, N_EVALS, N_TRIS, N_VERTS, WORK_BYTES,
-                                _brick_batch, _grow1, _grow_kept, _probe, _refine_centres, _rehash,
-                                seed_keys)
 from sim.fields.density import S_MAX, density
 from sim.mesh import Mesh
-from sim.surface.args import SAG_TOLERANCE, ExtractStats, field_args
 from sim.surface import tables
-from sim.surface.cells import COORD_LIMIT, EMPTY, home_slot, unpack
+from sim.surface.args import (COORD_LIMIT, FA_H, FA_KIND, FA_PACKED, FA_T0, FA_TKIND, FA_TPARAMS,
+                              SAG_TOLERANCE, ExtractStats, field_args)
+from sim.surface.bricks import (BR_TRI0, BR_VERT0, BRICK, CHUNK, N_BRICKS, N_CORNERS, N_EVALS,
+                                N_TRIS, N_VERTS, WORK_BYTES, _brick_batch, _grow1, _grow_kept,
+                                _probe, _refine_centres, _rehash, seed_keys)
+from sim.surface.cells import EMPTY, home_slot, unpack
+from sim.surface.threads import both
 from sim.surface.transform import KIND_IDENTITY, inverse_point
 
 # surfaces of at least this many estimated cells (surface_cells) are extracted by two threads
-# (when asked for None and the machine has two cores): below it the hand-over costs more than
-# it saves. Interleaved runs on the 2-core VM, two threads' time over one's: 20 balls at h = 0.075
-# (5,300 cells) 0.69x to 0.94x, 1 ball at 0.02 (7,900) 0.61x to 1.01x; 1 ball at 0.03 (3,500)
-# 0.74x to 1.16x, 20 balls at 0.1 (3,000) 0.70x to 1.15x, 2 balls at 0.05 (2,300) 0.81x to 1.22x.
-# After the process has slept 5 ms (as a frame loop may), two threads were 1.10x to 1.31x slower
-# than one on every such surface here, 20 balls at h = 0.05 too: the first milliseconds after a
-# sleep run slower on both cores, and the worker had woken within 0.1 ms
+# (when asked for None and the machine has two cores): below it the hand-over and the join cost
+# more than the second thread saves (docs/benchmarks.md has the interleaved timings)
 PARALLEL_MIN_CELLS = 5000
 
 FAR = 1 << 40  # region bound meaning "no bound"
-STATE = 12  # the region's counts before its six counters in `cnt`
+# A region's state (new_region) is a tuple of arrays (numba keeps no objects between calls), its
+# slots: the brick table (keys, axes unused, record of each key), brick keys and records, face
+# records, the edge-line table (keys, axes, vertex ids), the mesh buffers, the centre list, the
+# hand-off list, the seam list, and `cnt`
+(ST_BKEYS, ST_BAX, ST_BVAL, ST_BRKEY, ST_BREC, ST_FREC, ST_EKEYS, ST_EAX, ST_EVAL, ST_VERTS,
+ ST_NORMS, ST_TRIS, ST_CENTRES, ST_HANDOFF, ST_SEAM, ST_CNT) = range(16)
+# the slots of `cnt`: the first queued record (records HEAD .. are queued), records, face
+# records (rows used), edge-line edges, the next vertex and triangle rows, centres, hand-offs,
+# seam entries, the first free face record, the region's first vertex and triangle rows; then
+# from STATE on the six counters of sim.surface.bricks (N_BRICKS ..)
+(HEAD, N_RECORDS, N_FACE_RECORDS, N_EDGE_LINES, NEXT_VERT, NEXT_TRI, N_CENTRES, N_HANDOFF, N_SEAM,
+ FREE_FACE, V_START, T_START) = range(12)
+STATE = 12
+# the two-thread plan of brick_extract_kernel (in place of its counters): the split brick plane,
+# the vertex and triangle rows where region 1's part of the shared buffers begins, the axis
+PLAN_SPLIT, PLAN_V_SPLIT, PLAN_T_SPLIT, PLAN_AXIS = range(4)
 # points per ball's iso-sphere in the surface-area estimate (Fibonacci lattice)
 AREA_SAMPLES = 32
 
@@ -50,7 +61,7 @@ AREA_SAMPLES = 32
 def _iso_radii(fa):
     """Radius (m) of each ball's own iso-surface, where q f(s) = T0 (bisection on s; 0 for a
     ball too weak to reach T0 alone)."""
-    kind, packed, T0 = fa[0], fa[1], fa[6]
+    kind, packed, T0 = fa[FA_KIND], fa[FA_PACKED], fa[FA_T0]
     out = np.zeros(packed.shape[0])
     last_q, last_s = -1.0, 0.0  # s depends only on q (balls mostly share one): solved once each
     for b in range(packed.shape[0]):
@@ -73,12 +84,12 @@ def _iso_radii(fa):
 @njit(cache=True, nogil=True)
 def _surface_samples(fa, xs, ws):
     """Area of the union of each ball's own iso-sphere (m^2), from AREA_SAMPLES lattice points
-    per sphere tested against the spheres that overlap it (all pairs tested first: ~1 ms at
-    1,000 balls, small next to their extraction). When xs (3, n) and ws have room
+    per sphere tested against the spheres that overlap it (all pairs tested first: small next
+    to the extraction of that many balls). When xs (3, n) and ws have room
     (AREA_SAMPLES per ball), the coordinates (m, in mesh space: through the transform's
     inverse) and area (m^2) of each exposed point go there. Returns (area,
     points written)."""
-    packed = fa[1]
+    packed = fa[FA_PACKED]
     n = packed.shape[0]
     keep = xs.shape[1] >= AREA_SAMPLES * n
     r = _iso_radii(fa)
@@ -119,7 +130,7 @@ def _surface_samples(fa, xs, ws):
                 if covered:
                     exposed -= 1
                 elif keep:
-                    xs[0, m_out], xs[1, m_out], xs[2, m_out] = inverse_point(fa[7], fa[8], x, y, z)
+                    xs[0, m_out], xs[1, m_out], xs[2, m_out] = inverse_point(fa[FA_TKIND], fa[FA_TPARAMS], x, y, z)
                     ws[m_out] = share
                     m_out += 1
         area += share * exposed
@@ -131,7 +142,7 @@ def surface_cells(fa):
     """Estimated surface area of the balls in cells of h^2: the area of the union of each
     ball's own iso-sphere (_surface_samples). Only sizes the first buffers (they grow if
     short); blending changes the true area by some percent."""
-    return int(_surface_samples(fa, np.empty((3, 0)), np.empty(0))[0] / (fa[12] * fa[12]))
+    return int(_surface_samples(fa, np.empty((3, 0)), np.empty(0))[0] / (fa[FA_H] * fa[FA_H]))
 
 
 @njit(cache=True, nogil=True)
@@ -139,12 +150,12 @@ def _split_from_samples(fa, xs, ws, m, area):
     """split_plane from _surface_samples' exposed points xs[:, :m], ws[:m] (total `area`): for
     each axis their areas summed per brick slab, and the brick plane whose share below is
     nearest one half; the axis whose plane comes nearest (x first on a tie)."""
-    n = fa[1].shape[0]
-    width = BRICK * fa[12]
+    n = fa[FA_PACKED].shape[0]
+    width = BRICK * fa[FA_H]
     if m == 0 or area <= 0.0:
         mid = 0.0
         for b in range(n):
-            mid += inverse_point(fa[7], fa[8], fa[1][b, 0], fa[1][b, 1], fa[1][b, 2])[0] / n
+            mid += inverse_point(fa[FA_TKIND], fa[FA_TPARAMS], fa[FA_PACKED][b, 0], fa[FA_PACKED][b, 1], fa[FA_PACKED][b, 2])[0] / n
         return 0, int(math.floor(mid / width + 0.5)), 0.5
     best_axis, best, best_share = 0, 0, -1.0
     for axis in range(3):
@@ -173,7 +184,7 @@ def split_plane(fa):
     halve the estimated surface (the exposed points of _surface_samples, by area, per brick
     slab), so that two regions get about equal shares, and the share of the estimate below it
     (0.5 when there is none). Returns (axis, split, share)."""
-    n = fa[1].shape[0]
+    n = fa[FA_PACKED].shape[0]
     xs = np.empty((3, AREA_SAMPLES * n))
     ws = np.empty(AREA_SAMPLES * n)
     area, m = _surface_samples(fa, xs, ws)
@@ -182,12 +193,10 @@ def split_plane(fa):
 
 @njit(cache=True, nogil=True)
 def _vertex_capacity(fa, cells):
-    """First vertex capacity of a mesh of `cells` estimated surface cells: 1.6 per cell (1.35
-    to 1.5 measured), plus 12 (h / r)^2 per cell (at most 2, tapering to 0 from r = 8 h to 10 h)
-    for the centre vertices of coarse cube sizes (r: the balls' mean iso-sphere radius;
-    measured on the bench's 1, 2 and 20 balls: 0.8 to 1.3 centres per cell at r = 2.5 h, 0.3 to
-    1.0 at 5 h, 0.1 to 0.3 at 6.7 h, at most 0.02 at 10 h). Growing mid-flood cost up to 10% at
-    coarse sizes; spare rows are memory too."""
+    """First vertex capacity of a mesh of `cells` estimated surface cells: 1.6 per cell, plus
+    12 (h / r)^2 per cell (at most 2, tapering to 0 from r = 8 h to 10 h) for the centre
+    vertices of coarse cube sizes (r: the balls' mean iso-sphere radius), fitted to the bench
+    workloads: growing mid-flood costs a copy of the buffers, spare rows are memory."""
     r = _iso_radii(fa)
     total, n = 0.0, 0
     for b in range(r.shape[0]):
@@ -196,7 +205,7 @@ def _vertex_capacity(fa, cells):
             n += 1
     coarse = 0.0
     if n > 0:
-        x = total / (n * fa[12])  # r / h
+        x = total / (n * fa[FA_H])  # r / h
         coarse = min(12.0 / (x * x), 2.0) * min(1.0, max(0.0, (10.0 - x) / 2.0))
     return int((1.6 + coarse) * cells) + 64
 
@@ -216,17 +225,14 @@ def new_region(fa, est_cells, verts, norms, tris, v_start, t_start, seam_rows):
     (surface_cells), writing its mesh into verts, norms, tris (mesh_buffers) from rows v_start
     and t_start on (a vertex's id is its row), a seam list of seam_rows (0 for a region with no
     bound). All grow when short (a grown mesh buffer is the region's own, no longer the one it
-    was given). A tuple of arrays (numba keeps no objects between calls); the last, `cnt`,
-    holds the first queued record (records head .. are queued), records, face records (the
-    rows used), edge-line edges, the next vertex and triangle rows, centres, handoffs, seam
-    entries, the first free face record, v_start, t_start, then the six counters."""
+    was given). The tuple's slots are ST_*, those of its last, `cnt`, HEAD .. T_START and the
+    six counters from STATE on."""
     B = BRICK
-    # measured on the bench workloads (Wyvill, 1 to 20 balls, h = 0.2 to 0.02): bricks 1.35 to
-    # 1.45 x est_cells / B^2, face records in use at once 0.2 to 0.45 x bricks (the flood's
-    # front; up to all of them below 20 bricks), edge-line edges about the bricks, vertices
-    # 1.35 to 1.5 x est_cells (more with centres at coarse h), triangles 2 x vertices. A brick
-    # begins only with room for 6 more records and face records (the tables do not grow
-    # mid-brick): 6 more than that, so that small floods (8 bricks) need no growth
+    # sizes from the bench workloads (docs/benchmarks.md): bricks about 1.4 x est_cells / B^2,
+    # face records in use at once (the flood's front) under half the bricks, edge-line edges
+    # about the bricks. A brick begins only with room for 6 more records and face records (the
+    # tables do not grow mid-brick): 6 more than that, so that small floods (8 bricks) need no
+    # growth
     est_bricks = int(1.5 * est_cells / (B * B)) + 14
     cap = 64
     while cap < 2 * est_bricks:
@@ -247,8 +253,8 @@ def new_region(fa, est_cells, verts, norms, tris, v_start, t_start, seam_rows):
     handoff = np.empty(64 if seam_rows > 0 else 0, np.int64)
     seam = np.empty((seam_rows, 3), np.int64)
     cnt = np.zeros(STATE + 6, np.int64)
-    cnt[4], cnt[5], cnt[10], cnt[11] = v_start, t_start, v_start, t_start
-    cnt[9] = -1  # no face record free yet
+    cnt[NEXT_VERT], cnt[NEXT_TRI], cnt[V_START], cnt[T_START] = v_start, t_start, v_start, t_start
+    cnt[FREE_FACE] = -1  # no face record free yet
     return (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
             handoff, seam, cnt)
 
@@ -272,11 +278,11 @@ def flood_region(fa, loop_t, edge_t, st, seeds, sa, lo_i, hi_i):
     neighbour bricks beyond the region that the surface enters (this call's only)."""
     (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
      handoff, seam, cnt) = st
-    head, nrec, nf, ne, nv, nt, ncen = cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6]
-    fhead = cnt[9]
+    head, nrec, nf, ne, nv, nt, ncen = cnt[HEAD], cnt[N_RECORDS], cnt[N_FACE_RECORDS], cnt[N_EDGE_LINES], cnt[NEXT_VERT], cnt[NEXT_TRI], cnt[N_CENTRES]
+    fhead = cnt[FREE_FACE]
     B = BRICK
     nh = 0
-    ns = cnt[8]
+    ns = cnt[N_SEAM]
     bounded = lo_i > -COORD_LIMIT or hi_i < COORD_LIMIT  # else no handoffs nor seam entries
     bkeys, bax, bval, brkey, brec = _room_for_bricks(bkeys, bax, bval, brkey, brec, nrec,
                                                      seeds.shape[0])
@@ -300,7 +306,7 @@ def flood_region(fa, loop_t, edge_t, st, seeds, sa, lo_i, hi_i):
     d2x = np.empty(N, np.float32)
     d2y = np.empty(N, np.float32)
     d2z = np.empty(N, np.float32)
-    ccx = np.empty((6, fa[1].shape[0]))
+    ccx = np.empty((6, fa[FA_PACKED].shape[0]))
     pend = np.empty((2, CHUNK), np.int64)
     pp = np.empty((20, CHUNK))
     eoff = np.empty(12, np.int64)
@@ -322,17 +328,17 @@ def flood_region(fa, loop_t, edge_t, st, seeds, sa, lo_i, hi_i):
         if (ne + 12 * B) * 2 > ekeys.shape[0]:
             ekeys, eax, eval_ = _rehash(ekeys, eax, eval_)
         if nv + need_v > verts.shape[0]:
-            verts = _grow_kept(verts, cnt[10], nv, need_v)
-            norms = _grow_kept(norms, cnt[10], nv, need_v)
+            verts = _grow_kept(verts, cnt[V_START], nv, need_v)
+            norms = _grow_kept(norms, cnt[V_START], nv, need_v)
         if nt + need_t > tris.shape[0]:
-            tris = _grow_kept(tris, cnt[11], nt, need_t)
+            tris = _grow_kept(tris, cnt[T_START], nt, need_t)
         if ncen + need_c > centres.shape[0]:
             centres = _grow1(centres, ncen, need_c)
         if bounded and nh + 6 > handoff.shape[0]:
             handoff = _grow1(handoff, nh, 6)
         if bounded and ns + 2 * B * N > seam.shape[0]:
             seam = _grow_kept(seam, 0, ns, 2 * B * N)
-    cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5], cnt[6], cnt[7], cnt[8], cnt[9] = (
+    cnt[HEAD], cnt[N_RECORDS], cnt[N_FACE_RECORDS], cnt[N_EDGE_LINES], cnt[NEXT_VERT], cnt[NEXT_TRI], cnt[N_CENTRES], cnt[N_HANDOFF], cnt[N_SEAM], cnt[FREE_FACE] = (
         head, nrec, nf, ne, nv, nt, ncen, nh, ns, fhead)
     for c in range(6):
         cnt[STATE + c] += counters[c]
@@ -357,7 +363,7 @@ def flood_new_region(fa, reach, loop_t, edge_t, est_cells, seeds, own_seeds, ver
         seeds, seed_evals = seed_keys(fa, reach, sa)
     st = new_region(fa, est_cells, verts[:v_hi], norms[:v_hi], tris[:t_hi], v_lo, t_lo,
                     4 * BRICK * (BRICK + 1))
-    st[15][STATE + N_EVALS] += seed_evals  # both regions seed: both count it
+    st[ST_CNT][STATE + N_EVALS] += seed_evals  # both regions seed: both count it
     return flood_region(fa, loop_t, edge_t, st, seeds, sa, lo_i, hi_i)
 
 
@@ -386,19 +392,19 @@ def _region_counters(fa, st):
     """Refine the region's centre vertices (through a transform; without one each brick did);
     counters of the region (bricks, corners, field evaluations, vertices, triangles, work bytes:
     its tables and scratch, not its mesh buffers)."""
-    cnt = st[15]
-    verts, norms, centres = st[9], st[10], st[12]
+    cnt = st[ST_CNT]
+    verts, norms, centres = st[ST_VERTS], st[ST_NORMS], st[ST_CENTRES]
     counters = np.zeros(6, np.int64)
-    if fa[7] != KIND_IDENTITY:  # without a transform each brick refined its own
-        _refine_centres(fa, verts, norms, centres, cnt[6], counters)
+    if fa[FA_TKIND] != KIND_IDENTITY:  # without a transform each brick refined its own
+        _refine_centres(fa, verts, norms, centres, cnt[N_CENTRES], counters)
     out = cnt[STATE:STATE + 6].copy()
     out[N_EVALS] += counters[N_EVALS]
-    out[N_BRICKS] = cnt[1]
-    out[N_VERTS] = cnt[4] - cnt[10]
-    out[N_TRIS] = cnt[5] - cnt[11]
-    work = st[0].nbytes + st[3].nbytes + st[6].nbytes + st[13].nbytes + st[14].nbytes
-    work += st[1].nbytes + st[2].nbytes + st[4].nbytes + st[5].nbytes + st[7].nbytes + st[8].nbytes
-    out[WORK_BYTES] = work + st[12].nbytes + cnt[STATE + WORK_BYTES]  # tables, centres, scratch
+    out[N_BRICKS] = cnt[N_RECORDS]
+    out[N_VERTS] = cnt[NEXT_VERT] - cnt[V_START]
+    out[N_TRIS] = cnt[NEXT_TRI] - cnt[T_START]
+    work = st[ST_BKEYS].nbytes + st[ST_BRKEY].nbytes + st[ST_EKEYS].nbytes + st[ST_HANDOFF].nbytes + st[ST_SEAM].nbytes
+    work += st[ST_BAX].nbytes + st[ST_BVAL].nbytes + st[ST_BREC].nbytes + st[ST_FREC].nbytes + st[ST_EAX].nbytes + st[ST_EVAL].nbytes
+    out[WORK_BYTES] = work + st[ST_CENTRES].nbytes + cnt[STATE + WORK_BYTES]  # tables, centres, scratch
     return out
 
 
@@ -406,16 +412,16 @@ def _region_counters(fa, st):
 def finish_region(fa, st):
     """_region_counters of a region alone, its work bytes with its spare mesh capacity."""
     out = _region_counters(fa, st)
-    cnt = st[15]
-    out[WORK_BYTES] += (st[9].shape[0] - cnt[4]) * 24 + (st[11].shape[0] - cnt[5]) * 12
+    cnt = st[ST_CNT]
+    out[WORK_BYTES] += (st[ST_VERTS].shape[0] - cnt[NEXT_VERT]) * 24 + (st[ST_TRIS].shape[0] - cnt[NEXT_TRI]) * 12
     return out
 
 
 @njit(cache=True, nogil=True)
 def region_mesh(st):
     """The mesh arrays of one region (views of its buffers)."""
-    cnt = st[15]
-    return st[9][:cnt[4]], st[10][:cnt[4]], st[11][:cnt[5]]
+    cnt = st[ST_CNT]
+    return st[ST_VERTS][:cnt[NEXT_VERT]], st[ST_NORMS][:cnt[NEXT_VERT]], st[ST_TRIS][:cnt[NEXT_TRI]]
 
 
 @njit(cache=True)
@@ -439,17 +445,17 @@ def _seam_twins(st0, st1, sa, split_i):
     """Region 1's vertices on the plane between the regions that region 0 made for the same
     edges (both computed them from the same corner values and balls, bit for bit): (their ids
     in region 1, in region 0, count)."""
-    c0, c1 = st0[15], st1[15]
-    seam0, seam1 = st0[14], st1[14]
+    c0, c1 = st0[ST_CNT], st1[ST_CNT]
+    seam0, seam1 = st0[ST_SEAM], st1[ST_SEAM]
     plane = split_i * BRICK
     cap = 64
-    while cap < 2 * c0[8] + 2:
+    while cap < 2 * c0[N_SEAM] + 2:
         cap *= 2
     keys = np.full(cap, EMPTY, np.int64)
     axes = np.zeros(cap, np.int8)
     ids = np.empty(cap, np.int64)
     mask = cap - 1
-    for t in range(c0[8]):
+    for t in range(c0[N_SEAM]):
         key = seam0[t, 0]
         if unpack(key)[sa] != plane:
             continue
@@ -459,10 +465,10 @@ def _seam_twins(st0, st1, sa, split_i):
         keys[s] = key
         axes[s] = seam0[t, 1]
         ids[s] = seam0[t, 2]
-    old = np.empty(c1[8], np.int64)
-    new = np.empty(c1[8], np.int64)
+    old = np.empty(c1[N_SEAM], np.int64)
+    new = np.empty(c1[N_SEAM], np.int64)
     n = 0
-    for t in range(c1[8]):
+    for t in range(c1[N_SEAM]):
         key = seam1[t, 0]
         if unpack(key)[sa] != plane:
             continue
@@ -486,8 +492,8 @@ def _join_in_place(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split, 
     the plane and those from the brick that made the first moved vertex on (brick records keep
     where each brick's vertices and triangles begin). Returns (vertex rows, triangle rows, bytes
     allocated)."""
-    c0, c1 = st0[15], st1[15]
-    n0, nt0, e1, et1 = c0[4], c0[5], c1[4], c1[5]
+    c0, c1 = st0[ST_CNT], st1[ST_CNT]
+    n0, nt0, e1, et1 = c0[NEXT_VERT], c0[NEXT_TRI], c1[NEXT_VERT], c1[NEXT_TRI]
     nv = n0 + (e1 - v_split) - nd
     nt = nt0 + (et1 - t_split)
     first_move = max(nv, v_split)
@@ -531,13 +537,13 @@ def _join_in_place(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split, 
         tail_new[p - first_move] = dst
     # the first triangle that can hold a moved vertex: the first of the brick that made row
     # first_move (its vertices come before its triangles, later bricks' triangles after)
-    brkey, brec, nrec = st1[3], st1[4], c1[1]
+    brkey, brec, nrec = st1[ST_BRKEY], st1[ST_BREC], c1[N_RECORDS]
     t_moved = et1
     if first_move < e1:
         r = nrec - 1
-        while r > 0 and brec[r, 6] > first_move:
+        while r > 0 and brec[r, BR_VERT0] > first_move:
             r -= 1
-        t_moved = brec[r, 7]
+        t_moved = brec[r, BR_TRI0]
     # each triangle renumbered once: the plane's bricks' up to scan_end, then all from there
     # (the last, from t_tail on, then move into the gap after region 0's triangles)
     t_tail = max(nt, t_split)
@@ -545,8 +551,8 @@ def _join_in_place(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split, 
     for r in range(nrec):
         if unpack(brkey[r])[sa] != split_i:
             continue
-        hi = brec[r + 1, 7] if r + 1 < nrec else et1
-        _renumber(tris, brec[r, 7], min(hi, scan_end), v_split, first_move, tail_new, twin_bits,
+        hi = brec[r + 1, BR_TRI0] if r + 1 < nrec else et1
+        _renumber(tris, brec[r, BR_TRI0], min(hi, scan_end), v_split, first_move, tail_new, twin_bits,
                   keys, vals)
     _renumber(tris, scan_end, et1, v_split, first_move, tail_new, twin_bits, keys, vals)
     for t in range(t_tail, et1):
@@ -565,12 +571,12 @@ def join_regions(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split):
     after region 0's, into region 0's buffers, grown if short (each row moves to a lower or the
     same row, in order, so nothing is overwritten before it is read when both are the given
     ones). Returns (vertices, normals, triangles, bytes allocated here)."""
-    c0, c1 = st0[15], st1[15]
-    n0, nt0, e1, et1 = c0[4], c0[5], c1[4], c1[5]
+    c0, c1 = st0[ST_CNT], st1[ST_CNT]
+    n0, nt0, e1, et1 = c0[NEXT_VERT], c0[NEXT_TRI], c1[NEXT_VERT], c1[NEXT_TRI]
     old, new, nd = _seam_twins(st0, st1, sa, split_i)
     extra = old.nbytes + new.nbytes
-    if (st0[9].shape[0] == v_split and st0[11].shape[0] == t_split
-            and st1[9].shape[0] == verts.shape[0] and st1[11].shape[0] == tris.shape[0]):
+    if (st0[ST_VERTS].shape[0] == v_split and st0[ST_TRIS].shape[0] == t_split
+            and st1[ST_VERTS].shape[0] == verts.shape[0] and st1[ST_TRIS].shape[0] == tris.shape[0]):
         nv, nt, more = _join_in_place(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split,
                                       old, new, nd)
         return verts[:nv], norms[:nv], tris[:nt], extra + more
@@ -585,10 +591,10 @@ def join_regions(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split):
             nv += 1
     extra += remap.nbytes
     # region 0's buffers: the given ones unless it grew its own
-    if st0[9].shape[0] != v_split:
-        verts, norms = st0[9], st0[10]
-    if st0[11].shape[0] != t_split:
-        tris = st0[11]
+    if st0[ST_VERTS].shape[0] != v_split:
+        verts, norms = st0[ST_VERTS], st0[ST_NORMS]
+    if st0[ST_TRIS].shape[0] != t_split:
+        tris = st0[ST_TRIS]
     if nv > verts.shape[0]:
         verts = _grow_kept(verts, 0, n0, nv - n0)
         norms = _grow_kept(norms, 0, n0, nv - n0)
@@ -597,7 +603,7 @@ def join_regions(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split):
     if nt0 + nt1 > tris.shape[0]:
         tris = _grow_kept(tris, 0, nt0, nt1)
         extra += tris.nbytes
-    v1, n1_, t1 = st1[9], st1[10], st1[11]
+    v1, n1_, t1 = st1[ST_VERTS], st1[ST_NORMS], st1[ST_TRIS]
     for v in range(n1):
         w = remap[v]
         if w >= n0:
@@ -617,17 +623,17 @@ def finish_two(fa, st0, st1, sa, split_i, verts, norms, tris, v_split, t_split):
     shared ones, any a region grew for itself, any the join grew)."""
     cnt = _region_counters(fa, st0) + _region_counters(fa, st1)
     live = verts.nbytes + norms.nbytes + tris.nbytes
-    if st0[9].shape[0] != v_split:
-        live += st0[9].nbytes + st0[10].nbytes
-    if st0[11].shape[0] != t_split:
-        live += st0[11].nbytes
-    if st1[9].shape[0] != verts.shape[0]:
-        live += st1[9].nbytes + st1[10].nbytes
-    if st1[11].shape[0] != tris.shape[0]:
-        live += st1[11].nbytes
+    if st0[ST_VERTS].shape[0] != v_split:
+        live += st0[ST_VERTS].nbytes + st0[ST_NORMS].nbytes
+    if st0[ST_TRIS].shape[0] != t_split:
+        live += st0[ST_TRIS].nbytes
+    if st1[ST_VERTS].shape[0] != verts.shape[0]:
+        live += st1[ST_VERTS].nbytes + st1[ST_NORMS].nbytes
+    if st1[ST_TRIS].shape[0] != tris.shape[0]:
+        live += st1[ST_TRIS].nbytes
     mv, mn, mt, grown = join_regions(st0, st1, sa, split_i, verts, norms, tris, v_split, t_split)
     cnt[WORK_BYTES] += live + grown - mv.shape[0] * 24 - mt.shape[0] * 12
-    cnt[N_BRICKS] = st0[15][1] + st1[15][1]
+    cnt[N_BRICKS] = st0[ST_CNT][N_RECORDS] + st1[ST_CNT][N_RECORDS]
     return mv, mn, mt, cnt
 
 
@@ -638,9 +644,9 @@ def hand_over_or_join(fa, st0, st1, new0, new1, sa, split_i, verts, norms, tris,
     not met), or, when there are none, finish_two. One call for both (each costs ~10 us of
     boxing). Returns (bricks for region 0, for region 1, vertices, normals, triangles,
     counters), the mesh empty while bricks remain."""
-    none = st0[13][:0]
-    s0 = unknown_bricks(st0[0], st1[13], st1[15][7]) if new1 else none
-    s1 = unknown_bricks(st1[0], st0[13], st0[15][7]) if new0 else none
+    none = st0[ST_HANDOFF][:0]
+    s0 = unknown_bricks(st0[ST_BKEYS], st1[ST_HANDOFF], st1[ST_CNT][N_HANDOFF]) if new1 else none
+    s1 = unknown_bricks(st1[ST_BKEYS], st0[ST_HANDOFF], st0[ST_CNT][N_HANDOFF]) if new0 else none
     if s0.shape[0] > 0 or s1.shape[0] > 0:
         return s0, s1, verts[:0], norms[:0], tris[:0], np.zeros(6, np.int64)
     mv, mn, mt, cnt = finish_two(fa, st0, st1, sa, split_i, verts, norms, tris, v_split, t_split)
@@ -658,15 +664,15 @@ def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells, below):
     rows split as the estimate is) and the split axis."""
     est = surface_cells(fa) if est_cells < 0 else est_cells
     if est >= below:
-        # the split samples the estimate again, keeping its points: keeping them every time
-        # cost 1 us (1 ball) to 7 us (20 balls) on every one-thread extraction
+        # the split samples the estimate again, keeping its points (keeping them on every
+        # extraction would cost the one-thread ones too)
         axis, split, share = split_plane(fa)
         verts, norms, tris = mesh_buffers(fa, est)
         plan = np.zeros(6, np.int64)
-        plan[0] = split
-        plan[1] = int(share * verts.shape[0])
-        plan[2] = int(share * tris.shape[0])
-        plan[3] = axis
+        plan[PLAN_SPLIT] = split
+        plan[PLAN_V_SPLIT] = int(share * verts.shape[0])
+        plan[PLAN_T_SPLIT] = int(share * tris.shape[0])
+        plan[PLAN_AXIS] = axis
         return est, verts, norms, tris, plan
     seeds, seed_evals = seed_keys(fa, reach, 0)
     verts, norms, tris = mesh_buffers(fa, est)
@@ -676,85 +682,6 @@ def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells, below):
     cnt[N_EVALS] += seed_evals
     verts, norms, tris = region_mesh(st)
     return est, verts, norms, tris, cnt
-
-
-class _Worker:
-    """The one extra thread that floods the second region, woken through locks (a
-    ThreadPoolExecutor's queue took about 75 us to start a job here, a lock about 25 us). One
-    caller at a time: start() refuses while another caller's job runs."""
-
-    def __init__(self):
-        self._go = threading.Lock()
-        self._go.acquire()
-        self._done = threading.Lock()
-        self._done.acquire()
-        self._busy = threading.Lock()
-        self._job = self._result = self._error = None
-        threading.Thread(target=self._loop, name="surface", daemon=True).start()
-
-    def _loop(self):
-        while True:
-            self._go.acquire()
-            fn, args = self._job
-            try:
-                self._result, self._error = fn(*args), None
-            except BaseException as error:  # handed to the caller by wait()
-                self._result, self._error = None, error
-            self._done.release()
-
-    def start(self, fn, args) -> bool:
-        """Run fn(*args) on the worker; False (nothing started) while it is busy."""
-        if not self._busy.acquire(blocking=False):
-            return False
-        self._job = (fn, args)
-        self._go.release()
-        return True
-
-    def wait(self):
-        """The started job's result (its exception raised here)."""
-        self._done.acquire()
-        result, error = self._result, self._error
-        self._job = self._result = self._error = None
-        self._busy.release()
-        if error is not None:
-            raise error
-        return result
-
-
-_WORKER = []
-_WORKER_MADE = threading.Lock()
-
-
-def _worker() -> _Worker:
-    """The worker thread (created on first use; a forked child makes its own)."""
-    if not _WORKER:
-        with _WORKER_MADE:
-            if not _WORKER:
-                _WORKER.append(_Worker())
-    return _WORKER[0]
-
-
-def _forget_worker() -> None:
-    """In a forked child: the parent's worker thread is not there (nor a lock it held)."""
-    global _WORKER_MADE
-    _WORKER.clear()
-    _WORKER_MADE = threading.Lock()
-
-
-os.register_at_fork(after_in_child=_forget_worker)
-
-
-def _both(job0, job1):
-    """job1 (fn, args) on the worker thread while job0 runs on this one (both one after the
-    other here if another caller has the worker). Returns both results."""
-    worker = _worker()
-    if not worker.start(job1[0], job1[1]):
-        return job0[0](*job0[1]), job1[0](*job1[1])
-    try:
-        first = job0[0](*job0[1])
-    finally:
-        second = worker.wait()
-    return first, second
 
 
 _CORES = os.cpu_count() or 1  # read once: os.cpu_count() costs ~20 us a call here
@@ -779,10 +706,10 @@ def _flood_two(fa, reach, est, plan, verts, norms, tris, seeds=None, split=None,
     if own:
         seeds = _NO_SEEDS
     if split is None:
-        split, axis = int(plan[0]), int(plan[3])
-    v_split, t_split = int(plan[1]), int(plan[2])
+        split, axis = int(plan[PLAN_SPLIT]), int(plan[PLAN_AXIS])
+    v_split, t_split = int(plan[PLAN_V_SPLIT]), int(plan[PLAN_T_SPLIT])
     nv, nt = verts.shape[0], tris.shape[0]
-    st0, st1 = _both(
+    st0, st1 = both(
         (flood_new_region, (fa, reach, lt, et, est // 2, seeds, own, verts, norms, tris,
                             0, v_split, 0, t_split, axis, -FAR, split)),
         (flood_new_region, (fa, reach, lt, et, est // 2, seeds, own, verts, norms, tris,
@@ -793,14 +720,14 @@ def _flood_two(fa, reach, est, plan, verts, norms, tris, seeds=None, split=None,
                                                     norms, tris, v_split, t_split)
         ran0, ran1 = len(s0) > 0, len(s1) > 0
         if ran0 and ran1:
-            st0, st1 = _both((flood_region, (fa, lt, et, st0, s0, axis, -FAR, split)),
+            st0, st1 = both((flood_region, (fa, lt, et, st0, s0, axis, -FAR, split)),
                              (flood_region, (fa, lt, et, st1, s1, axis, split, FAR)))
         elif ran0:
             st0 = flood_region(fa, lt, et, st0, s0, axis, -FAR, split)
         elif ran1:
             st1 = flood_region(fa, lt, et, st1, s1, axis, split, FAR)
         else:
-            return mv, mn, mt, cnt, (int(st0[15][1]), int(st1[15][1]))
+            return mv, mn, mt, cnt, (int(st0[ST_CNT][N_RECORDS]), int(st1[ST_CNT][N_RECORDS]))
 
 
 _NO_SEEDS = np.empty(0, np.int64)
@@ -818,7 +745,7 @@ def extract_bricks(balls, h: float, transform, reach: np.ndarray,
         raise ValueError(f"threads must be 1 or 2, got {threads!r}")
     # without a transform the kernels cull by their own candidate lists and go through the index
     # only for a centre vertex that its Newton steps left off the surface: the one-cell index,
-    # which costs no grid (~0.3 ms and 60 KiB at 20 balls)
+    # which costs no grid to build
     identity = transform is None or transform.kind == KIND_IDENTITY
     idx = balls.whole_index() if identity else balls.index()
     fa = field_args(balls, transform, (0.0, 0.0, 0.0), h,

@@ -1,6 +1,7 @@
-"""sim.surface.extract: sphere accuracy, closed outward meshes, volume against an independent
-fine-grid estimate, octree against marching, transforms, and the kernel against a NumPy
-full-grid marching-cubes count."""
+"""sim.surface.extract, every method (METHODS: the brick flood "marching" and the octree over the
+cell flood) through the same checks: sphere accuracy, closed outward meshes, volume against an
+independent fine-grid estimate, transforms, random configurations; and each flood kernel
+against a NumPy full-grid marching-cubes count."""
 from __future__ import annotations
 
 import math
@@ -11,85 +12,21 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from sim.fields import Balls
-from sim.fields.reference import field_reference, gradient_reference
+from sim.fields.reference import field_reference
 from sim.surface import PointTransform, extract, extract_with_stats
-from sim.surface import api, tables
-from sim.surface.marching import seed_and_flood
+from sim.surface.regions import extract_bricks
+from tests.helpers.surface import (BENT_LOOP, R_SURFACE, WORKLOADS, assert_closed, cell_flood_mesh,
+                                   full_grid_counts, inside_radius, one_ball, reference_volume,
+                                   two_balls, twenty_balls, vertex_face_normal_agreement)
+
+# "bricks" is an alias of "marching": the same code, so it is not run again
+METHODS = ["marching", "octree"]
 
 
-def edge_report(mesh):
-    """(undirected edges not in exactly two triangles, directed edges used twice or unmatched)."""
-    t = mesh.triangles.astype(np.int64)
-    directed = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
-    n = int(t.max()) + 1 if len(t) else 1
-    code = directed[:, 0] * n + directed[:, 1]
-    reverse = directed[:, 1] * n + directed[:, 0]
-    uniq, counts = np.unique(code, return_counts=True)
-    doubled = int((counts > 1).sum())
-    unmatched = int((~np.isin(reverse, code)).sum())
-    und = np.sort(directed, axis=1)
-    _, ucounts = np.unique(und[:, 0] * n + und[:, 1], return_counts=True)
-    return int((ucounts != 2).sum()), doubled + unmatched
-
-
-def assert_closed(mesh):
-    """Each edge in exactly two triangles, used once in each direction (consistent orientation)."""
-    bad_count, bad_direction = edge_report(mesh)
-    assert len(mesh.triangles) > 0
-    assert bad_count == 0, f"{bad_count} edges not shared by exactly two triangles"
-    assert bad_direction == 0, f"{bad_direction} directed edges break consistent orientation"
-
-
-def vertex_face_normal_agreement(mesh):
-    """Per vertex: the dot of its normal with the area-weighted normal of its triangles (unit)."""
-    v = mesh.vertices.astype(np.float64)
-    t = mesh.triangles.astype(np.int64)
-    fn = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
-    acc = np.zeros_like(v)
-    for c in range(3):
-        np.add.at(acc, t[:, c], fn)
-    length = np.linalg.norm(acc, axis=1)
-    ok = length > 0
-    return np.einsum("ij,ij->i", acc[ok] / length[ok, None], mesh.normals[ok].astype(np.float64))
-
-
-def fine_grid_volume(balls, spacing, lo, hi):
-    """Volume of {f > T0} from the NumPy reference field on a grid: each voxel counts its filled
-    fraction clamp(1/2 + d / spacing, 0, 1) with d = (f - T0) / |grad f| (second-order)."""
-    axes = [np.arange(lo[a] + spacing / 2, hi[a], spacing) for a in range(3)]
-    total = 0.0
-    X, Y = np.meshgrid(axes[0], axes[1], indexing="ij")
-    for z in axes[2]:
-        pts = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
-        f = field_reference(balls, pts) - balls.threshold
-        near = np.abs(f) < 0.5
-        frac = (f > 0).astype(np.float64)
-        g = np.linalg.norm(gradient_reference(balls, pts[near]), axis=1)
-        d = np.where(g > 0, f[near] / np.maximum(g, 1e-300), np.sign(f[near]) * spacing)
-        frac[near] = np.clip(0.5 + d / spacing, 0.0, 1.0)
-        total += frac.sum()
-    return total * spacing**3
-
-
-R_SURFACE = 0.5  # Wyvill, R = 1, q = 1, T0 = 0.5: the sphere's radius is exactly R / 2
-
-
-def one_ball(center=(0.013, -0.021, 0.034)):
-    return Balls(np.array([center]), np.ones(1), np.ones(1), density="wyvill", threshold=0.5)
-
-
-def two_balls():
-    return Balls(np.array([[0.0, 0, 0], [0.8, 0, 0]]), np.ones(2), np.ones(2))
-
-
-def twenty_balls():
-    rng = np.random.default_rng(2012)
-    return Balls(rng.uniform([0, 0, 0], [3, 3, 1], (20, 3)), np.ones(20), np.ones(20))
-
-
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("h, tolerance", [(0.075, 0.01), (0.02, 0.002)])
-def test_sphere_area_and_volume(h, tolerance):
-    mesh = extract(one_ball(), h)
+def test_sphere_area_and_volume(method, h, tolerance):
+    mesh = extract(one_ball(), h, method=method)
     area, volume = 4 * math.pi * R_SURFACE**2, 4 / 3 * math.pi * R_SURFACE**3
     assert abs(mesh.area() / area - 1) < tolerance
     assert abs(mesh.volume() / volume - 1) < tolerance
@@ -101,36 +38,34 @@ def test_sphere_area_and_volume(h, tolerance):
     assert np.einsum("ij,ij->i", radial, mesh.normals).min() > 0.9999
 
 
-@pytest.mark.parametrize("make, h", [(two_balls, 0.05), (twenty_balls, 0.05), (twenty_balls, 0.03)])
-def test_several_balls_volume_against_fine_grid_and_watertight(make, h):
-    balls = make()
-    mesh = extract(balls, h)
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("workload, h", [("two_balls", 0.05), ("twenty_balls", 0.05), ("twenty_balls", 0.03)])
+def test_several_balls_volume_against_fine_grid_and_watertight(method, workload, h):
+    mesh = extract(WORKLOADS[workload](), h, method=method)
     assert_closed(mesh)
-    lo = balls.centers.min(axis=0) - 1.0
-    hi = balls.centers.max(axis=0) + 1.0
-    reference = fine_grid_volume(balls, 0.025, lo, hi)
-    assert abs(mesh.volume() / reference - 1) < 0.005
+    assert abs(mesh.volume() / reference_volume(workload) - 1) < 0.005
     assert vertex_face_normal_agreement(mesh).min() > 0.5
 
 
-def test_separate_components_are_all_found():
+@pytest.mark.parametrize("method", METHODS)
+def test_separate_components_are_all_found(method):
     balls = Balls(np.array([[0.0, 0, 0], [3.0, 0, 0], [0, 5.0, 1.0]]), np.array([1.0, 0.6, 1.2]), np.ones(3))
-    mesh = extract(balls, 0.05)
+    mesh = extract(balls, 0.05, method=method)
     assert_closed(mesh)
     expected = sum(4 / 3 * math.pi * (0.5 * r) ** 3 for r in balls.radii)
     assert abs(mesh.volume() / expected - 1) < 0.01
 
 
-@pytest.mark.parametrize("method", ["marching", "pages"])
-def test_small_sphere_between_the_grid_lines_is_found(method):
+def test_small_sphere_between_the_grid_lines_is_found():
     """A sphere of inside radius 0.123 > h sqrt(3) / 2 (h = 0.13) whose centre is 0.09 from the
     grid lines through the corner below it in y and z: the seeds scan through the nearest
-    corner, which is inside (hypothesis found the lower corner's lines missing it)."""
+    corner, which is inside (hypothesis found the lower corner's lines missing it). The brick
+    flood's seeds (the octree needs none)."""
     radius, q = np.array([1.125]), np.array([0.67578125])
     balls = Balls(np.array([[1.0, 1.0, 1.0]]), radius, q, density="wyvill", threshold=0.65625)
     alone = Balls(np.zeros((1, 3)), radius, q, density="wyvill", threshold=0.65625)
     assert inside_radius(alone) > 0.13 * math.sqrt(3) / 2
-    mesh = extract(balls, 0.13, method=method)
+    mesh = extract(balls, 0.13)
     assert_closed(mesh)
     assert len(mesh.triangles) > 0
 
@@ -150,10 +85,12 @@ def test_octree_depth_from_cube_size():
     assert stats.field_evals > 0
 
 
-def test_affine_transform_gives_the_ellipsoid_with_transformed_normals():
+@pytest.mark.parametrize("method", METHODS)
+def test_affine_transform_gives_the_ellipsoid_with_transformed_normals(method):
     # T(p) = A p: the surface |A p| = 1/2 is an ellipsoid with semi-axes 1/4, 1/2, 2/3.
     A = np.diag([2.0, 1.0, 0.75])
-    mesh = extract(Balls(np.zeros((1, 3)), np.ones(1), np.ones(1)), 0.02, transform=PointTransform.affine(A))
+    mesh = extract(Balls(np.zeros((1, 3)), np.ones(1), np.ones(1)), 0.02, method=method,
+                   transform=PointTransform.affine(A))
     assert_closed(mesh)
     axes = 0.5 / np.diag(A)
     assert abs(mesh.volume() / (4 / 3 * math.pi * np.prod(axes)) - 1) < 0.003
@@ -164,45 +101,50 @@ def test_affine_transform_gives_the_ellipsoid_with_transformed_normals():
     assert np.einsum("ij,ij->i", expected, mesh.normals).min() > 0.9999
 
 
-def test_affine_offset_moves_the_surface():
-    mesh = extract(one_ball((0.0, 0.0, 0.0)), 0.05, transform=PointTransform.affine(np.eye(3), (-1.5, 0.25, 0.0)))
+@pytest.mark.parametrize("method", METHODS)
+def test_affine_offset_moves_the_surface(method):
+    mesh = extract(one_ball((0.0, 0.0, 0.0)), 0.05, method=method,
+                   transform=PointTransform.affine(np.eye(3), (-1.5, 0.25, 0.0)))
     centre = (mesh.vertices.max(axis=0) + mesh.vertices.min(axis=0)) / 2
     assert np.allclose(centre, [1.5, -0.25, 0.0], atol=1e-3)
 
 
-def test_kernel_matches_numpy_full_grid_marching_cubes():
+@pytest.mark.parametrize("flood", ["bricks", "cells"])
+def test_kernel_matches_numpy_full_grid_marching_cubes(flood):
     """Without centre vertices, the triangle count of each crossed cell is fixed by its case, and
-    the vertex count is the number of crossing edges: both from a NumPy pass over a full grid."""
-    balls = two_balls()
-    h = 0.05
-    fa = api.field_args(balls, None, np.zeros(3), h, sag_tolerance=1e40)
-    reach = balls.support_radii()
-    ws = seed_and_flood(api.new_workspace_for(balls, h, reach), fa, tables.LOOP_TABLE, tables.EDGE_TABLE,
-                        tables.FACE_MASKS, reach)
-    mesh = api._mesh(ws)
-    idx = [np.arange(-25, 40), np.arange(-25, 26), np.arange(-25, 26)]
-    I, J, K = np.meshgrid(*idx, indexing="ij")
-    pts = np.column_stack([I.ravel(), J.ravel(), K.ravel()]) * h
-    inside = (field_reference(balls, pts) > balls.threshold).reshape(I.shape)
-    crossings = sum(int((np.diff(inside, axis=a) != 0).sum()) for a in range(3))
-    case = np.zeros(np.array(I.shape) - 1, np.int64)
-    for c in range(8):
-        dx, dy, dz = c & 1, (c >> 1) & 1, c >> 2
-        case |= inside[dx:dx + case.shape[0], dy:dy + case.shape[1], dz:dz + case.shape[2]].astype(np.int64) << c
-    loops = tables.LOOP_TABLE[case.ravel()]
-    expected_tris = 0
-    for row in loops:
-        pos = 1
-        for _ in range(row[0]):
-            expected_tris += int(row[pos]) - 2
-            pos += row[pos] + 1
+    the vertex count is the number of crossing edges: both from a NumPy pass over a full grid,
+    for the brick flood and for the cell flood (the octree's) on the same grid."""
+    balls, h = two_balls(), 0.05
+    if flood == "bricks":
+        mesh, _ = extract_bricks(balls, h, None, balls.support_radii(), sag_tolerance=1e40)
+    else:
+        mesh = cell_flood_mesh(balls, h, sag_tolerance=1e40)
+    crossings, triangles = full_grid_counts(balls, h, [np.arange(-25, 40), np.arange(-25, 26),
+                                                       np.arange(-25, 26)])
     assert len(mesh.vertices) == crossings
-    assert len(mesh.triangles) == expected_tris
+    assert len(mesh.triangles) == triangles
     f = field_reference(balls, mesh.vertices.astype(np.float64))
     assert np.abs(f - balls.threshold).max() < 1e-5
 
 
+@pytest.mark.parametrize("method", METHODS)
+def test_empty_and_invalid_inputs(method):
+    empty = Balls(np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+    assert len(extract(empty, 0.1, method=method).triangles) == 0
+    faint = Balls(np.zeros((1, 3)), np.ones(1), np.array([0.3]))  # never reaches T0 = 0.5
+    assert len(extract(faint, 0.1, method=method).triangles) == 0
+    with pytest.raises(ValueError, match="cube size"):
+        extract(one_ball(), 0.0, method=method)
+    with pytest.raises(ValueError, match="method"):
+        extract(one_ball(), 0.1, method="pages")  # the former cell-flood method is gone
+    if method == "marching":
+        with pytest.raises(ValueError, match="too small"):
+            extract(Balls(np.array([[1e5, 0, 0]]), np.ones(1), np.ones(1)), 0.01)
+
+
 def test_tables_orient_every_case_outward():
+    from sim.surface import tables
+
     corner = lambda c: np.array([c & 1, (c >> 1) & 1, c >> 2], float)
     for case in range(1, 255):
         row = tables.LOOP_TABLE[case]
@@ -222,45 +164,7 @@ def test_tables_orient_every_case_outward():
             assert np.dot(area, out) > 0, (case, loop)
 
 
-def test_empty_and_invalid_inputs():
-    empty = Balls(np.zeros((0, 3)), np.zeros(0), np.zeros(0))
-    assert len(extract(empty, 0.1).triangles) == 0
-    faint = Balls(np.zeros((1, 3)), np.ones(1), np.array([0.3]))  # never reaches T0 = 0.5
-    assert len(extract(faint, 0.1).triangles) == 0
-    with pytest.raises(ValueError, match="cube size"):
-        extract(one_ball(), 0.0)
-    with pytest.raises(ValueError, match="method"):
-        extract(one_ball(), 0.1, method="dual")
-    with pytest.raises(ValueError, match="too small"):
-        extract(Balls(np.array([[1e5, 0, 0]]), np.ones(1), np.ones(1)), 0.01)
-
-
-ball_sets = st.integers(1, 6).flatmap(lambda n: st.tuples(
-    st.lists(st.tuples(*[st.floats(-1.2, 1.2)] * 3), min_size=n, max_size=n),
-    st.lists(st.floats(0.5, 1.5), min_size=n, max_size=n),
-    st.lists(st.floats(0.6, 2.0), min_size=n, max_size=n),
-    st.sampled_from(["wyvill", "murakami", "nishimura", "blinn"]),
-    st.floats(0.3, 0.9),
-    st.sampled_from([0.05, 0.08, 0.13, 0.2]),
-    st.sampled_from(["marching", "octree"]),
-))
-
-
-def inside_radius(ball: Balls) -> float:
-    """Radius (m) out to which a lone ball at the origin is inside (field > T0), by the NumPy
-    reference on a fine radial profile (0 when its centre is not inside)."""
-    r = np.linspace(0.0, 3.0 * float(ball.radii[0]), 30001)
-    inside = field_reference(ball, np.stack([r, np.zeros_like(r), np.zeros_like(r)], axis=1)) > ball.threshold
-    return float(r[np.argmin(inside)]) if inside[0] else 0.0
-
-
-BENT_LOOP = ([(-0.28125, -0.1796875, -0.125), (1.0, -1.125, 0.0), (-1.0625, 0.046875, 0.0),
-              (0.25, -1.0, -0.9765625), (0.0, 0.0, 1.0), (0.0, 0.0, 1.0)],
-             [0.875, 1.359375, 1.375, 0.796875, 1.0, 0.5],
-             [0.96875, 0.9375, 1.11328125, 1.0, 1.0, 1.0], "blinn", 0.5, 0.2)
-
-
-@pytest.mark.parametrize("method", ["marching", "pages", "octree"])
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("transformed", [False, True])
 def test_a_strongly_bent_loop_gets_its_centre_on_the_surface(method, transformed):
     """BENT_LOOP (found by hypothesis): a coarse Blinn surface where one loop's centre vertex,
@@ -276,14 +180,24 @@ def test_a_strongly_bent_loop_gets_its_centre_on_the_surface(method, transformed
     assert np.abs(field_reference(balls, points) - threshold).max() < 0.01
 
 
+ball_sets = st.integers(1, 6).flatmap(lambda n: st.tuples(
+    st.lists(st.tuples(*[st.floats(-1.2, 1.2)] * 3), min_size=n, max_size=n),
+    st.lists(st.floats(0.5, 1.5), min_size=n, max_size=n),
+    st.lists(st.floats(0.6, 2.0), min_size=n, max_size=n),
+    st.sampled_from(["wyvill", "murakami", "nishimura", "blinn"]),
+    st.floats(0.3, 0.9),
+    st.sampled_from([0.05, 0.08, 0.13, 0.2]),
+))
+
+
+@pytest.mark.parametrize("method", METHODS)
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(ball_sets)
 # found by hypothesis: a bent loop's centre vertex that Newton along the loop's mean normal
 # left 0.07 off in field value (now projected along the gradient)
-@example((*BENT_LOOP, "marching"))
-@example((*BENT_LOOP, "octree"))
-def test_random_configurations_are_closed_with_outward_normals(config):
-    centers, radii, q, density, threshold, h, method = config
+@example(BENT_LOOP)
+def test_random_configurations_are_closed_with_outward_normals(method, config):
+    centers, radii, q, density, threshold, h = config
     balls = Balls(np.array(centers), np.array(radii), np.array(q), density=density, threshold=threshold)
     mesh = extract(balls, h, method=method)
     if len(mesh.triangles) == 0:
@@ -301,6 +215,11 @@ def test_random_configurations_are_closed_with_outward_normals(config):
     # which no cube size above it resolves, so only its closedness is checked
     if density != "nishimura":
         assert np.mean(agreement > 0) > 0.99
+        if method == "marching":
+            # the brick corner values (dense per-brick float32 sums) decide the same signs as
+            # the reference, and the vertices sit on its surface
+            f = field_reference(balls, mesh.vertices.astype(np.float64))
+            assert np.abs(f - threshold).max() < 0.05
 
 
 def test_sub_cube_lens_vertex_normals_agree_with_faces():

@@ -1,63 +1,30 @@
-"""sim.surface method="bricks" (sim.surface.bricks): every correctness check of test_surface.py's
-marching method, run for the brick flood, plus agreement with the cell flood (same grid, same
-case table: same vertices and triangles) and the kernel against a NumPy full-grid count."""
+"""The brick flood of sim.surface.bricks and its regions (sim.surface.regions) beyond the checks
+that test_surface.py runs for every method: agreement with the cell flood (same grid, same case
+table: same vertices and triangles), two threads against one, the split, the hand-over and the
+join, the seeds, buffer growth, the surface estimate, and the vertex batch against the NumPy
+reference."""
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, example, given, settings
-from hypothesis import strategies as st
 
 from sim.fields import Balls
 from sim.fields.reference import field_reference
 from sim.surface import KIND_YU, PointTransform, extract, extract_with_stats, tables
-from sim.surface.regions import extract_bricks
-
-# the marching tests' helpers (test files are not a package under --import-mode=importlib)
-_spec = importlib.util.spec_from_file_location("surface_checks", Path(__file__).with_name("test_surface.py"))
-checks = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(checks)
-
-R_SURFACE = checks.R_SURFACE
+from sim.surface import regions
+from tests.helpers.surface import (R_SURFACE, assert_closed, cell_flood_mesh, one_ball,
+                                   triangle_keys, twenty_balls, two_balls,
+                                   vertex_face_normal_agreement)
 
 
-@pytest.mark.parametrize("h, tolerance", [(0.075, 0.01), (0.02, 0.002)])
-def test_sphere_area_and_volume(h, tolerance):
-    ball = checks.one_ball()
-    mesh = extract(ball, h, method="bricks")
-    area, volume = 4 * math.pi * R_SURFACE**2, 4 / 3 * math.pi * R_SURFACE**3
-    assert abs(mesh.area() / area - 1) < tolerance
-    assert abs(mesh.volume() / volume - 1) < tolerance
-    checks.assert_closed(mesh)
-    r = np.linalg.norm(mesh.vertices - ball.centers[0], axis=1)
-    assert np.abs(r - R_SURFACE).max() < 1e-4
-    radial = (mesh.vertices - ball.centers[0]) / r[:, None]
-    assert np.einsum("ij,ij->i", radial, mesh.normals).min() > 0.9999
-
-
-@pytest.mark.parametrize("make, h", [(checks.two_balls, 0.05), (checks.twenty_balls, 0.05),
-                                     (checks.twenty_balls, 0.03)])
-def test_several_balls_volume_against_fine_grid_and_watertight(make, h):
-    balls = make()
-    mesh = extract(balls, h, method="bricks")
-    checks.assert_closed(mesh)
-    lo = balls.centers.min(axis=0) - 1.0
-    hi = balls.centers.max(axis=0) + 1.0
-    reference = checks.fine_grid_volume(balls, 0.025, lo, hi)
-    assert abs(mesh.volume() / reference - 1) < 0.005
-    assert checks.vertex_face_normal_agreement(mesh).min() > 0.5
-
-
-@pytest.mark.parametrize("make, h", [(checks.one_ball, 0.1), (checks.one_ball, 0.03), (checks.two_balls, 0.05),
-                                     (checks.twenty_balls, 0.1), (checks.twenty_balls, 0.05)])
+@pytest.mark.parametrize("make, h", [(one_ball, 0.1), (one_ball, 0.03), (two_balls, 0.05),
+                                     (twenty_balls, 0.1), (twenty_balls, 0.05)])
 def test_same_mesh_as_the_cell_flood(make, h):
     """Same grid, case table and vertex rules: the same crossings and triangles, up to order."""
     balls = make()
-    a, b = extract(balls, h, method="bricks"), extract(balls, h, method="pages")
+    a, b = extract(balls, h), cell_flood_mesh(balls, h)
     assert len(a.vertices) == len(b.vertices) and len(a.triangles) == len(b.triangles)
     key = lambda v: np.round(v.astype(np.float64) / 1e-6).astype(np.int64)
     ka, kb = key(a.vertices), key(b.vertices)
@@ -70,40 +37,11 @@ def test_same_mesh_as_the_cell_flood(make, h):
 def test_no_culling_grid_is_built_without_a_transform():
     """The brick flood culls by its own candidate lists: for 20 balls it takes the one-cell
     index (sim.fields.cull.BallIndex.whole), which costs no grid, and counts it in its memory."""
-    balls = checks.twenty_balls()
+    balls = twenty_balls()
     mesh, stats = extract_with_stats(balls, 0.1)
     assert "index" not in balls._cache and len(mesh.triangles) > 0
     idx = balls.whole_index()
     assert idx.starts.shape[0] == 2 and stats.work_bytes > idx.starts.nbytes + idx.items.nbytes
-
-
-def test_separate_components_are_all_found():
-    balls = Balls(np.array([[0.0, 0, 0], [3.0, 0, 0], [0, 5.0, 1.0]]), np.array([1.0, 0.6, 1.2]), np.ones(3))
-    mesh = extract(balls, 0.05, method="bricks")
-    checks.assert_closed(mesh)
-    expected = sum(4 / 3 * math.pi * (0.5 * r) ** 3 for r in balls.radii)
-    assert abs(mesh.volume() / expected - 1) < 0.01
-
-
-def test_affine_transform_gives_the_ellipsoid_with_transformed_normals():
-    A = np.diag([2.0, 1.0, 0.75])
-    mesh = extract(Balls(np.zeros((1, 3)), np.ones(1), np.ones(1)), 0.02, method="bricks",
-                   transform=PointTransform.affine(A))
-    checks.assert_closed(mesh)
-    axes = 0.5 / np.diag(A)
-    assert abs(mesh.volume() / (4 / 3 * math.pi * np.prod(axes)) - 1) < 0.003
-    v = mesh.vertices.astype(np.float64)
-    assert np.abs(np.linalg.norm(v @ A.T, axis=1) - 0.5).max() < 1e-4
-    expected = v / axes**2
-    expected /= np.linalg.norm(expected, axis=1)[:, None]
-    assert np.einsum("ij,ij->i", expected, mesh.normals).min() > 0.9999
-
-
-def test_affine_offset_moves_the_surface():
-    mesh = extract(checks.one_ball((0.0, 0.0, 0.0)), 0.05, method="bricks",
-                   transform=PointTransform.affine(np.eye(3), (-1.5, 0.25, 0.0)))
-    centre = (mesh.vertices.max(axis=0) + mesh.vertices.min(axis=0)) / 2
-    assert np.allclose(centre, [1.5, -0.25, 0.0], atol=1e-3)
 
 
 def test_yu_transform_matches_the_cell_flood():
@@ -112,113 +50,30 @@ def test_yu_transform_matches_the_cell_flood():
     balls = Balls(np.array([[0.2, 0.0, 0.1], [0.5, 0.1, 0.1]]), np.array([1.0, 0.8]), np.ones(2))
     params = yu_params(np.array([0.3, 0.05, 0.1]), surface_frame([0, 0, 1], [1, 0.5, 0]), 0.6, math.radians(40))
     t = PointTransform(KIND_YU, params)
-    a = extract(balls, 0.04, method="bricks", transform=t)
-    b = extract(balls, 0.04, method="pages", transform=t)
-    checks.assert_closed(a)
+    a = extract(balls, 0.04, transform=t)
+    b = cell_flood_mesh(balls, 0.04, transform=t)
+    assert_closed(a)
     assert len(a.triangles) == len(b.triangles) and len(a.vertices) == len(b.vertices)
     assert a.volume() == pytest.approx(b.volume(), rel=1e-9)
-    assert np.mean(checks.vertex_face_normal_agreement(a) > 0) > 0.99
+    assert np.mean(vertex_face_normal_agreement(a) > 0) > 0.99
     # the normals are J^T grad f of the deformed field: the same as the cell flood's
     key = lambda v: np.round(v.astype(np.float64) / 1e-6).astype(np.int64)
     order_a, order_b = np.lexsort(key(a.vertices).T), np.lexsort(key(b.vertices).T)
     assert np.abs(a.normals[order_a] - b.normals[order_b]).max() < 1e-4
 
 
-def test_kernel_matches_numpy_full_grid_marching_cubes():
-    """Without centre vertices: one vertex per crossed grid edge and the case table's triangle
-    count per cell, both counted by NumPy over a full grid."""
-    balls = checks.two_balls()
-    h = 0.05
-    mesh, _ = extract_bricks(balls, h, None, balls.support_radii(), sag_tolerance=1e40)
-    idx = [np.arange(-25, 40), np.arange(-25, 26), np.arange(-25, 26)]
-    I, J, K = np.meshgrid(*idx, indexing="ij")
-    pts = np.column_stack([I.ravel(), J.ravel(), K.ravel()]) * h
-    inside = (field_reference(balls, pts) > balls.threshold).reshape(I.shape)
-    crossings = sum(int((np.diff(inside, axis=a) != 0).sum()) for a in range(3))
-    case = np.zeros(np.array(I.shape) - 1, np.int64)
-    for c in range(8):
-        dx, dy, dz = c & 1, (c >> 1) & 1, c >> 2
-        case |= inside[dx:dx + case.shape[0], dy:dy + case.shape[1], dz:dz + case.shape[2]].astype(np.int64) << c
-    expected_tris = 0
-    for row in tables.LOOP_TABLE[case.ravel()]:
-        pos = 1
-        for _ in range(row[0]):
-            expected_tris += int(row[pos]) - 2
-            pos += row[pos] + 1
-    assert len(mesh.vertices) == crossings
-    assert len(mesh.triangles) == expected_tris
-    f = field_reference(balls, mesh.vertices.astype(np.float64))
-    assert np.abs(f - balls.threshold).max() < 1e-5
-
-
-def test_empty_inputs():
-    empty = Balls(np.zeros((0, 3)), np.zeros(0), np.zeros(0))
-    assert len(extract(empty, 0.1, method="bricks").triangles) == 0
-    faint = Balls(np.zeros((1, 3)), np.ones(1), np.array([0.3]))
-    assert len(extract(faint, 0.1, method="bricks").triangles) == 0
-    with pytest.raises(ValueError, match="too small"):
-        extract(Balls(np.array([[1e5, 0, 0]]), np.ones(1), np.ones(1)), 0.01, method="bricks")
-
-
-ball_sets = st.integers(1, 6).flatmap(lambda n: st.tuples(
-    st.lists(st.tuples(*[st.floats(-1.2, 1.2)] * 3), min_size=n, max_size=n),
-    st.lists(st.floats(0.5, 1.5), min_size=n, max_size=n),
-    st.lists(st.floats(0.6, 2.0), min_size=n, max_size=n),
-    st.sampled_from(["wyvill", "murakami", "nishimura", "blinn"]),
-    st.floats(0.3, 0.9),
-    st.sampled_from([0.05, 0.08, 0.13, 0.2]),
-))
-
-
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(ball_sets)
-# found by hypothesis: a bent loop's centre vertex that Newton along the loop's mean normal
-# left 0.07 off in field value (now projected along the gradient)
-@example(checks.BENT_LOOP)
-def test_random_configurations_are_closed_with_outward_normals(config):
-    centers, radii, q, density, threshold, h = config
-    balls = Balls(np.array(centers), np.array(radii), np.array(q), density=density, threshold=threshold)
-    mesh, stats = extract_with_stats(balls, h, method="bricks")
-    if len(mesh.triangles) == 0:  # a lone ball's inside region smaller than a cell may hold no corner
-        for R, qi in zip(radii, q):
-            alone = Balls(np.zeros((1, 3)), np.array([R]), np.array([qi]), density=density, threshold=threshold)
-            assert checks.inside_radius(alone) <= h * math.sqrt(3) / 2, (R, qi)
-        return
-    checks.assert_closed(mesh)
-    assert mesh.volume() > 0
-    agreement = checks.vertex_face_normal_agreement(mesh)
-    if density != "nishimura":
-        assert np.mean(agreement > 0) > 0.99
-    # the brick corner values (the dense per-brick sums) decide the same signs as the reference
-    f = field_reference(balls, mesh.vertices.astype(np.float64))
-    if density != "nishimura":
-        assert np.abs(f - threshold).max() < 0.05
-
-
-def _triangle_keys(mesh):
-    """Each triangle as the float32 bit patterns of its corners, rotated so the smallest comes
-    first (orientation kept): meshes equal up to vertex order give equal sorted lists."""
-    bits = mesh.vertices.view(np.uint32).astype(np.int64)
-    key = (bits[:, 0] << 42) ^ (bits[:, 1] << 21) ^ bits[:, 2]
-    t = key[mesh.triangles.astype(np.int64)]
-    first = np.argmin(t, axis=1)
-    rows = np.arange(len(t))[:, None]
-    rolled = t[rows, (first[:, None] + np.arange(3)[None, :]) % 3]
-    return sorted(map(tuple, rolled.tolist()))
-
-
 @pytest.mark.parametrize("make, h, transform", [
-    (checks.one_ball, 0.03, None), (checks.two_balls, 0.05, None), (checks.twenty_balls, 0.05, None),
-    (checks.twenty_balls, 0.1, PointTransform.affine(np.diag([1.3, 0.8, 1.1]), (0.2, -0.1, 0.0)))])
+    (one_ball, 0.03, None), (two_balls, 0.05, None), (twenty_balls, 0.05, None),
+    (twenty_balls, 0.1, PointTransform.affine(np.diag([1.3, 0.8, 1.1]), (0.2, -0.1, 0.0)))])
 def test_two_threads_give_the_same_mesh_as_one(make, h, transform):
     """Two regions flooded by two threads and joined at the plane between them: the same
     vertices (bit for bit), normals and triangles as one thread, and closed across the join."""
     balls = make()
     one = extract(balls, h, transform=transform, threads=1)
     two = extract(balls, h, transform=transform, threads=2)
-    checks.assert_closed(two)
+    assert_closed(two)
     assert len(two.vertices) == len(one.vertices) and len(two.triangles) == len(one.triangles)
-    assert _triangle_keys(two) == _triangle_keys(one)
+    assert triangle_keys(two) == triangle_keys(one)
     order_one = np.lexsort(one.vertices.T)
     order_two = np.lexsort(two.vertices.T)
     assert np.array_equal(one.normals[order_one], two.normals[order_two])
@@ -230,9 +85,9 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
     """With seeds on one side only (the bricks of a one-thread flood on that side), the other
     region is reached through the bricks handed over at the plane between them (rounds until
     neither has one left), and the mesh is complete."""
-    from sim.surface import api, bricks, regions
+    from sim.surface import api, bricks
 
-    balls, h, B = checks.twenty_balls(), 0.05, bricks.BRICK
+    balls, h, B = twenty_balls(), 0.05, bricks.BRICK
     reach = balls.support_radii()
     reference = extract(balls, h, threads=1)
     fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
@@ -241,14 +96,14 @@ def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
     one = regions.flood_region(fa, tables.LOOP_TABLE, tables.EDGE_TABLE,
                                regions.new_region(fa, est, *regions.mesh_buffers(fa, est), 0, 0, 0),
                                seeds, 0, -regions.FAR, regions.FAR)
-    found = one[3][:one[15][1]]  # the keys of every brick the surface crosses
+    found = one[regions.ST_BRKEY][:one[regions.ST_CNT][regions.N_RECORDS]]  # every brick crossed
     split = int(np.floor(np.median(balls.centers[:, 0]) / (B * h) + 0.5))
     brick_i = (found >> 42) - (1 << 20)
     for kept in (found[brick_i < split], found[brick_i >= split]):
         assert len(kept) > 0
         mesh = _two_regions(fa, reach, est, seeds=kept, split=split, check_regions=True)
-        checks.assert_closed(mesh)
-        assert _triangle_keys(mesh) == _triangle_keys(reference)
+        assert_closed(mesh)
+        assert triangle_keys(mesh) == triangle_keys(reference)
 
 
 def _two_regions(fa, reach, est, rows=None, check_regions=False, **kw):
@@ -256,13 +111,11 @@ def _two_regions(fa, reach, est, rows=None, check_regions=False, **kw):
     the shared buffers' vertex rows split at `rows` (vertices, triangles) instead of the plan's
     when given."""
     from sim.mesh import Mesh
-    from sim.surface import regions
-
     _, verts, norms, tris, plan = regions.brick_extract_kernel(
         fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, est, 0)
     if rows is not None:
         plan = plan.copy()
-        plan[1], plan[2] = rows
+        plan[regions.PLAN_V_SPLIT], plan[regions.PLAN_T_SPLIT] = rows
     v, n, t, _, bricks = regions._flood_two(fa, reach, est, plan, verts, norms, tris, **kw)
     if check_regions:
         assert min(bricks) > 0  # both regions found bricks
@@ -274,42 +127,42 @@ def test_two_regions_join_in_their_shared_buffers_or_in_their_own():
     a region whose rows run short grows buffers of its own and the join copies from or into
     them: the same triangles every way, and the plan splits the buffers near the surface's
     own split (each region gets its share within 15%)."""
-    from sim.surface import api, regions
+    from sim.surface import api
 
-    balls, h = checks.twenty_balls(), 0.05
+    balls, h = twenty_balls(), 0.05
     reach = balls.support_radii()
     fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
     est = regions.surface_cells(fa)
-    reference = _triangle_keys(extract(balls, h, threads=1))
+    reference = triangle_keys(extract(balls, h, threads=1))
     _, verts, _, tris, plan = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE,
                                                            tables.EDGE_TABLE, est, 0)
     nv, nt = len(verts), len(tris)
     for rows in (None, (1, 2), (nv - 1, nt - 2), (0, 0), (nv, nt)):
         mesh = _two_regions(fa, reach, est, rows=rows)
-        checks.assert_closed(mesh)
-        assert _triangle_keys(mesh) == reference, rows
+        assert_closed(mesh)
+        assert triangle_keys(mesh) == reference, rows
     ones = extract(balls, h, threads=1)
     axis, split, share = regions.split_plane(fa)
     below = (ones.vertices[:, axis] < split * regions.BRICK * h).mean()
-    assert abs(share - below) < 0.15 and abs(plan[1] / nv - share) < 1e-3 and plan[3] == axis
+    assert abs(share - below) < 0.15 and abs(plan[regions.PLAN_V_SPLIT] / nv - share) < 1e-3 and plan[regions.PLAN_AXIS] == axis
 
 
-@pytest.mark.parametrize("make, h", [(checks.twenty_balls, 0.05), (checks.two_balls, 0.03)])
+@pytest.mark.parametrize("make, h", [(twenty_balls, 0.05), (two_balls, 0.03)])
 def test_regions_split_along_each_axis_give_the_one_thread_mesh(make, h):
     """Two regions cut across x, y or z (at the brick plane nearest the balls' median): the
     same triangles as one thread, closed across the plane."""
-    from sim.surface import api, regions
+    from sim.surface import api
 
     balls = make()
     reach = balls.support_radii()
     fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
     est = regions.surface_cells(fa)
-    reference = _triangle_keys(extract(balls, h, threads=1))
+    reference = triangle_keys(extract(balls, h, threads=1))
     for axis in range(3):
         split = int(np.floor(np.median(balls.centers[:, axis]) / (regions.BRICK * h) + 0.5))
         mesh = _two_regions(fa, reach, est, split=split, axis=axis)
-        checks.assert_closed(mesh)
-        assert _triangle_keys(mesh) == reference, axis
+        assert_closed(mesh)
+        assert triangle_keys(mesh) == reference, axis
 
 
 @pytest.mark.parametrize("centres", [
@@ -322,10 +175,10 @@ def test_split_plane_halves_the_estimated_surface(centres):
     """The split (axis, brick plane) puts about half of the estimated surface below it, and
     about that share of the mesh's vertices; four balls in a row along x split between the
     middle two, on x (one half exactly; x first on a tie)."""
-    from sim.surface import api, regions
+    from sim.surface import api
 
     h = 0.05
-    balls = checks.twenty_balls() if centres is None else Balls(
+    balls = twenty_balls() if centres is None else Balls(
         np.array(centres, float), np.ones(len(centres)), np.ones(len(centres)))
     axis, split, share = regions.split_plane(api.field_args(balls, None, (0.0, 0.0, 0.0), h))
     below = (extract(balls, h, threads=1).vertices[:, axis] < split * regions.BRICK * h).mean()
@@ -343,7 +196,7 @@ def test_a_forked_child_makes_its_own_worker():
     extracts with two threads all the same."""
     import multiprocessing
 
-    balls = checks.twenty_balls()
+    balls = twenty_balls()
     expected = len(extract(balls, 0.1, threads=2).triangles)
     ctx = multiprocessing.get_context("fork")
     queue = ctx.Queue()
@@ -360,29 +213,29 @@ def test_the_worker_hands_back_errors_and_serves_one_caller_at_a_time():
     extracting with two threads at once get the meshes one thread gives."""
     import threading
 
-    from sim.surface import regions
+    from sim.surface import threads
 
     def fail():
         raise RuntimeError("worker job failed")
 
     with pytest.raises(RuntimeError, match="worker job failed"):
-        regions._both((int, ("1",)), (fail, ()))
-    assert regions._both((int, ("1",)), (int, ("2",))) == (1, 2)
-    worker = regions._worker()
+        threads.both((int, ("1",)), (fail, ()))
+    assert threads.both((int, ("1",)), (int, ("2",))) == (1, 2)
+    worker = threads._worker()
     release = threading.Lock()
     release.acquire()
     assert worker.start(release.acquire, ())
     try:
-        assert regions._both((int, ("3",)), (int, ("4",))) == (3, 4)  # ran here, worker busy
+        assert threads.both((int, ("3",)), (int, ("4",))) == (3, 4)  # ran here, worker busy
     finally:
         release.release()
         worker.wait()
-    balls = checks.twenty_balls()
-    reference = _triangle_keys(extract(balls, 0.05, threads=1))
+    balls = twenty_balls()
+    reference = triangle_keys(extract(balls, 0.05, threads=1))
     got = [None, None]
 
     def run(slot):
-        got[slot] = _triangle_keys(extract(balls, 0.05, threads=2))
+        got[slot] = triangle_keys(extract(balls, 0.05, threads=2))
 
     callers = [threading.Thread(target=run, args=(slot,)) for slot in (0, 1)]
     for caller in callers:
@@ -422,7 +275,7 @@ def test_centre_vertices_reach_the_surface_by_their_own_newton_steps(h, most):
     the sphere all the same."""
     from sim.surface import extract_with_stats
 
-    balls = checks.one_ball()
+    balls = one_ball()
     mesh, stats = extract_with_stats(balls, h, threads=1)
     assert (stats.field_evals - stats.corners) / len(mesh.vertices) <= most
     r = np.linalg.norm(mesh.vertices - balls.centers[0], axis=1)
@@ -432,9 +285,9 @@ def test_centre_vertices_reach_the_surface_by_their_own_newton_steps(h, most):
 def test_mesh_buffers_grown_mid_flood_give_the_same_mesh():
     """Started with the smallest buffers (an estimate of 1 cell), the flood stops whenever a
     brick lacks room, grows them and goes on: the same mesh as with the usual estimate."""
-    from sim.surface import api, regions
+    from sim.surface import api
 
-    balls, h = checks.twenty_balls(), 0.05
+    balls, h = twenty_balls(), 0.05
     reach = balls.support_radii()
     fa = api.field_args(balls, None, (0.0, 0.0, 0.0), h)
     est = regions.surface_cells(fa)
@@ -442,7 +295,7 @@ def test_mesh_buffers_grown_mid_flood_give_the_same_mesh():
     b = regions.brick_extract_kernel(fa, reach, tables.LOOP_TABLE, tables.EDGE_TABLE, 1, regions.FAR)
     for x, y in zip(a[1:4], b[1:4]):
         np.testing.assert_array_equal(x, y)
-    assert b[4][4] == a[4][4] > 0  # triangles
+    assert b[4][regions.N_TRIS] == a[4][regions.N_TRIS] > 0
 
 
 def test_surface_cells_estimates_the_union_of_the_iso_spheres():
@@ -450,7 +303,7 @@ def test_surface_cells_estimates_the_union_of_the_iso_spheres():
     gives 4 pi (R / 2)^2 / h^2; a ball wholly inside another adds nothing; two balls 0.8 apart give
     the union of their spheres (two spheres less two caps of height 0.1) within the sampling
     error."""
-    from sim.surface import api, regions
+    from sim.surface import api
 
     h = 0.05
     def cells(centres, radii):
@@ -481,3 +334,4 @@ def test_inside_balls_seed_along_the_requested_axis_after_an_outside_one(axis):
     # the sphere of radius 0.5 about the second ball crosses the rays at +-10 corners: bricks 1, -2
     assert sorted(got[:, axis].tolist()) == [-2, 1]
     assert not np.delete(got, axis, axis=1).any()
+
