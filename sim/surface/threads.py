@@ -2,6 +2,12 @@
 at once, the second on a worker thread woken through locks (a ThreadPoolExecutor's queue took
 about 75 us to start a job here, a lock about 25 us). The kernels release the GIL, so both run
 in parallel on two cores.
+
+A job the worker has not begun by the time the caller's own is done is taken back and run by
+the caller: on a machine whose other core is busy with other processes the worker may wait
+milliseconds for a core, and the caller would otherwise sit idle that long (two threads then
+cost up to twice one thread's time); so two threads take at most about one thread's time plus
+the split, whatever the other load.
 """
 from __future__ import annotations
 
@@ -25,7 +31,12 @@ class _Worker:
     def _loop(self):
         while True:
             self._go.acquire()
-            fn, args = self._job
+            fn, args, claim = self._job
+            if not claim.acquire(blocking=False):
+                # taken back by the caller before this thread began it: nobody waits for it
+                self._job = None
+                self._busy.release()
+                continue
             try:
                 self._result, self._error = fn(*args), None
             except BaseException as error:  # handed to the caller by wait()
@@ -36,9 +47,14 @@ class _Worker:
         """Run fn(*args) on the worker; False (nothing started) while it is busy."""
         if not self._busy.acquire(blocking=False):
             return False
-        self._job = (fn, args)
+        self._job = (fn, args, threading.Lock())
         self._go.release()
         return True
+
+    def take_back(self) -> bool:
+        """Whether the started job had not begun and is now the caller's to run (True: the
+        worker frees itself when it wakes; start() refuses until then), else wait() for it."""
+        return self._job[2].acquire(blocking=False)
 
     def wait(self):
         """The started job's result (its exception raised here)."""
@@ -74,14 +90,25 @@ def _forget_worker() -> None:
 os.register_at_fork(after_in_child=_forget_worker)
 
 
+TAKE_BACK = True  # False: always wait for the worker (for comparisons)
+
+
 def both(job0, job1):
     """job1 (fn, args) on the worker thread while job0 runs on this one (both one after the
-    other here if another caller has the worker). Returns both results."""
+    other here if another caller has the worker, or if the worker has not begun job1 when job0
+    is done). Returns both results."""
     worker = _worker()
     if not worker.start(job1[0], job1[1]):
         return job0[0](*job0[1]), job1[0](*job1[1])
+    taken = False
     try:
         first = job0[0](*job0[1])
     finally:
-        second = worker.wait()
+        taken = TAKE_BACK and worker.take_back()
+        if not taken:
+            second = worker.wait()
+    if taken:
+        second = job1[0](*job1[1])
     return first, second
+
+

@@ -208,8 +208,9 @@ def test_a_forked_child_makes_its_own_worker():
 
 
 def test_the_worker_hands_back_errors_and_serves_one_caller_at_a_time():
-    """An exception in the worker's job is raised in the caller, and the worker serves the
-    next; a second caller while it is busy runs both jobs itself; two Python threads
+    """An exception in the worker's job (or in the job taken back from it) is raised in the
+    caller, and the worker serves the next; a second caller while it is busy runs both jobs
+    itself; two Python threads
     extracting with two threads at once get the meshes one thread gives."""
     import threading
 
@@ -224,7 +225,8 @@ def test_the_worker_hands_back_errors_and_serves_one_caller_at_a_time():
     worker = threads._worker()
     release = threading.Lock()
     release.acquire()
-    assert worker.start(release.acquire, ())
+    while not worker.start(release.acquire, ()):  # a job taken back above frees it once it wakes
+        threading.Event().wait(0.001)
     try:
         assert threads.both((int, ("3",)), (int, ("4",))) == (3, 4)  # ran here, worker busy
     finally:
@@ -335,3 +337,31 @@ def test_inside_balls_seed_along_the_requested_axis_after_an_outside_one(axis):
     assert sorted(got[:, axis].tolist()) == [-2, 1]
     assert not np.delete(got, axis, axis=1).any()
 
+
+def test_a_job_the_worker_has_not_begun_is_taken_back():
+    """A worker that has not begun its job (here held before its loop) gives it back to the
+    caller, which runs it itself; the worker, once it wakes, frees itself for the next job."""
+    import threading
+
+    from sim.surface import threads
+
+    gate = threading.Event()
+
+    class Held(threads._Worker):
+        def _loop(self):
+            gate.wait()
+            super()._loop()
+
+    worker = Held()
+    assert worker.start(int, ("5",))
+    assert worker.take_back()
+    assert not worker.start(int, ("6",))  # busy until it has seen the job taken back
+    gate.set()
+    for _ in range(10_000):
+        if worker.start(int, ("7",)):
+            break
+        threading.Event().wait(0.001)
+    else:
+        raise AssertionError("the worker never freed itself")
+    if not worker.take_back():  # else not begun yet: the caller's, as above
+        assert worker.wait() == 7
