@@ -1,4 +1,4 @@
-"""Surface-following marching cubes over bricks of B^3 cells (method "bricks").
+"""Surface-following marching cubes over bricks of B^3 cells (method "marching", alias "bricks").
 
 The flood (after Triquet et al.) runs over bricks instead of cells: brick (I, J, K) holds the
 cells (B*I .. B*I + B - 1, ...) of the grid h * (i, j, k). A queued brick evaluates the field
@@ -6,8 +6,8 @@ densely on its (B + 1)^3 corners with only the balls whose support reaches the b
 list per brick), runs marching cubes over its cells with the case table of sim.surface.tables
 (same ambiguity rule, so neighbouring bricks agree on every shared face) and queues each
 neighbour across a face whose corners have both signs (the surface can only leave a brick
-through such a face). Seeds: the axis scans of sim.surface.marching, through the grid corner
-nearest each ball centre.
+through such a face). Seeds: scans along the axis lines through the grid corner nearest each
+ball centre (seed_keys).
 
 Shared corners get bit-identical float32 values in both bricks (coordinates are global index * h, the
 candidates are summed in ball order, a ball out of reach adds exactly 0), so the signs agree.
@@ -166,7 +166,7 @@ def _seed(fa, reach):
     evals = 0
     for b in range(packed.shape[0]):
         cx, cy, cz = inverse_point(tkind, tparams, packed[b, 0], packed[b, 1], packed[b, 2])
-        ci = int(math.floor(cx / h + 0.5))  # the nearest corner (see marching.seed_and_flood)
+        ci = int(math.floor(cx / h + 0.5))  # the nearest corner: inside any ball wider than h sqrt(3) / 2
         cj = int(math.floor(cy / h + 0.5))
         ck = int(math.floor(cz / h + 0.5))
         n = int(reach[b] / h) + 2
@@ -1074,7 +1074,7 @@ def _seed_identity(fa, reach, axis):
     cand = np.empty(nb, np.int64)
     for b in range(nb):
         cx, cy, cz = packed[b, 0], packed[b, 1], packed[b, 2]
-        ci = int(math.floor(cx / h + 0.5))  # the nearest corner (see marching.seed_and_flood)
+        ci = int(math.floor(cx / h + 0.5))  # the nearest corner: inside any ball wider than h sqrt(3) / 2
         cj = int(math.floor(cy / h + 0.5))
         ck = int(math.floor(cz / h + 0.5))
         # the balls whose support reaches the ray's line through that corner (the others add 0)
@@ -1168,7 +1168,7 @@ def _seed_identity(fa, reach, axis):
 
 @njit(cache=True)
 def seed_keys(fa, reach, axis):
-    """The seed bricks (keys, each once) of sim.surface.marching's axis scans (without a
+    """The seed bricks (keys, each once) of the axis scans through each ball's nearest corner (without a
     transform, the inside balls' rays along `axis`: _seed_identity), and the field evaluations
     they took."""
     if fa[FA_TKIND] == KIND_IDENTITY:
