@@ -110,6 +110,7 @@ def emulated_board_rows() -> list[str]:
     plain = accuracy.run_on_emulated_board(script)
     host_plain = filterlib.TiltFilter(script.rate_hz).run(plain.accel, plain.gyro)[1]
     identical = np.array_equal(host_plain, plain.gravity_q14)
+    truth_gravity = script.trajectory.truth(plain.t).gravity
     return [
         f"- Emulated board (the firmware .elf in simavr, its virtual MPU-6050 applying the script's errors), "
         f"LEVEL sent at start, calibrated from t = {t_cal:.3f} s: {len(run.t)} samples; from 0.5 s after "
@@ -117,7 +118,7 @@ def emulated_board_rows() -> list[str]:
         f"shaken {err[shaking].max():.2f} deg; Fusion on the same raw counts levelled the same way: "
         f"RMS {accuracy.rms(fusion[after]):.3f} deg.",
         f"- Without LEVEL (uncalibrated, 30 mg bias): RMS "
-        f"{accuracy.rms(accuracy.tilt_error_deg(plain.gravity_q14.astype(float) / 16384, script.trajectory.truth(plain.t).gravity)):.2f} deg; "
+        f"{accuracy.rms(accuracy.tilt_error_deg(plain.gravity_q14.astype(float) / 16384, truth_gravity)):.2f} deg; "
         f"the host library fed the SAMPLEs' raw counts reproduces all {len(plain.t)} gravity outputs "
         f"{'bit for bit' if identical else 'NOT bit for bit'}.",
     ]
@@ -280,8 +281,8 @@ def run(args) -> int:
     if cycles:
         used = cycles["accelerometer used"]
         parts.append(
-            f"- Cost on the ATmega328P at 16 MHz (avr-gcc -Os, cycles counted by Timer1 in simavr over "
-            f"2400 updates; `firmware/filter_cycles/`): "
+            "- Cost on the ATmega328P at 16 MHz (avr-gcc -Os, cycles counted by Timer1 in simavr over "
+            "2400 updates; `firmware/filter_cycles/`): "
             + "; ".join(f"{k}: mean {m:,.0f}, max {x:,} cycles" for k, (m, x, _n) in cycles.items())
             + f". The common case ({used[0]:,.0f} cycles = {used[0] / CPU_HZ * 1e3:.2f} ms) takes "
             f"{used[0] * 200 / CPU_HZ * 100:.1f} % of the CPU at 200 Hz, {used[0] * 1000 / CPU_HZ * 100:.0f} % at 1000 Hz."

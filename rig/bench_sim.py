@@ -218,9 +218,8 @@ def _specs(scene, count: int, seed: int):
 
 
 def bench_statics(quick: bool) -> str:
-    from sim.droplet import make_static_droplets
+    from sim.droplet import make_static_droplets, tables
     from sim.droplet import static as static_mod
-    from sim.droplet import tables
     from sim.scene_file import load_scene
 
     scene = load_scene("thesis")

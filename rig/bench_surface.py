@@ -156,7 +156,7 @@ def _measure(contenders: dict, reps_budget_s: float, min_reps: int, max_reps: in
     gc.collect()
     gc.disable()
     try:
-        for rep in range(reps):
+        for _rep in range(reps):
             order = [names[i] for i in rng.permutation(len(names))]
             for name in order:
                 t = time.perf_counter()

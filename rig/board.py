@@ -181,7 +181,7 @@ class EmulatedBoard:
         if self.link and self.port and os.path.islink(self.link) and os.readlink(self.link) == self.port:
             os.unlink(self.link)  # tilt-emu removes it itself, unless it was killed
 
-    def __enter__(self) -> "EmulatedBoard":
+    def __enter__(self) -> EmulatedBoard:
         self.start()
         return self
 

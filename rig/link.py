@@ -86,7 +86,7 @@ class Link:
         self.ended = threading.Event()  # set when the thread stops (stop(), or a lost port without reconnect)
 
     # --- life cycle ---
-    def open(self) -> "Link":
+    def open(self) -> Link:
         """Open the port now (before start), raising BadInput if that fails."""
         if self._port is None:
             self._set_port(open_port(self.port_name, self.baud, self.read_timeout_s))
@@ -94,7 +94,7 @@ class Link:
             self.stats.connected = True
         return self
 
-    def start(self, open_first: bool = True) -> "Link":
+    def start(self, open_first: bool = True) -> Link:
         """Start the reader thread. open_first: open the port now, raising BadInput if that fails
         (otherwise the thread keeps trying)."""
         if open_first:
@@ -117,7 +117,7 @@ class Link:
             self._thread.join(timeout)
         self._close_port()
 
-    def __enter__(self) -> "Link":
+    def __enter__(self) -> Link:
         return self.start()
 
     def __exit__(self, *exc) -> None:

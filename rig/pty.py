@@ -59,7 +59,7 @@ class PtyServer:
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._serve, name="pty-server", daemon=True)
 
-    def start(self) -> "PtyServer":
+    def start(self) -> PtyServer:
         self._thread.start()
         return self
 
@@ -148,7 +148,7 @@ class PtyServer:
         if self.link and self.link.is_symlink() and os.readlink(self.link) == self.path:
             self.link.unlink()
 
-    def __enter__(self) -> "PtyServer":
+    def __enter__(self) -> PtyServer:
         return self.start()
 
     def __exit__(self, *exc) -> None:

@@ -28,7 +28,7 @@ class ByteSchedule:
 
     @classmethod
     def from_chunks(cls, chunks: list[tuple[int, bytes]], speed: float = 1.0, loop: bool = False,
-                    warning: str = "") -> "ByteSchedule":
+                    warning: str = "") -> ByteSchedule:
         """From (time_ns, bytes) chunks in order."""
         chunks = [(t, d) for t, d in chunks if d]
         if not chunks:

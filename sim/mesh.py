@@ -5,7 +5,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
 _F32, _U32 = np.dtype(np.float32), np.dtype(np.uint32)
 
 
@@ -31,7 +30,7 @@ class Mesh:
             raise ValueError("Mesh.normals must have one row per vertex")
 
     @classmethod
-    def of_checked(cls, vertices: np.ndarray, normals: np.ndarray, triangles: np.ndarray) -> "Mesh":
+    def of_checked(cls, vertices: np.ndarray, normals: np.ndarray, triangles: np.ndarray) -> Mesh:
         """A Mesh of arrays whose types are known to meet the contract (a numba kernel's typed
         float32 / uint32 (n, 3) output), without __post_init__'s checks (~3 us, every frame)."""
         mesh = object.__new__(cls)
@@ -41,7 +40,7 @@ class Mesh:
         return mesh
 
     @staticmethod
-    def empty() -> "Mesh":
+    def empty() -> Mesh:
         """A mesh with no vertices and no triangles."""
         return Mesh(np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint32))
 

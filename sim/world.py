@@ -75,7 +75,7 @@ class World:
 
     @classmethod
     def from_scene(cls, path_or_name="thesis", method: str = "following", substep_us: int = 1000,
-                   merge: str = "thesis") -> "World":
+                   merge: str = "thesis") -> World:
         """A world on the bundled level `path_or_name` ("thesis") or a scene file path."""
         return cls(load_scene(path_or_name), method=method, substep_us=substep_us, merge=merge)
 

@@ -18,9 +18,9 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Protocol
 
-from viewer.errors import ViewerFailure
 from viewer.camera import Camera
 from viewer.context import create_headless, create_window, display_available
+from viewer.errors import ViewerFailure
 from viewer.frame import FrameState
 from viewer.renderer import Renderer
 from viewer.video import VIDEO_SUFFIXES, VideoWriter, save_png
@@ -217,7 +217,8 @@ def run_window(source: FrameSource, size: tuple[int, int] = (1280, 720), title: 
     on_command(name): the L key asks for "LEVEL" (board flat on the desk), G for "CALIBRATE_GYRO".
     on_drawn(t0_ns, t1_ns): called once each frame is presented (after the swap), with the start of
     its drawing and the presentation on time.perf_counter_ns (the clock of rig.latency).
-    max_fps caps the loop (sleeping the rest of the frame) so it leaves the CPU to the sim; None: no cap. Returns the number of frames shown;
+    max_fps caps the loop (sleeping the rest of the frame) so it leaves the CPU to the sim; None: no
+    cap. Returns the number of frames shown;
     ViewerFailure if no window can be opened (use render_headless then).
     """
     if not display_available():

@@ -1,7 +1,7 @@
 """Loads the viewer's GLSL programs: one file per program, stages selected by #define."""
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 
 import moderngl
@@ -9,7 +9,7 @@ import moderngl
 SHADER_DIR = resources.files("viewer") / "shaders"
 
 
-@lru_cache(maxsize=None)
+@cache
 def _source(name: str) -> str:
     return (SHADER_DIR / f"{name}.glsl").read_text()
 

@@ -39,7 +39,10 @@ def tilt_matrix(gravity_board: np.ndarray, pivot: np.ndarray) -> np.ndarray:
     return m
 
 
-def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
+Z_UP = np.array([0.0, 0.0, 1.0])
+
+
+def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = Z_UP) -> np.ndarray:
     """4x4 view matrix of a camera at `eye` looking at `target`."""
     eye, target = np.asarray(eye, float), np.asarray(target, float)
     f = target - eye

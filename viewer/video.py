@@ -7,8 +7,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from viewer.errors import ViewerFailure
-from viewer.errors import ViewerInputError
+from viewer.errors import ViewerFailure, ViewerInputError
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
@@ -85,7 +84,7 @@ class VideoWriter:
             self._mp4 = None
         return self.path
 
-    def __enter__(self) -> "VideoWriter":
+    def __enter__(self) -> VideoWriter:
         return self
 
     def __exit__(self, *exc) -> None:

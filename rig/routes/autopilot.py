@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from rig import protocol as P
+from rig.routes.catalog import ROUTES, Leg, Route
 from rig.script import write_script
 from rig.trajectory import G0, Keyframe, Trajectory
-from rig.routes.catalog import ROUTES, Leg, Route
 
 CONTROL_HZ = 20
 RATE_HZ = 200  # SAMPLE rate of the written trace

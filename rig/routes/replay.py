@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from rig import protocol as P
-from rig.script import load_script
-from rig.synth import synthesize
 from rig.routes.autopilot import TRACES_DIR, check_drive
 from rig.routes.catalog import ROUTES, Route
+from rig.script import load_script
+from rig.synth import synthesize
 
 
 def trace_path(route) -> Path:

@@ -16,9 +16,9 @@ from numba import njit
 
 from sim.contact.cap import sink_closed_form
 from sim.contact.search import lower_step_by_step, match_height
+from sim.droplet.tables import FOLLOW_SLOPE_STEP
 from sim.movement.following import following_step
 from sim.movement.interpolation import I_FORM, I_HELD, N_STATE, interpolation_step  # noqa: F401
-from sim.droplet.tables import FOLLOW_SLOPE_STEP
 from sim.surface.yu_transform import extra_term
 
 FOLLOWING, INTERPOLATION = 0, 1
@@ -102,7 +102,6 @@ def _tangent_unit(v, up, out) -> float:
 @njit(cache=True)
 def layout(state, cfg, yu_table, yu_step: float, sep_table, sep_step: float) -> None:
     """Place the balls and the YU parameters from the state's movement, slope and cap fields."""
-    r0 = state[S_R0]
     up = state[S_NORMAL:S_NORMAL + 3]
     r_cap = state[S_CAP_R]
     ball_r = r_cap / cfg[C_SURFACE_RATIO]

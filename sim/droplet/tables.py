@@ -9,7 +9,7 @@ unit sphere mesh for the thesis's normal search. Each is computed once per (dens
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 from numba import njit
@@ -52,7 +52,7 @@ def two_ball_volume(kind: int, q: float, threshold: float, delta: float, slices:
     return total
 
 
-@lru_cache(maxsize=None)
+@cache
 def surface_ratio(density_name: str, threshold: float) -> float:
     """rho: the surface of one ball (q = 1) lies at rho R. Raises if q = 1 stays below threshold."""
     kind = DENSITY_CODES[density_name]
@@ -120,7 +120,7 @@ def following_volume(kind: int, threshold: float, delta: float, rho: float, slop
     return 4.0 * total
 
 
-@lru_cache(maxsize=None)
+@cache
 def following_table(density_name: str, threshold: float) -> np.ndarray:
     """Factor s on the balls' R (and Yu's radius) that keeps the Following droplet's volume,
     at slopes 0, FOLLOW_SLOPE_STEP, ... 90 deg (rows) and u = d / R_rest = 0, FOLLOW_U_STEP, ...
@@ -153,7 +153,7 @@ def following_table(density_name: str, threshold: float) -> np.ndarray:
     return table
 
 
-@lru_cache(maxsize=None)
+@cache
 def unit_sphere_mesh(density_name: str, threshold: float, cells_per_radius: int = 16):
     """The droplet's resting metaball sphere of radius 1 m, extracted (for the normal search)."""
     from sim.fields import Balls

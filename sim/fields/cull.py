@@ -93,7 +93,7 @@ class BallIndex:
     items: np.ndarray
 
     @staticmethod
-    def build(balls) -> "BallIndex":
+    def build(balls) -> BallIndex:
         """Index the balls with cells of a quarter of the largest support radius (coarser if huge);
         the lists are grown by a margin of a quarter cell (the octree uses it for small cubes)."""
         packed = balls.packed()
@@ -114,7 +114,7 @@ class BallIndex:
         return BallIndex(meta, dims, starts, items)
 
     @staticmethod
-    def whole(balls) -> "BallIndex":
+    def whole(balls) -> BallIndex:
         """The index of one cell spanning all space (1/cell = 0: every point is in it) that
         lists every ball in order: a field evaluation through it sums the same balls, in the same
         order, as through build's grid, so the same bits (outside every support each ball adds

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 from sim.movement.following import following_step, following_step_ref
 from sim.movement.interpolation import (
-    I_CLOCK, I_FORM, I_HEADING, I_HELD, N_STATE, angle_between, interpolation_step, interpolation_step_ref, turn_toward,
+    I_CLOCK,
+    I_FORM,
+    I_HEADING,
+    I_HELD,
+    N_STATE,
+    angle_between,
+    interpolation_step,
+    interpolation_step_ref,
+    turn_toward,
 )
 
 __all__ = [

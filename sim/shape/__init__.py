@@ -2,9 +2,9 @@
 from __future__ import annotations
 
 from sim.shape.deform import N_PARAMS, map_points, volume_scale, volume_table, yu_params
-from sim.surface.yu_transform import yu_apply
 from sim.shape.frame import downslope, rotate_about_side, rotate_about_up, slope_angle, surface_frame, thesis_frame
 from sim.shape.yu import deform_local, extra_term, friction, h_poly, scales
+from sim.surface.yu_transform import yu_apply
 
 __all__ = [
     "N_PARAMS", "map_points", "volume_scale", "volume_table", "yu_apply", "yu_params",

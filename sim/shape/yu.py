@@ -24,7 +24,14 @@ import numpy as np
 from numba import njit
 
 from sim.surface.yu_transform import (  # noqa: F401  (re-exported: the kernels live beside the hook)
-    EXTRA_AT_REST, EXTRA_FULL_SLOPE, EXTRA_MAX, MIN_SCALE, REST_SCALE, deform_local, extra_term, h_poly,
+    EXTRA_AT_REST,
+    EXTRA_FULL_SLOPE,
+    EXTRA_MAX,
+    MIN_SCALE,
+    REST_SCALE,
+    deform_local,
+    extra_term,
+    h_poly,
     h_poly_derivative,
 )
 

@@ -39,9 +39,23 @@ from sim.fields.cull import field_at
 from sim.fields.density import BLINN, WYVILL, density, density_ds
 from sim.surface.args import COORD_LIMIT, FA_H, FA_KIND, FA_PACKED, FA_SAG, FA_T0, FA_TKIND
 from sim.surface.bits import popcount, trailing_zeros
-from sim.surface.cells import (CENTRE_TOL, EMPTY, NEWTON_TOL, bracketed_step, fan_around,
-                                fan_from_first, field_grad_world, home_slot, lands_on_surface,
-                                loop_sag, loop_sums, newton_step, pack, settle_on_surface, unpack)
+from sim.surface.cells import (
+    CENTRE_TOL,
+    EMPTY,
+    NEWTON_TOL,
+    bracketed_step,
+    fan_around,
+    fan_from_first,
+    field_grad_world,
+    home_slot,
+    lands_on_surface,
+    loop_sag,
+    loop_sums,
+    newton_step,
+    pack,
+    settle_on_surface,
+    unpack,
+)
 from sim.surface.transform import KIND_IDENTITY, apply, inverse_point
 
 # cells per brick edge, a compile-time constant of the kernels (their loops over a brick's

@@ -32,9 +32,23 @@ from numba import njit
 
 from sim.fields.cull import field_at, field_grad_at
 from sim.fields.density import density, density_ds
-from sim.surface.args import (COORD_LIMIT, FA_DIMS, FA_H, FA_ITEMS, FA_KIND, FA_META, FA_OX,
-                              FA_OY, FA_OZ, FA_PACKED, FA_SAG, FA_STARTS, FA_T0, FA_TKIND,
-                              FA_TPARAMS)
+from sim.surface.args import (
+    COORD_LIMIT,
+    FA_DIMS,
+    FA_H,
+    FA_ITEMS,
+    FA_KIND,
+    FA_META,
+    FA_OX,
+    FA_OY,
+    FA_OZ,
+    FA_PACKED,
+    FA_SAG,
+    FA_STARTS,
+    FA_T0,
+    FA_TKIND,
+    FA_TPARAMS,
+)
 from sim.surface.transform import KIND_IDENTITY, apply
 
 EMPTY = -1

@@ -22,11 +22,37 @@ from numba import njit
 from sim.fields.density import S_MAX, density
 from sim.mesh import Mesh
 from sim.surface import tables
-from sim.surface.args import (COORD_LIMIT, FA_H, FA_KIND, FA_PACKED, FA_T0, FA_TKIND, FA_TPARAMS,
-                              SAG_TOLERANCE, ExtractStats, field_args)
-from sim.surface.bricks import (BR_TRI0, BR_VERT0, BRICK, CHUNK, N_BRICKS, N_CORNERS, N_EVALS,
-                                N_TRIS, N_VERTS, WORK_BYTES, _brick_batch, _grow1, _grow_kept,
-                                _probe, _refine_centres, _rehash, seed_keys)
+from sim.surface.args import (
+    COORD_LIMIT,
+    FA_H,
+    FA_KIND,
+    FA_PACKED,
+    FA_T0,
+    FA_TKIND,
+    FA_TPARAMS,
+    SAG_TOLERANCE,
+    ExtractStats,
+    field_args,
+)
+from sim.surface.bricks import (
+    BR_TRI0,
+    BR_VERT0,
+    BRICK,
+    CHUNK,
+    N_BRICKS,
+    N_CORNERS,
+    N_EVALS,
+    N_TRIS,
+    N_VERTS,
+    WORK_BYTES,
+    _brick_batch,
+    _grow1,
+    _grow_kept,
+    _probe,
+    _refine_centres,
+    _rehash,
+    seed_keys,
+)
 from sim.surface.cells import EMPTY, home_slot, unpack
 from sim.surface.threads import both
 from sim.surface.transform import KIND_IDENTITY, inverse_point
@@ -278,7 +304,8 @@ def flood_region(fa, loop_t, edge_t, st, seeds, sa, lo_i, hi_i):
     neighbour bricks beyond the region that the surface enters (this call's only)."""
     (bkeys, bax, bval, brkey, brec, frec, ekeys, eax, eval_, verts, norms, tris, centres,
      handoff, seam, cnt) = st
-    head, nrec, nf, ne, nv, nt, ncen = cnt[HEAD], cnt[N_RECORDS], cnt[N_FACE_RECORDS], cnt[N_EDGE_LINES], cnt[NEXT_VERT], cnt[NEXT_TRI], cnt[N_CENTRES]
+    head, nrec, nf, ne = cnt[HEAD], cnt[N_RECORDS], cnt[N_FACE_RECORDS], cnt[N_EDGE_LINES]
+    nv, nt, ncen = cnt[NEXT_VERT], cnt[NEXT_TRI], cnt[N_CENTRES]
     fhead = cnt[FREE_FACE]
     B = BRICK
     nh = 0
@@ -338,7 +365,8 @@ def flood_region(fa, loop_t, edge_t, st, seeds, sa, lo_i, hi_i):
             handoff = _grow1(handoff, nh, 6)
         if bounded and ns + 2 * B * N > seam.shape[0]:
             seam = _grow_kept(seam, 0, ns, 2 * B * N)
-    cnt[HEAD], cnt[N_RECORDS], cnt[N_FACE_RECORDS], cnt[N_EDGE_LINES], cnt[NEXT_VERT], cnt[NEXT_TRI], cnt[N_CENTRES], cnt[N_HANDOFF], cnt[N_SEAM], cnt[FREE_FACE] = (
+    (cnt[HEAD], cnt[N_RECORDS], cnt[N_FACE_RECORDS], cnt[N_EDGE_LINES], cnt[NEXT_VERT], cnt[NEXT_TRI], cnt[N_CENTRES],
+     cnt[N_HANDOFF], cnt[N_SEAM], cnt[FREE_FACE]) = (
         head, nrec, nf, ne, nv, nt, ncen, nh, ns, fhead)
     for c in range(6):
         cnt[STATE + c] += counters[c]

@@ -95,7 +95,10 @@ def build_tables() -> tuple[np.ndarray, np.ndarray]:
         per_case.append(tris)
     # Orientation: decide once from case 1 (corner 0 inside) that normals point away from it.
     (a, b, c), = per_case[1]
-    mid = lambda e: 0.5 * (_corner_pos(edge_corners(e)[0]) + _corner_pos(edge_corners(e)[1]))
+
+    def mid(e):
+        return 0.5 * (_corner_pos(edge_corners(e)[0]) + _corner_pos(edge_corners(e)[1]))
+
     n = np.cross(mid(b) - mid(a), mid(c) - mid(a))
     flip = float(np.dot(n, np.ones(3))) < 0
     global _FLIP

@@ -90,12 +90,12 @@ class PointTransform:
             raise ValueError(f"unknown transform kind {self.kind}")
 
     @staticmethod
-    def identity() -> "PointTransform":
+    def identity() -> PointTransform:
         """T(p) = p."""
         return PointTransform(KIND_IDENTITY, np.zeros(1))
 
     @staticmethod
-    def affine(matrix, offset=(0.0, 0.0, 0.0)) -> "PointTransform":
+    def affine(matrix, offset=(0.0, 0.0, 0.0)) -> PointTransform:
         """T(p) = matrix @ p + offset (matrix (3, 3), offset (3,) in m)."""
         m = np.asarray(matrix, dtype=np.float64).reshape(3, 3)
         return PointTransform(KIND_AFFINE, np.concatenate([m.ravel(), np.asarray(offset, dtype=np.float64).ravel()]))

@@ -11,8 +11,19 @@ import time
 import pytest
 
 from rig.board import FrameReader
-from rig.protocol import (Ack, AckResult, Command, CommandId, Decoder, Hello, Sample, SampleFlag,
-                          Status, StatusFlag, encode)
+from rig.protocol import (
+    Ack,
+    AckResult,
+    Command,
+    CommandId,
+    Decoder,
+    Hello,
+    Sample,
+    SampleFlag,
+    Status,
+    StatusFlag,
+    encode,
+)
 
 DATA = __import__("pathlib").Path(__file__).resolve().parent / "data"
 STILL_BIASED = DATA.parent.parent.parent / "rig" / "data" / "firmware" / "still_biased.yaml"

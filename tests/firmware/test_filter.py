@@ -11,8 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rig import accuracy
-from rig.filterlib import (FLAG_ACCEL_REJECTED, FLAG_GYRO_BIAS_LEARNING, FLAG_RECOVERING, FLAG_STILL,
-                           TiltFilter)
+from rig.filterlib import FLAG_ACCEL_REJECTED, FLAG_GYRO_BIAS_LEARNING, FLAG_RECOVERING, FLAG_STILL, TiltFilter
 from rig.imu_model import SensorErrors, raw_counts
 
 COUNTS_PER_G = 8192.0

@@ -13,7 +13,7 @@ import serial
 
 from rig import filterlib
 from rig.board import START_BYTE, BoardOptions, EmulatedBoard
-from rig.protocol import Ack, AckResult, CommandId, Hello, Sample, SampleFlag, Status
+from rig.protocol import AckResult, CommandId, Hello, Sample, SampleFlag, Status
 
 from .test_board import DATA, Link, of
 
@@ -141,7 +141,8 @@ def test_ticks_the_cpu_cannot_serve_consume_sequence_numbers(tmp_path):
     little over the 16,000 cycles of a period): the ticks it misses are counted in tx_dropped and
     their sequence numbers skipped, so every gap matches its time gap. The default build's limit
     (800 a second) exists for this reason."""
-    with fast_board(tmp_path, 500000, "SAMPLE_MAX_HZ_CPU=1000", script=str(FIRMWARE_DIR.parent / "rig" / "data" / "firmware" / "still_biased.yaml")) as link:
+    still = FIRMWARE_DIR.parent / "rig" / "data" / "firmware" / "still_biased.yaml"
+    with fast_board(tmp_path, 500000, "SAMPLE_MAX_HZ_CPU=1000", script=str(still)) as link:
         link.samples_until(0.5)
         assert link.command(CommandId.SET_RATE, 1000)[0].result == AckResult.OK
         t0 = link.samples_until(0)[-1].t

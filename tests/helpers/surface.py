@@ -93,7 +93,7 @@ def fine_grid_volume(balls, spacing, lo, hi):
     return total * spacing**3
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def reference_volume(workload: str) -> float:
     """fine_grid_volume of WORKLOADS[workload] (spacing 0.025, the centres' box grown by 1),
     computed once per test process: it depends on the balls only."""

@@ -67,8 +67,8 @@ def test_a_shipped_trace_replays_to_its_milestones_with_one_final_state(name, sh
 
 def test_a_route_live_from_the_emulated_board_matches_its_trace(shipped):
     """Route c on the emulated board through a pty at full speed, read by the rig's Link."""
-    from rig.sources import from_emulated
     from rig.routes.autopilot import TRACES_DIR
+    from rig.sources import from_emulated
 
     source = from_emulated(TRACES_DIR / "c.yaml", speed=0.0)
     end_us = int(round(source.duration_s * 1e6))

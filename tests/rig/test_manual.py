@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from rig.protocol import TiltSample
 from rig.manual import ManualTilt, make_sample
+from rig.protocol import TiltSample
 from viewer.camera import Camera
 
 

@@ -7,11 +7,11 @@ import math
 import pytest
 
 from rig.imu_model import SensorErrors
-from rig.script import load_script
 from rig.routes import ROUTES, RouteFailed, check_drive, drive, drive_world, write_trace
 from rig.routes.autopilot import MAX_RATE_DEG_S, MAX_TILT_DEG, event_matches
 from rig.routes.catalog import Leg, Route
 from rig.routes.replay import replay, trace_path, trace_samples
+from rig.script import load_script
 from sim.world import World
 
 

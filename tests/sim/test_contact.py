@@ -6,8 +6,17 @@ import math
 import numpy as np
 import pytest
 
-from sim.contact import (cap_radius, cap_volume, lower_step_by_step, match_height, sink_by_normal_search,
-                         sink_closed_form, sphere_volume, young_contact_angle, young_residual)
+from sim.contact import (
+    cap_radius,
+    cap_volume,
+    lower_step_by_step,
+    match_height,
+    sink_by_normal_search,
+    sink_closed_form,
+    sphere_volume,
+    young_contact_angle,
+    young_residual,
+)
 from sim.contact.clip import clip_to_cap
 from sim.fields import Balls
 from sim.surface import extract

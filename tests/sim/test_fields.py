@@ -6,11 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from sim.fields import Balls, DENSITY_CODES, field, field_and_gradient, gradient
+from sim.fields import DENSITY_CODES, Balls, field, field_and_gradient, gradient
 from sim.fields.cull import BallIndex
 from sim.fields.density import density, density_bounds, density_ds, support_factor
-from sim.fields.reference import (density_derivative_reference, density_reference, field_reference,
-                                  gradient_reference)
+from sim.fields.reference import density_derivative_reference, density_reference, field_reference, gradient_reference
 
 KINDS = sorted(DENSITY_CODES)
 

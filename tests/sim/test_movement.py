@@ -6,8 +6,16 @@ import math
 import numpy as np
 import pytest
 
-from sim.movement import (I_CLOCK, I_FORM, I_HELD, N_STATE, following_step, following_step_ref, interpolation_step,
-                          interpolation_step_ref)
+from sim.movement import (
+    I_CLOCK,
+    I_FORM,
+    I_HELD,
+    N_STATE,
+    following_step,
+    following_step_ref,
+    interpolation_step,
+    interpolation_step_ref,
+)
 
 OMEGA = 12.0
 

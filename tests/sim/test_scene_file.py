@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from sim.errors import SimInputError
-from sim.scene_file import load_scene
-from sim.scene_file import SceneError, parse_scene
+from sim.scene_file import SceneError, load_scene, parse_scene
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +49,7 @@ def test_the_moving_droplet_starts_on_the_top_floor(thesis):
 def test_one_ramp_ends_in_the_air_and_the_slide_links_two_floors(thesis):
     ramp = thesis.solid("ramp_air")
     end = top_point(ramp, 1.0)
-    floor_4, floor_3 = thesis.solid("floor_4"), thesis.solid("floor_3")
+    floor_4 = thesis.solid("floor_4")
     assert end[1] > floor_4.center[1] + floor_4.half_extents[1]  # beyond the top terrace's edge
     assert end[2] > floor_4.center[2] + floor_4.half_extents[2]  # and above it: in the air
     slide = thesis.solid("slide")

@@ -6,8 +6,22 @@ import math
 import numpy as np
 import pytest
 
-from sim.shape import (deform_local, extra_term, friction, h_poly, map_points, rotate_about_side, rotate_about_up,
-                       scales, slope_angle, surface_frame, thesis_frame, volume_table, yu_apply, yu_params)
+from sim.shape import (
+    deform_local,
+    extra_term,
+    friction,
+    h_poly,
+    map_points,
+    rotate_about_side,
+    rotate_about_up,
+    scales,
+    slope_angle,
+    surface_frame,
+    thesis_frame,
+    volume_table,
+    yu_apply,
+    yu_params,
+)
 from sim.shape.deform import RAY_COUNT, deformed_volume, map_points_ref
 from sim.shape.yu import deform_local_ref, extra_term_ref
 

@@ -15,9 +15,20 @@ from sim.fields import Balls
 from sim.fields.reference import field_reference
 from sim.surface import PointTransform, extract, extract_with_stats
 from sim.surface.regions import extract_bricks
-from tests.helpers.surface import (BENT_LOOP, R_SURFACE, WORKLOADS, assert_closed, cell_flood_mesh,
-                                   full_grid_counts, inside_radius, one_ball, reference_volume,
-                                   two_balls, twenty_balls, vertex_face_normal_agreement)
+from tests.helpers.surface import (
+    BENT_LOOP,
+    R_SURFACE,
+    WORKLOADS,
+    assert_closed,
+    cell_flood_mesh,
+    full_grid_counts,
+    inside_radius,
+    one_ball,
+    reference_volume,
+    twenty_balls,
+    two_balls,
+    vertex_face_normal_agreement,
+)
 
 # "bricks" is an alias of "marching": the same code, so it is not run again
 METHODS = ["marching", "octree"]

@@ -12,11 +12,17 @@ import pytest
 
 from sim.fields import Balls
 from sim.fields.reference import field_reference
-from sim.surface import KIND_YU, PointTransform, extract, extract_with_stats, tables
-from sim.surface import regions
-from tests.helpers.surface import (R_SURFACE, assert_closed, cell_flood_mesh, one_ball,
-                                   triangle_keys, twenty_balls, two_balls,
-                                   vertex_face_normal_agreement)
+from sim.surface import KIND_YU, PointTransform, extract, extract_with_stats, regions, tables
+from tests.helpers.surface import (
+    R_SURFACE,
+    assert_closed,
+    cell_flood_mesh,
+    one_ball,
+    triangle_keys,
+    twenty_balls,
+    two_balls,
+    vertex_face_normal_agreement,
+)
 
 
 @pytest.mark.parametrize("make, h", [(one_ball, 0.1), (one_ball, 0.03), (two_balls, 0.05),

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import pytest
 
-from viewer.errors import ViewerFailure
 from viewer import context
+from viewer.errors import ViewerFailure
 
 
 def test_headless_context_is_core_330_or_newer(ctx):

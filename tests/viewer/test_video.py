@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from viewer.errors import ViewerFailure, ViewerInputError
 from viewer.app import render_headless
+from viewer.errors import ViewerFailure, ViewerInputError
 from viewer.sample_level import sample_frame
 from viewer.video import VideoWriter, parse_size, write
 
