@@ -18,6 +18,7 @@ BENCHMARKS = {
     "sinkin": "rig.bench_sim",
     "statics": "rig.bench_sim",
     "render": "rig.bench_render",
+    "latency": "rig.bench_latency",
     "thesis": "rig.bench_thesis",
 }
 
