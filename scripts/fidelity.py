@@ -29,7 +29,9 @@ def run(route: str, method: str, fps: float, substeps: bool = True, merge: str |
         world.probe = mon.substep
     period = int(round(1e6 / fps))
     next_us = None
-    for s in trace_samples(trace_path(r)):
+    from rig.sources import route_trace
+
+    for s in trace_samples(route_trace(route, merge or "thesis")):
         if next_us is None:
             next_us = s.t_us
         while s.t_us > next_us:
