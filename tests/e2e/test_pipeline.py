@@ -42,13 +42,15 @@ def test_route_a_through_the_emulated_board_reaches_its_milestones_deterministic
     assert stats.crc_errors == 0 and stats.malformed == 0 and stats.dropped == 0
     problems = check_drive(route, world.events, path)
     assert problems == [], problems
-    # frames every 1/4 s of device time over the whole route, each with the droplet's mesh first
-    assert len(frames) == int(route_duration("a") * 4) + 1
+    # frames every 1/4 s of device time over the whole route, then one after the last sample
+    # (issue 16: every sample is stepped, whatever the frame rate), each with the droplet's mesh first
+    quarters = route_duration("a") * 4
+    assert len(frames) == int(quarters) + 1 + (quarters != int(quarters))
     for frame in frames:  # the moving droplet has its surface in every frame, before and after the merge
         name, mesh = frame.meshes[0]
         assert name == "droplet" and len(mesh.triangles) > 500 and mesh.volume() > 0, frame.hud["t_s"]
     # the same bytes from the same firmware give the same state, bit for bit
-    world2, _, _, _ = _run_route("a", fps=2.0)  # other frame times, same last frame (17.5 s)
+    world2, _, _, _ = _run_route("a", fps=2.0)  # other frame times, the same samples stepped
     assert world2.state_hash() == world.state_hash()
 
 
