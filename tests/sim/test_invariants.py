@@ -3,8 +3,8 @@
 The routes a-d of the thesis level, both movement methods, their bundled traces stepped sample by
 sample with the world's substep probe on (the body's penetration and the level's water at every
 substep), every rendered frame's state measured where something happens (30 frames/s of device
-time for a second after any event and while merging) and 4 frames/s elsewhere; the full 30
-frames/s everywhere is the `slow` variant. Then stress scenes of our own: falls onto floors and
+time for half a second after any event and while merging) and 2 frames/s elsewhere; the full
+30 frames/s everywhere, routes b and d and most stress cases are in the `slow` set (-m slow). Then stress scenes of our own: falls onto floors and
 slides at contact angles 20-160 deg on a tilted board, a ramp's foot, a floor's edge, merges at
 speed, at rest, on a slope and in a chain, measured at every frame.
 """
@@ -21,8 +21,8 @@ from sim.scene_file import load_scene
 from sim.world import World
 
 FPS = 30.0
-SPARSE_FPS = 4.0
-DENSE_AFTER_EVENT_US = 600_000
+SPARSE_FPS = 2.0
+DENSE_AFTER_EVENT_US = 500_000
 METHODS = ("following", "interpolation")
 
 
@@ -73,11 +73,10 @@ def traces():
     return {r: route_samples(r) for r in "abcd"}
 
 
-# the default run: every substep, frames where something happens; route d (77 s, 20 merges)
-# with interpolation only in the slow set (the two methods share the body: the substep checks
-# are the same, the frames differ)
-ROUTE_CASES = [(r, m) for r in "abc" for m in METHODS] + [("d", "following"),
-                                                         pytest.param("d", "interpolation", marks=pytest.mark.slow)]
+# the default run: routes a (a fall, a landing, a ramp's foot, a merge) and c, both methods;
+# b and d (26 and 77 s, the slide and twenty merges) in the slow set with the every-frame runs
+ROUTE_CASES = [(r, m) for r in "ac" for m in METHODS] + [pytest.param(r, m, marks=pytest.mark.slow)
+                                                         for r in "bd" for m in METHODS]
 
 
 @pytest.mark.parametrize("route, method", ROUTE_CASES)
@@ -123,10 +122,10 @@ solids:
 """
 
 
-FALL_CASES = [("following", 20), ("following", 90), ("following", 160), ("interpolation", 45),
+FALL_CASES = [("following", 20), ("following", 160), ("interpolation", 90),
               *(pytest.param(m, a, marks=pytest.mark.slow) for m, a in
-                [("following", 45), ("following", 135), ("interpolation", 20), ("interpolation", 90),
-                 ("interpolation", 135), ("interpolation", 160)])]
+                [("following", 45), ("following", 90), ("following", 135), ("interpolation", 20),
+                 ("interpolation", 45), ("interpolation", 135), ("interpolation", 160)])]
 
 
 @pytest.mark.parametrize("method, angle", FALL_CASES)
@@ -158,7 +157,7 @@ RAMP = """\
 """
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", ["following", pytest.param("interpolation", marks=pytest.mark.slow)])
 def test_down_a_ramp_onto_the_floor_at_its_foot(tmp_path, method):
     """Issue 16: the cap cut at the ramp's plane sank into the floor behind the ramp's foot."""
     scene = scene_file(tmp_path, FLOOR.format(angle=70, extra=RAMP))
