@@ -194,7 +194,7 @@ class Session:
             "link": {"frames_per_s": rate, "dropped": stats.dropped, "crc_errors": stats.crc_errors,
                      "latency_ms": latency_ms},
             "sample_to_frame_ms": self.latency.recent_sample_to_frame_ms(),
-            "surface": {"method": "marching",
+            "surface": {"method": getattr(self.world.droplet, "surface", "marching"),
                         "cube_size": self.relative_cube_size(),
                         "triangles": int(sum(len(m.triangles) for _, m in meshes))},
             "source": self.source,

@@ -116,7 +116,7 @@ class TraceWriter:
         self.commands_sent = 0
         info = {"port": str(port), "baud": str(baud),
                 "tool_version": f"droplet-rig {__version__}", "python": platform.python_version(),
-                "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "source": source}
+                "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"), "source": source}
         if "host" in meta:  # asked for (--meta host): a shared trace carries no host name otherwise
             info["host"] = socket.gethostname()
         info.update({k: str(v) for k, v in (extra or {}).items()})
@@ -205,7 +205,7 @@ class TraceWriter:
             self._writer.finish()
             self._file.close()
 
-    def __enter__(self) -> "TraceWriter":
+    def __enter__(self) -> TraceWriter:
         return self
 
     def __exit__(self, *exc) -> None:

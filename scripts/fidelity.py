@@ -11,7 +11,7 @@ import sys
 import time
 
 from rig.routes.catalog import ROUTES
-from rig.routes.replay import trace_path, trace_samples
+from rig.routes.replay import trace_samples
 from sim.world import World
 
 try:
@@ -56,7 +56,7 @@ def main(argv=None) -> int:
             t0 = time.perf_counter()
             _world, mon = run(route, method, a.fps, merge=a.merge)
             w = mon.worst
-            def f(k):
+            def f(k, w=w):
                 x = w[k]
                 return f"{x.value:.3g}" + ("" if x.t_us is None or x.value == 0 else f" @{x.t_us / 1e6:.2f}s")
             raw = f('volume_raw') if 'volume_raw' in w and w['volume_raw'].t_us is not None else "-"

@@ -43,7 +43,8 @@ OUT_OF_LEVEL_M = 10.0  # a droplet this far outside the level's bounding box is 
 class World:
     """Level + moving droplet + static droplets; see the module docstring."""
 
-    def __init__(self, scene: Scene, method: str = "following", substep_us: int = 1000, merge: str = "thesis"):
+    def __init__(self, scene: Scene, method: str = "following", substep_us: int = 1000, merge: str = "thesis",
+                 density: str = "wyvill", surface: str = "marching"):
         from sim.droplet import MovingDroplet, make_static_droplets
 
         if merge not in MERGE_MODES:
@@ -53,8 +54,9 @@ class World:
         self.merge_mode = merge
         self.body = Body(scene, substep_us=substep_us)
         self.substep_us = self.body.substep_us
-        self.droplet = MovingDroplet(self.body.center, scene.droplet_radius, method=method)
-        self.statics = list(make_static_droplets(list(scene.static_droplets), scene))
+        self.droplet = MovingDroplet(self.body.center, scene.droplet_radius, method=method, density=density,
+                                     surface=surface)
+        self.statics = list(make_static_droplets(list(scene.static_droplets), scene, density=density))
         self._static_index = {name: i for i, name in enumerate(self.body.static_names)}
         self.t_us: int | None = None  # device time of the last sample taken
         self.sim_t_us: int | None = None  # device time the physics has reached (substep grid)
@@ -75,9 +77,11 @@ class World:
 
     @classmethod
     def from_scene(cls, path_or_name="thesis", method: str = "following", substep_us: int = 1000,
-                   merge: str = "thesis") -> World:
-        """A world on the bundled level `path_or_name` ("thesis") or a scene file path."""
-        return cls(load_scene(path_or_name), method=method, substep_us=substep_us, merge=merge)
+                   merge: str = "thesis", density: str = "wyvill", surface: str = "marching") -> World:
+        """A world on the bundled level `path_or_name` ("thesis") or a scene file path; density: the
+        droplets' metaball density (sim.fields.DENSITY_CODES), surface: "marching" or "octree"."""
+        return cls(load_scene(path_or_name), method=method, substep_us=substep_us, merge=merge, density=density,
+                   surface=surface)
 
     # --- what others read --------------------------------------------------------------
     @property

@@ -46,13 +46,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sim.add_argument("--merge", default="momentum", choices=("momentum", "thesis"),
                      help="merging: momentum (the droplet rolls on through it, an inelastic collision; default) or "
                           "thesis (appendix A.4: it stops while the two move together)")
+    sim.add_argument("--surface", default="marching", choices=("marching", "octree"),
+                     help="surface extraction of the moving droplet (thesis ch. 2.1; default marching)")
+    sim.add_argument("--density", default="wyvill",
+                     choices=("blinn", "murakami", "nishimura", "nishimura_printed", "wyvill"),
+                     help="the droplets' metaball density (thesis eq. 1.2-1.5; default wyvill)")
     sim.add_argument("--cube-size", type=float, default=None,
                      help="surface cube size relative to the droplet's influence radius (default: kept constant in triangles)")
     sim.add_argument("--duration", type=float, default=None, help="stop after this many seconds of device time")
     out = parser.add_argument_group("output")
     out.add_argument("--headless", action="store_true", help="render to files even if a display exists")
     out.add_argument("--out", type=Path, default=Path("out"), help="folder for headless output (default out/)")
-    out.add_argument("--video", default="run.mp4", help="video file name in --out (.mp4 or .gif; default run.mp4); the snapshot takes its name with .png")
+    out.add_argument("--video", default="run.mp4",
+                     help="video file name in --out (.mp4 or .gif; default run.mp4); the snapshot takes its name with .png")
     out.add_argument("--size", type=parse_size, default=(640, 480), help="frame size WxH (default 640x480)")
     out.add_argument("--fps", type=float, default=30.0, help="frames per second of device time (default 30)")
     out.add_argument("--record", type=Path, default=None, help="also record the raw bytes to this MCAP trace")
@@ -125,7 +131,8 @@ def _make_world(args):
     from sim.world import World
 
     try:
-        return World.from_scene(args.scene, method=args.movement, merge=args.merge)
+        return World.from_scene(args.scene, method=args.movement, merge=args.merge, density=args.density,
+                                surface=args.surface)
     except FileNotFoundError as exc:
         raise BadInput(f"{args.scene}: no such scene file or bundled level") from exc
 

@@ -63,7 +63,9 @@ class MovingDroplet:
     """The droplet the player steers; see the module docstring. Lengths m, times s, angles rad."""
 
     def __init__(self, center, radius: float, method: str = "following", density: str = "wyvill",
-                 threshold: float = 0.5, sink_method: str = "closed", **params):
+                 threshold: float = 0.5, sink_method: str = "closed", surface: str = "marching", **params):
+        if surface not in ("marching", "octree"):
+            raise ValueError(f"surface must be 'marching' or 'octree', got {surface!r}")
         if method not in K.METHODS:
             raise ValueError(f"method must be one of {sorted(K.METHODS)}, got {method!r}")
         if sink_method not in ("closed", "thesis"):
@@ -78,6 +80,7 @@ class MovingDroplet:
         self.density = density
         self.threshold = float(threshold)
         self.sink_method = sink_method
+        self.surface = surface  # the extraction method of its mesh (sim.surface.extract)
         cfg = np.zeros(K.N_CONFIG)
         cfg[K.C_METHOD] = K.METHODS[method]
         cfg[K.C_OMEGA] = p["omega"]
@@ -274,7 +277,7 @@ class MovingDroplet:
         from sim.surface import extract
 
         h = self.default_cube_size() if cube_size is None else float(cube_size)
-        m = extract(self.balls(), h, transform=self.transform())
+        m = extract(self.balls(), h, method=self.surface, transform=self.transform())
         plane = self.contact_plane()
         if plane is not None:
             m = clip_to_cap(m, *plane)

@@ -1,10 +1,11 @@
-"""Drop stale numba caches of sim.fields and sim.surface.
+"""Drop stale numba caches of the simulation's kernels.
 
 numba checks only the defining file of a cached function, not the files of the functions it
-calls; the surface kernels call sim.fields (density, culling). So
-when any of those sources changed since the caches were written (size or mtime), the cached
-kernels of both packages are removed and compiled afresh on first use. Runs at the import of
-sim.fields, before any kernel is loaded.
+calls: the surface kernels call sim.fields (density, culling), the droplet's and the contact's
+call the density and Yu's map, the physics kernel the contact search. So when any source of a
+package with kernels changed since the caches were written (size or mtime), the cached kernels
+of all of them are removed and compiled afresh on first use. Runs at the import of sim.fields,
+before any kernel is loaded.
 """
 from __future__ import annotations
 
@@ -12,7 +13,9 @@ import os
 from pathlib import Path
 
 _SIM = Path(__file__).resolve().parent.parent
-_PACKAGES = (_SIM / "fields", _SIM / "surface")
+# every folder of sim whose modules define numba kernels (sim/ itself: the physics kernel)
+_PACKAGES = (_SIM / "fields", _SIM / "surface", _SIM / "shape", _SIM / "droplet", _SIM / "contact",
+             _SIM / "movement", _SIM)
 _RECORD = _SIM / "fields" / "__pycache__" / "kernel-sources.stamp"
 
 

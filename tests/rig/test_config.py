@@ -75,3 +75,19 @@ def test_a_bad_config_is_one_line_naming_file_and_line(tmp_path, capsys, text, n
 def test_a_missing_config_file_is_bad_input(tmp_path, capsys):
     assert main(["run", "--config", str(tmp_path / "nope.yaml"), "--print-config"]) == 2
     assert "no such config file" in capsys.readouterr().err
+
+
+def test_surface_and_density_from_the_config_reach_the_world(tmp_path, capsys):
+    from rig.commands.run import _make_world
+
+    conf = tmp_path / "rig.yaml"
+    conf.write_text("surface: octree\ndensity: murakami\n")
+    got = printed_config(capsys, "--config", str(conf))
+    assert got["surface"] == "octree" and got["density"] == "murakami"
+
+    class Args:
+        scene, movement, merge, density, surface = "thesis", "following", "momentum", "murakami", "octree"
+
+    world = _make_world(Args)
+    assert world.droplet.surface == "octree" and world.droplet.density == "murakami"
+    assert all(s.density == "murakami" for s in world.statics)

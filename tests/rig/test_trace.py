@@ -17,8 +17,7 @@ from rig import protocol as P
 from rig.errors import BadInput
 from rig.script import load_script
 from rig.synth import synthesize
-from rig.trace import (CSV_COLUMNS, RAW_TOPIC, SAMPLES_TOPIC, TraceWriter, decode_raw, read_trace, summarize,
-                       write_csv)
+from rig.trace import CSV_COLUMNS, RAW_TOPIC, SAMPLES_TOPIC, TraceWriter, decode_raw, read_trace, summarize, write_csv
 
 
 def test_synth_trace_has_raw_samples_and_metadata(trace_path, script_path):

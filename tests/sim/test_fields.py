@@ -150,7 +150,8 @@ def test_kernel_cache_stamp_is_recorded_and_stable():
     drop_stale_kernel_caches()
     assert drop_stale_kernel_caches() is False  # nothing changed since: caches kept
     stamp = sources_stamp()
-    assert "cells.py" in stamp and "density.py" in stamp and "yu_kernel.py" in stamp
+    for source in ("cells.py", "density.py", "yu_transform.py", "kernel.py", "physics_kernel.py"):
+        assert source in stamp, source
 
 
 # --- issue 16: the four densities are continuous, monotone and vanish at their support --------

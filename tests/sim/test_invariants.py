@@ -4,7 +4,8 @@ The routes a-d of the thesis level, both movement methods, their bundled traces 
 sample with the world's substep probe on (the body's penetration and the level's water at every
 substep), every rendered frame's state measured where something happens (30 frames/s of device
 time for half a second after any event and while merging) and 2 frames/s elsewhere; the full
-30 frames/s everywhere, routes b and d and most stress cases are in the `slow` set (-m slow). Then stress scenes of our own: falls onto floors and
+30 frames/s everywhere, routes b and d and most stress cases are in the `slow` set (-m slow).
+Then stress scenes of our own: falls onto floors and
 slides at contact angles 20-160 deg on a tilted board, a ramp's foot, a floor's edge, merges at
 speed, at rest, on a slope and in a chain, measured at every frame.
 """
