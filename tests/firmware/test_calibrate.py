@@ -16,6 +16,7 @@ from rig.protocol import Sample, SampleFlag, Status, StatusFlag
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = Path(__file__).resolve().parent / "data"
+STILL_BIASED = ROOT / "rig" / "data" / "firmware" / "still_biased.yaml"
 
 
 def calibrate(script, mode, eeprom, speed=2.0):
@@ -49,7 +50,7 @@ def tilt_deg(s: Sample) -> float:
 @pytest.mark.emulator_only
 def test_level_then_clear_and_the_calibration_survives_a_reset(tmp_path):
     eeprom = tmp_path / "eeprom.bin"
-    script = DATA / "still_biased.yaml"
+    script = STILL_BIASED
     code, out, err = calibrate(script, "--level", eeprom)
     assert code == 0, err
     assert "not calibrated" in out and "[##############################] 100%" in out
@@ -90,7 +91,7 @@ def test_six_positions_guided_and_kept_over_a_reset(tmp_path):
 
 @pytest.mark.emulator_only
 def test_gyro_prints_the_bias_it_measured(tmp_path):
-    code, out, err = calibrate(DATA / "still_biased.yaml", "--gyro", tmp_path / "eeprom.bin")
+    code, out, err = calibrate(STILL_BIASED, "--gyro", tmp_path / "eeprom.bin")
     assert code == 0, err
     bias = [float(v) for v in re.findall(r"[xyz] ([+-]\d+\.\d\d) deg/s", out)]
     assert bias == pytest.approx([2.0, -3.0, 1.5], abs=0.05)

@@ -18,7 +18,7 @@ from rig.board import START_BYTE, BoardOptions, EmulatedBoard
 from rig.trace import decode_raw, read_trace
 
 ROOT = Path(__file__).resolve().parents[2]
-SCRIPT = ROOT / "tests" / "firmware" / "data" / "still_biased.yaml"
+SCRIPT = ROOT / "rig" / "data" / "firmware" / "still_biased.yaml"
 CLI = [sys.executable, "-m", "rig.cli"]
 
 
