@@ -1,15 +1,21 @@
 """Tilt traces in MCAP: record raw serial chunks and decoded frames; read them back tolerantly.
 
-Channels:
-- `/rig/raw`      every chunk exactly as received (message encoding `application/octet-stream`,
-                  no schema), log_time = receive time in ns.
+Channels (every one in a well-known MCAP encoding with a schema, so Foxglove opens each):
+- `/rig/raw`      every chunk exactly as received, as a protobuf `rig.SerialChunk` (the bytes and
+                  their receive time), log_time = receive time in ns. Traces written before
+                  `rig.SerialChunk` carry the bare bytes (`application/octet-stream`, no schema):
+                  `read_trace` reads both.
 - `/rig/samples`  decoded SAMPLEs as JSON (with a JSON schema, so Foxglove plots them);
                   log_time = receive time of the chunk that completed the frame,
                   publish_time = unwrapped device time in ns.
-- `/rig/board`    decoded HELLO / STATUS / ACK frames as JSON with a "type" field.
-- `/rig/tx`       every chunk the host sent to the board, exactly as sent (`application/octet-stream`),
-                  log_time = send time in ns: the wake-up byte, commands.
-- `/rig/commands` the COMMAND frames among them, decoded, as JSON with a "type" field.
+- `/rig/board`    decoded HELLO / STATUS / ACK frames as JSON with a "type" field (jsonschema
+                  `rig.BoardFrame`).
+- `/rig/tx`       every chunk the host sent to the board, exactly as sent (a `rig.SerialChunk`, as
+                  `/rig/raw`), log_time = send time in ns: the wake-up byte, commands.
+- `/rig/commands` the COMMAND frames among them, decoded, as JSON with a "type" field (jsonschema
+                  `rig.Command`).
+- more channels through `add_channel` / `write_message` (`rig.foxglove` adds the board's attitude
+  and the 3D scene of a `run --record`).
 Metadata records: `rig` (port, baud, tool version, date, source; the host name only when asked
 for, `meta=("host",)` / `--meta host`), `hello` (the board's first HELLO) and, on a clean close,
 `decoder` (the decoder's counters).
@@ -36,6 +42,8 @@ from mcap.exceptions import EndOfFile
 from mcap.records import Channel, Chunk, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
+
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory, timestamp_pb2
 
 from rig import __version__, validate
 from rig import protocol as P
@@ -67,6 +75,70 @@ SAMPLE_SCHEMA = {
         "flags": {"type": "integer"},
     },
 }
+
+
+def _frame_schema(title: str, classes) -> dict:
+    """A JSON schema of frame_json() dicts of these protocol frame classes (one "type" each)."""
+    kinds = {"int": "integer", "str": "string", "bool": "boolean", "float": "number"}
+    props: dict = {"type": {"type": "string", "enum": [c.__name__.upper() for c in classes]}}
+    for cls in classes:
+        for f in cls.__dataclass_fields__.values():
+            props[f.name] = {"type": kinds.get(str(f.type), "number")}
+    return {"title": title, "type": "object", "properties": props, "required": ["type"]}
+
+
+BOARD_SCHEMA = _frame_schema("rig.BoardFrame", (P.Hello, P.Status, P.Ack))
+COMMAND_SCHEMA = _frame_schema("rig.Command", (P.Command,))
+RAW_ENCODING_OLD = "application/octet-stream"  # /rig/raw and /rig/tx before rig.SerialChunk
+
+
+def file_descriptor_set(descriptor) -> bytes:
+    """The serialized FileDescriptorSet of a protobuf message descriptor and all it imports (the
+    schema data of an MCAP `protobuf` channel)."""
+    out = descriptor_pb2.FileDescriptorSet()
+    seen: set[str] = set()
+
+    def add(fd) -> None:
+        for dep in fd.dependencies:
+            if dep.name not in seen:
+                seen.add(dep.name)
+                add(dep)
+        fd.CopyToProto(out.file.add())
+
+    add(descriptor.file)
+    return out.SerializeToString()
+
+
+def _serial_chunk_class():
+    """rig.SerialChunk { google.protobuf.Timestamp timestamp = 1; bytes data = 2; }, built here
+    (no protoc): bytes on the serial line and when they were received (or sent)."""
+    fdp = descriptor_pb2.FileDescriptorProto(name="rig/SerialChunk.proto", package="rig", syntax="proto3",
+                                             dependency=["google/protobuf/timestamp.proto"])
+    msg = fdp.message_type.add(name="SerialChunk")
+    F = descriptor_pb2.FieldDescriptorProto
+    msg.field.add(name="timestamp", number=1, type=F.TYPE_MESSAGE, label=F.LABEL_OPTIONAL,
+                  type_name=".google.protobuf.Timestamp")
+    msg.field.add(name="data", number=2, type=F.TYPE_BYTES, label=F.LABEL_OPTIONAL)
+    pool = descriptor_pool.DescriptorPool()
+    pool.AddSerializedFile(timestamp_pb2.DESCRIPTOR.serialized_pb)
+    pool.AddSerializedFile(fdp.SerializeToString())
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName("rig.SerialChunk"))
+
+
+SerialChunk = _serial_chunk_class()
+SERIAL_CHUNK_SCHEMA = file_descriptor_set(SerialChunk.DESCRIPTOR)
+
+
+def encode_serial_chunk(data: bytes, t_ns: int) -> bytes:
+    """A `rig.SerialChunk` message: the bytes and their time (ns since the epoch)."""
+    msg = SerialChunk(data=data)
+    msg.timestamp.seconds, msg.timestamp.nanos = divmod(int(t_ns), 1_000_000_000)
+    return msg.SerializeToString()
+
+
+def decode_serial_chunk(payload: bytes) -> bytes:
+    """The bytes of a `rig.SerialChunk` message."""
+    return SerialChunk.FromString(payload).data
 
 
 def sample_json(s: P.Sample) -> dict:
@@ -105,12 +177,16 @@ class TraceWriter:
             raise BadInput(f"{self.path}: cannot write: {exc.strerror}") from None
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library=f"droplet-rig/{__version__}")
-        self._raw = self._writer.register_channel(RAW_TOPIC, "application/octet-stream", 0)
+        chunk_schema = self._writer.register_schema("rig.SerialChunk", "protobuf", SERIAL_CHUNK_SCHEMA)
+        self._raw = self._writer.register_channel(RAW_TOPIC, "protobuf", chunk_schema)
         schema = self._writer.register_schema("rig.TiltSample", "jsonschema", json.dumps(SAMPLE_SCHEMA).encode())
         self._samples = self._writer.register_channel(SAMPLES_TOPIC, "json", schema)
-        self._board = self._writer.register_channel(BOARD_TOPIC, "json", 0)
-        self._tx = self._writer.register_channel(TX_TOPIC, "application/octet-stream", 0)
-        self._commands = self._writer.register_channel(COMMANDS_TOPIC, "json", 0)
+        board = self._writer.register_schema("rig.BoardFrame", "jsonschema", json.dumps(BOARD_SCHEMA).encode())
+        self._board = self._writer.register_channel(BOARD_TOPIC, "json", board)
+        self._tx = self._writer.register_channel(TX_TOPIC, "protobuf", chunk_schema)
+        command = self._writer.register_schema("rig.Command", "jsonschema", json.dumps(COMMAND_SCHEMA).encode())
+        self._commands = self._writer.register_channel(COMMANDS_TOPIC, "json", command)
+        self._extra_seq: dict[int, int] = {}
         self._tx_decoder = P.Decoder()
         self.sent_bytes = 0
         self.commands_sent = 0
@@ -146,7 +222,7 @@ class TraceWriter:
 
     def _write_locked(self, data: bytes, recv_ns: int) -> list:
         w = self._writer
-        w.add_message(self._raw, recv_ns, data, recv_ns, self.chunks)
+        w.add_message(self._raw, recv_ns, encode_serial_chunk(data, recv_ns), recv_ns, self.chunks)
         self.chunks += 1
         self.raw_bytes += len(data)
         frames = self.decoder.feed(data)
@@ -170,7 +246,7 @@ class TraceWriter:
         send_ns = _now_ns() if send_ns is None else int(send_ns)
         data = bytes(data)
         with self._lock:
-            self._writer.add_message(self._tx, send_ns, data, send_ns, self.sent_bytes)
+            self._writer.add_message(self._tx, send_ns, encode_serial_chunk(data, send_ns), send_ns, self.sent_bytes)
             self.sent_bytes += len(data)
             commands = [f for f in self._tx_decoder.feed(data) if isinstance(f, P.Command)]
             for frame in commands:
@@ -179,6 +255,26 @@ class TraceWriter:
                                          send_ns, self.commands_sent)
             self._flush_locked()  # what was sent is on disk at once: it is rare and explains what follows
         return commands
+
+    def add_channel(self, topic: str, message_encoding: str, schema_name: str, schema_encoding: str,
+                    schema_data: bytes) -> int:
+        """Register one more channel (with its schema); returns its id for `write_message`."""
+        with self._lock:
+            schema = self._writer.register_schema(schema_name, schema_encoding, schema_data)
+            channel = self._writer.register_channel(topic, message_encoding, schema)
+            self._extra_seq[channel] = 0
+            return channel
+
+    def write_message(self, channel: int, log_ns: int, data: bytes, publish_ns: int | None = None) -> None:
+        """Record one message on a channel of `add_channel` (flushed like the raw chunks)."""
+        with self._lock:
+            if self._closed:
+                return
+            self._extra_seq[channel] += 1
+            self._writer.add_message(channel, int(log_ns), data, int(log_ns if publish_ns is None else publish_ns),
+                                     self._extra_seq[channel])
+            if time.monotonic() - self._last_flush >= self._flush_interval:
+                self._flush_locked()
 
     def flush(self) -> None:
         """Close the chunk in progress and hand everything to the OS (survives kill -9)."""
@@ -285,7 +381,7 @@ def read_trace(path, *, load_samples: bool = False) -> TraceData:
         f.seek(0)
         src = _PositionedFile(f)
         data = TraceData(path=p)
-        channels: dict[int, str] = {}
+        channels: dict[int, tuple[str, str]] = {}  # id -> (topic, message encoding)
         good, complete, problem = 0, False, ""
         reader = StreamReader(src, emit_chunks=True, validate_crcs=True, record_size_limit=64 << 20)
         try:
@@ -315,20 +411,26 @@ def _problem_text(exc: Exception, pos: int, size: int) -> str:
 
 def _take(rec, data: TraceData, channels: dict, load_samples: bool) -> None:
     if isinstance(rec, Channel):
-        channels[rec.id] = rec.topic
+        channels[rec.id] = (rec.topic, rec.message_encoding)
     elif isinstance(rec, Message):
-        topic = channels.get(rec.channel_id, f"channel {rec.channel_id}")
+        topic, encoding = channels.get(rec.channel_id, (f"channel {rec.channel_id}", ""))
         data.topic_counts[topic] = data.topic_counts.get(topic, 0) + 1
         if topic == RAW_TOPIC:
-            data.raw.append((rec.log_time, bytes(rec.data)))
+            data.raw.append((rec.log_time, _serial_bytes(rec.data, encoding)))
         elif topic == SAMPLES_TOPIC and load_samples:
             data.samples_json.append(json.loads(rec.data))
         elif topic == TX_TOPIC:
-            data.sent.append((rec.log_time, bytes(rec.data)))
+            data.sent.append((rec.log_time, _serial_bytes(rec.data, encoding)))
         elif topic == COMMANDS_TOPIC:
             data.commands_json.append(json.loads(rec.data))
     elif isinstance(rec, Metadata):
         data.metadata[rec.name] = dict(rec.metadata)
+
+
+def _serial_bytes(payload: bytes, encoding: str) -> bytes:
+    """The serial bytes of a /rig/raw or /rig/tx message: a rig.SerialChunk (protobuf), or the
+    bare bytes of a trace written before it."""
+    return decode_serial_chunk(payload) if encoding == "protobuf" else bytes(payload)
 
 
 def decode_raw(raw: list[tuple[int, bytes]]) -> tuple[list, P.DecoderStats]:

@@ -323,8 +323,11 @@ def test_record_killed_keeps_all_but_its_last_flush_and_inspect_says_how_to_repa
     res = subprocess.run([str(CLI), "inspect", str(out), "--repair", str(fixed)], capture_output=True, text=True,
                          timeout=60)
     assert res.returncode == 0, res.stderr
-    with open(fixed, "rb") as f:
-        raw = [m for _, ch, m in make_reader(f).iter_messages() if ch.topic == "/rig/raw"]
+    from mcap_protobuf.decoder import DecoderFactory
+
+    with open(fixed, "rb") as f:  # /rig/raw holds rig.SerialChunk protobuf messages (issue 19)
+        raw = [m for _, ch, _, m in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()
+               if ch.topic == "/rig/raw"]
     assert b"".join(m.data for m in raw) == trace.raw_bytes
 
 

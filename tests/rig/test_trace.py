@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 from rig import protocol as P
 from rig.errors import BadInput
@@ -45,8 +46,11 @@ def test_plain_mcap_reader_opens_the_trace(trace_path):
         topics = {c.topic: c for c in summary.channels.values()}
         assert topics[SAMPLES_TOPIC].message_encoding == "json"
         assert summary.schemas[topics[SAMPLES_TOPIC].schema_id].encoding == "jsonschema"
-        raw = b"".join(m.data for _, _, m in reader.iter_messages(topics=[RAW_TOPIC]))
+        assert topics[RAW_TOPIC].message_encoding == "protobuf"  # rig.SerialChunk: bytes + receive time
         first = next(m for _, _, m in reader.iter_messages(topics=[SAMPLES_TOPIC]))
+    with open(trace_path, "rb") as f:
+        decoded = make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=[RAW_TOPIC])
+        raw = b"".join(proto.data for _, _, _, proto in decoded)
     assert raw == read_trace(trace_path).raw_bytes
     sample = json.loads(first.data)
     assert set(sample) >= {"seq", "t_us", "gravity", "pitch_deg", "roll_deg", "accel", "gyro", "flags"}
@@ -133,12 +137,29 @@ def test_truncated_and_corrupted_files_give_a_prefix(trace_path, tmp_path):
         assert not trace.recovery.complete
         assert trace.raw == full[:len(trace.raw)]
     bad = bytearray(data)
-    bad[len(data) // 2] ^= 0xFF
+    bad[_inside_a_chunk(data, len(data) // 2)] ^= 0xFF
     path = tmp_path / "flipped.mcap"
     path.write_bytes(bytes(bad))
     trace = read_trace(path)
     assert trace.raw == full[:len(trace.raw)] and len(trace.raw) < len(full)
     assert not trace.recovery.complete and trace.recovery.problem
+
+
+def _inside_a_chunk(data: bytes, at: int) -> int:
+    """A byte in the middle of the first Chunk record (CRC-checked) that ends past byte `at` (a
+    byte of a MessageIndex record there would change nothing the reader uses)."""
+    import io
+
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    f = io.BytesIO(data)
+    start = 0
+    for record in StreamReader(f, emit_chunks=True).records:
+        if isinstance(record, Chunk) and f.tell() > at:
+            return (max(start, at) + f.tell()) // 2
+        start = f.tell()
+    raise AssertionError("no chunk past the middle")
 
 
 def test_not_an_mcap_is_bad_input(tmp_path):
