@@ -58,7 +58,12 @@ class Session:
     A board that restarts (unplugged and plugged back: an Uno resets when its port opens) starts
     its clock again at zero; the session rebases such samples so device time keeps going forward
     (a function of the bytes alone, so replays stay deterministic).
+
+    on_state, if set, is called as on_state(session, frame_state) with every FrameState made
+    (rig.foxglove records and serves the attitude and the scene from it).
     """
+
+    on_state: Callable[["Session", object], None] | None = None
 
     def __init__(self, link: Link, world, source: str, cube_size: float | None = None,
                  stop_at_us: int | None = None, log: SessionLog | None = None):
@@ -183,8 +188,11 @@ class Session:
         t0 = time.perf_counter()
         meshes = self.world.meshes(self._absolute_cube_size())
         extract_ms = (time.perf_counter() - t0) * 1e3
-        return FrameState(self.world.scene, meshes, np.array(self.world.droplet_position),
-                          np.array(self.world.gravity_board), self.hud(meshes, extract_ms))
+        state = FrameState(self.world.scene, meshes, np.array(self.world.droplet_position),
+                           np.array(self.world.gravity_board), self.hud(meshes, extract_ms))
+        if self.on_state is not None:
+            self.on_state(self, state)
+        return state
 
     def _influence_radius(self) -> float:
         return float(self.world.droplet.balls().radii.max())

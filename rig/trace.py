@@ -38,12 +38,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory, timestamp_pb2
 from mcap.exceptions import EndOfFile
 from mcap.records import Channel, Chunk, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
-
-from google.protobuf import descriptor_pb2, descriptor_pool, message_factory, timestamp_pb2
 
 from rig import __version__, validate
 from rig import protocol as P
@@ -84,7 +83,8 @@ def _frame_schema(title: str, classes) -> dict:
     for cls in classes:
         for f in cls.__dataclass_fields__.values():
             props[f.name] = {"type": kinds.get(str(f.type), "number")}
-    return {"title": title, "type": "object", "properties": props, "required": ["type"]}
+    return {"title": title, "type": "object", "properties": props, "required": ["type"],
+            "additionalProperties": False}
 
 
 BOARD_SCHEMA = _frame_schema("rig.BoardFrame", (P.Hello, P.Status, P.Ack))
@@ -192,7 +192,7 @@ class TraceWriter:
         self.commands_sent = 0
         info = {"port": str(port), "baud": str(baud),
                 "tool_version": f"droplet-rig {__version__}", "python": platform.python_version(),
-                "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "source": source}
+                "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"), "source": source}
         if "host" in meta:  # asked for (--meta host): a shared trace carries no host name otherwise
             info["host"] = socket.gethostname()
         info.update({k: str(v) for k, v in (extra or {}).items()})
@@ -301,7 +301,7 @@ class TraceWriter:
             self._writer.finish()
             self._file.close()
 
-    def __enter__(self) -> "TraceWriter":
+    def __enter__(self) -> TraceWriter:
         return self
 
     def __exit__(self, *exc) -> None:

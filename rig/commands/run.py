@@ -55,6 +55,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     out.add_argument("--meta", action="append", choices=("host",), default=[],
                      help="with --record: also write this into the trace's metadata (host: the host name)")
     out.add_argument("--quiet", action="store_true", help="no event log on stdout")
+    fox = parser.add_argument_group("Foxglove (the attitude and the 3D scene also go into --record's trace)")
+    fox.add_argument("--foxglove", action="store_true",
+                     help="serve the run live to Foxglove over its WebSocket protocol, on 127.0.0.1 only")
+    fox.add_argument("--foxglove-port", type=int, default=8765, help="port of --foxglove (default 8765; 0: any free)")
 
 
 MAX_CUBE_SIZE = 1.0       # relative to the droplet's influence radius
@@ -67,6 +71,7 @@ def _check(args, windowed: bool) -> None:
     validate.number("--fps", args.fps, above=0, maximum=1000)
     validate.number("--duration", args.duration, above=0, maximum=1e7)
     validate.number("--baud", args.baud, minimum=50, maximum=4_000_000)
+    validate.number("--foxglove-port", args.foxglove_port, minimum=0, maximum=65535)
     validate.number("--cube-size", args.cube_size, above=0, maximum=MAX_CUBE_SIZE)
     if args.cube_size is not None:  # the droplet's surface: at most 4 pi / h^2 cells (h relative to R)
         validate.check_memory(4 * math.pi / args.cube_size ** 2 * SURFACE_BYTES_PER_CELL,
@@ -119,11 +124,15 @@ def run(args: argparse.Namespace) -> int:
 
         writer = TraceWriter(args.record, port=args.port or "", baud=args.baud, source="droplet-rig run",
                              meta=args.meta)
+    tap = None
     try:
+        tap = _foxglove_tap(args, writer, log)
         source = sources.open_source(args.port, args.trace, args.emulated, args.route, args.baud, speed,
-                                     raw_sink=writer.write_chunk if writer else None,
+                                     raw_sink=tap.raw_sink if tap else writer.write_chunk if writer else None,
                                      log=log.echo or (lambda _m: None))
     except BaseException:
+        if tap is not None:
+            tap.close()
         if writer is not None:
             writer.close()
         raise
@@ -131,6 +140,7 @@ def run(args: argparse.Namespace) -> int:
     session = Session(source.link, world, source.label, cube_size=args.cube_size,
                       stop_at_us=None if duration is None else int(duration * 1e6), log=log)
     session.take_frames(source.first_frames)
+    session.on_state = tap.on_state if tap else None
     log.add(None, f"source: {source.label}")
     try:
         if windowed:
@@ -142,12 +152,27 @@ def run(args: argparse.Namespace) -> int:
             shown, written = _render_files(args, session)
     finally:
         source.close()
+        if tap is not None:
+            tap.close()
         if writer is not None:
             writer.close()
     if session.samples == 0:
         raise Failure(f"{source.label}: no samples arrived (decoder: {source.link.decoder.stats.as_dict()})")
     _summary(session, shown, written + ([args.record] if args.record else []))
     return 0
+
+
+def _foxglove_tap(args, writer, log):
+    """The Foxglove tap of a run: with --record (attitude and scene into the trace) and/or
+    --foxglove (the live server); None with neither."""
+    if writer is None and not args.foxglove:
+        return None
+    from rig.foxglove import FoxgloveTap, LiveServer
+
+    server = LiveServer(args.foxglove_port) if args.foxglove else None
+    if server is not None:
+        log.add(None, f"foxglove: serving live on {server.url} (Foxglove: open connection, Foxglove WebSocket)")
+    return FoxgloveTap(writer, server)
 
 
 def _render_files(args, session) -> tuple[int, list[Path]]:
