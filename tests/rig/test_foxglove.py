@@ -314,3 +314,23 @@ def test_run_help_names_the_foxglove_options():
     res = subprocess.run([str(CLI), "run", "--help"], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and "--foxglove" in res.stdout and "--foxglove-port" in res.stdout
     assert "127.0.0.1" in res.stdout
+
+
+@pytest.mark.slow
+def test_run_record_gives_a_trace_that_opens_in_foxglove_with_the_3d_scene(tmp_path, trace_path):
+    """The whole run (World, surface, headless render): the recorded trace has every channel, the
+    attitude and the scene at 15 Hz of device time, the droplet's mesh in it, the raw bytes exact."""
+    import os
+
+    from tests.rig.conftest import run_cli
+
+    out = tmp_path / "rec.mcap"
+    res = run_cli("run", "--trace", trace_path, "--headless", "--out", tmp_path / "o", "--record", out,
+                  "--duration", "2", "--quiet", timeout=1800, env=dict(os.environ, DROPLET_HEADLESS="1"))
+    assert res.returncode == 0, res.stderr
+    got = check_all_channels(out)
+    assert T.read_trace(out).raw_bytes == T.read_trace(trace_path).raw_bytes[:len(T.read_trace(out).raw_bytes)]
+    assert 2 * 15 - 1 <= len(got[ATTITUDE_TOPIC]) == len(got[SCENE_TOPIC]) <= 2 * 15 + 2
+    _, update = got[SCENE_TOPIC][-1]
+    drops = next(e for e in update.entities if e.id == "droplets")
+    assert drops.triangles and len(drops.triangles[0].indices) > 100
