@@ -317,6 +317,7 @@ def test_run_help_names_the_foxglove_options():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)  # the World's numba kernels compile on first use: many minutes on a loaded machine
 def test_run_record_gives_a_trace_that_opens_in_foxglove_with_the_3d_scene(tmp_path, trace_path):
     """The whole run (World, surface, headless render): the recorded trace has every channel, the
     attitude and the scene at 15 Hz of device time, the droplet's mesh in it, the raw bytes exact."""

@@ -326,8 +326,8 @@ def test_record_killed_keeps_all_but_its_last_flush_and_inspect_says_how_to_repa
     from mcap_protobuf.decoder import DecoderFactory
 
     with open(fixed, "rb") as f:  # /rig/raw holds rig.SerialChunk protobuf messages (issue 19)
-        raw = [m for _, ch, _, m in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()
-               if ch.topic == "/rig/raw"]
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        raw = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/rig/raw"])]
     assert b"".join(m.data for m in raw) == trace.raw_bytes
 
 
