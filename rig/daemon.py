@@ -14,7 +14,6 @@ decoder's counters; a board that disappears is reconnected by the link.
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -22,6 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rig import protocol as P
+from rig.board_state import ack_words, board_words
+from rig.latency import Latency, now_ns
 from rig.link import Link
 
 SENSOR_FLAG_TEXT = "sensor lost"
@@ -84,15 +85,28 @@ class Session:
         self.live = False  # True once live_frames() drives the session
         self._t_offset_us = 0  # added to device times after a board restart
         self._last_t_us: int | None = None
+        self._past_limit = False  # a sample past stop_at_us arrived (and was left out)
+        self.on_frame: Callable[[object], None] | None = None  # called with the world before each frame
+        self.latency = Latency()  # per-stage host times (rig.latency); on_drawn feeds its last stage
+        self._read_ns: dict[int, int] = {}  # id(sample) -> when its bytes were read, until stepped
+        self._last_flags: int | None = None  # SampleFlag bits of the last SAMPLE
+        self._last_frame_ns: int | None = None  # when the last frame's bytes were read (host clock)
 
     def take_frames(self, frames: list) -> None:
         """Frames read before the session started (a handshake's HELLO), in order."""
         for frame in frames:
             self._take(frame)
 
+    def on_drawn(self, t0_ns: int, t1_ns: int) -> None:
+        """The viewer drew (or presented) the last frame state from t0_ns to t1_ns."""
+        self.latency.drawn(t0_ns, t1_ns)
+
     # --- intake ------------------------------------------------------------------------
-    def _take(self, frame) -> None:
+    def _take(self, frame, read_ns: int | None = None, decoded_ns: int | None = None) -> None:
+        if read_ns is not None:
+            self._last_frame_ns = read_ns
         if isinstance(frame, P.Sample):
+            self._last_flags = frame.flags
             t_us = frame.t_us + self._t_offset_us
             if self._last_t_us is not None and t_us <= self._last_t_us:
                 self._t_offset_us += self._last_t_us + RESTART_GAP_US - t_us
@@ -104,6 +118,9 @@ class Session:
                 self.first_t_us = t_us
             self._last_t_us = t_us
             self._pending.append(frame)
+            if read_ns is not None:
+                self._read_ns[id(frame)] = read_ns
+                self.latency.frames_read([(read_ns, decoded_ns)])
         elif isinstance(frame, P.Hello):
             self.hello = frame
             self.log.add(None, f"board: {frame.name!r} firmware {frame.firmware} sensor 0x{frame.who_am_i:02x} "
@@ -114,24 +131,27 @@ class Session:
             if frame.sensor_lost != lost_before:
                 self.log.add(frame.t_us, "sensor lost" if frame.sensor_lost else "sensor back")
         elif isinstance(frame, P.Ack):
-            self.log.add(None, f"ack {frame.command} tag {frame.tag}: result {frame.result}")
+            self.log.add(None, ack_words(frame))
 
     def _read(self, timeout_s: float) -> bool:
         """Move what the link has into the pending queue; wait up to timeout_s for the first frame."""
-        frame = self.link.get(timeout_s)
-        if frame is None:
+        got = self.link.get_stamped(timeout_s)
+        if got is None:
             return False
-        self._take(frame)
-        for frame in self.link.drain():
-            self._take(frame)
+        self._take(*got)
+        for stamped in self.link.drain_stamped():
+            self._take(*stamped)
         return True
 
     def _step(self, samples: list) -> None:
         if not samples:
             return
-        t0 = time.perf_counter()
+        t0 = now_ns()
         self.world.step(samples)
-        self._last_sim_ms = (time.perf_counter() - t0) * 1e3
+        t1 = now_ns()
+        self._last_sim_ms = (t1 - t0) * 1e-6
+        read = self._read_ns
+        self.latency.stepped([r for r in (read.pop(id(s), None) for s in samples) if r is not None], t0, t1)
         self.samples += len(samples)
         self._recent_t.extend(s.t_us for s in samples)
         events = self.world.events
@@ -142,6 +162,8 @@ class Session:
     @property
     def ended(self) -> bool:
         """True when the device time limit is reached or the link has nothing more to give."""
+        if self._past_limit:
+            return True
         if self.stop_at_us is not None and self.world.t_us is not None and self.first_t_us is not None:
             if self.world.t_us - self.first_t_us >= self.stop_at_us:
                 return True
@@ -150,9 +172,12 @@ class Session:
     def pump(self, timeout_s: float = 0.0) -> int:
         """Step the world with every sample that has arrived (waiting up to timeout_s); returns how many."""
         self._read(timeout_s)
-        batch = list(self._pending)
-        self._pending.clear()
+        limit = None if self.stop_at_us is None or self.first_t_us is None else self.first_t_us + self.stop_at_us
+        batch = [s for s in self._pending if limit is None or s.t_us <= limit]  # none past stop_at_us,
+        self._past_limit = self._past_limit or len(batch) < len(self._pending)
+        self._pending.clear()  # as frames_by_device_time: a window and a file run step the same samples
         self._step(batch)
+        self._read_ns.clear()  # the samples left out past stop_at_us
         return len(batch)
 
     # --- output ----------------------------------------------------------------------------
@@ -173,21 +198,40 @@ class Session:
             "sim_ms": self._last_sim_ms + extract_ms,
             "link": {"frames_per_s": rate, "dropped": stats.dropped, "crc_errors": stats.crc_errors,
                      "latency_ms": latency_ms},
+            "sample_to_frame_ms": self.latency.recent_sample_to_frame_ms(),
             "surface": {"method": "marching",
                         "cube_size": self.relative_cube_size(),
                         "triangles": int(sum(len(m.triangles) for _, m in meshes))},
             "source": self.source,
             "t_s": None if self.world.t_us is None else (self.world.t_us - (self.first_t_us or 0)) * 1e-6,
             "status": status,
+            "board": board_words(self._last_flags, self.status, self._silent_s()),
         }
+
+    def _silent_s(self) -> float | None:
+        """Host seconds since a live link last brought a frame (None when not live)."""
+        if not self.live or self._last_frame_ns is None:
+            return None
+        return (now_ns() - self._last_frame_ns) * 1e-9
+
+    def send_command(self, name: str) -> bool:
+        """Send a command by CommandId name (the window's L and G keys); logged for the HUD."""
+        command = P.CommandId[name]
+        sent = self.link.send(P.Command(int(command), 0, 0))
+        self.log.add(None, f"{name}: sent, waiting for the board" if sent else f"{name}: not sent, no board")
+        return sent
 
     def frame_state(self):
         """The FrameState of the current state (extracts the droplet's surface now)."""
         from viewer.frame import FrameState
 
-        t0 = time.perf_counter()
+        if self.on_frame is not None:
+            self.on_frame(self.world)
+        t0 = now_ns()
         meshes = self.world.meshes(self._absolute_cube_size())
-        extract_ms = (time.perf_counter() - t0) * 1e3
+        t1 = now_ns()
+        self.latency.mesh_ready(t0, t1)
+        extract_ms = (t1 - t0) * 1e-6
         state = FrameState(self.world.scene, meshes, np.array(self.world.droplet_position),
                            np.array(self.world.gravity_board), self.hud(meshes, extract_ms))
         if self.on_state is not None:
@@ -243,7 +287,27 @@ class Session:
             while self._pending and self._pending[0].t_us > next_us and (limit is None or next_us <= limit):
                 yield self.frame_state()
                 next_us += period_us
-        if next_us is not None and (limit is None or next_us <= limit):
-            self._step(list(self._pending))  # the link ended: the rest, then the last frame
-            self._pending.clear()
+        if next_us is None:
+            return
+        # Every sample is stepped, whatever the frame rate: the samples after the last frame's
+        # time (up to stop_at_us) go in now, then one more frame shows the state after the last.
+        stepped = self._step_rest(limit, idle_timeout_s)
+        if stepped or next_us <= (limit if limit is not None else next_us):
             yield self.frame_state()
+
+    def _step_rest(self, limit: int | None, idle_timeout_s: float) -> int:
+        """Step what is pending and what the link still brings, up to device time `limit` (None:
+        all of it, until the link ends or stays silent for idle_timeout_s); returns how many."""
+        stepped = 0
+        while True:
+            batch = []
+            while self._pending and (limit is None or self._pending[0].t_us <= limit):
+                batch.append(self._pending.popleft())
+            self._step(batch)
+            stepped += len(batch)
+            if self._pending:  # past the limit: the rest is not part of this run
+                self._pending.clear()
+                self._read_ns.clear()
+                return stepped
+            if not self._read(idle_timeout_s):
+                return stepped
