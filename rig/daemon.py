@@ -64,7 +64,7 @@ class Session:
     (rig.foxglove records and serves the attitude and the scene from it).
     """
 
-    on_state: Callable[["Session", object], None] | None = None
+    on_state: Callable[[Session, object], None] | None = None
 
     def __init__(self, link: Link, world, source: str, cube_size: float | None = None,
                  stop_at_us: int | None = None, log: SessionLog | None = None):
