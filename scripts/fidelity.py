@@ -11,7 +11,7 @@ import sys
 import time
 
 from rig.routes.catalog import ROUTES
-from rig.routes.replay import trace_path, trace_samples
+from rig.routes.replay import trace_samples
 from sim.world import World
 
 try:
@@ -29,7 +29,9 @@ def run(route: str, method: str, fps: float, substeps: bool = True, merge: str |
         world.probe = mon.substep
     period = int(round(1e6 / fps))
     next_us = None
-    for s in trace_samples(trace_path(r)):
+    from rig.sources import route_trace
+
+    for s in trace_samples(route_trace(route, merge or "thesis")):
         if next_us is None:
             next_us = s.t_us
         while s.t_us > next_us:
@@ -54,7 +56,7 @@ def main(argv=None) -> int:
             t0 = time.perf_counter()
             _world, mon = run(route, method, a.fps, merge=a.merge)
             w = mon.worst
-            def f(k):
+            def f(k, w=w):
                 x = w[k]
                 return f"{x.value:.3g}" + ("" if x.t_us is None or x.value == 0 else f" @{x.t_us / 1e6:.2f}s")
             raw = f('volume_raw') if 'volume_raw' in w and w['volume_raw'].t_us is not None else "-"

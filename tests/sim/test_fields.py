@@ -6,11 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from sim.fields import Balls, DENSITY_CODES, field, field_and_gradient, gradient
+from sim.fields import DENSITY_CODES, Balls, field, field_and_gradient, gradient
 from sim.fields.cull import BallIndex
 from sim.fields.density import density, density_bounds, density_ds, support_factor
-from sim.fields.reference import (density_derivative_reference, density_reference, field_reference,
-                                  gradient_reference)
+from sim.fields.reference import density_derivative_reference, density_reference, field_reference, gradient_reference
 
 KINDS = sorted(DENSITY_CODES)
 
@@ -151,7 +150,8 @@ def test_kernel_cache_stamp_is_recorded_and_stable():
     drop_stale_kernel_caches()
     assert drop_stale_kernel_caches() is False  # nothing changed since: caches kept
     stamp = sources_stamp()
-    assert "cells.py" in stamp and "density.py" in stamp and "yu_kernel.py" in stamp
+    for source in ("cells.py", "density.py", "yu_transform.py", "kernel.py", "physics_kernel.py"):
+        assert source in stamp, source
 
 
 # --- issue 16: the four densities are continuous, monotone and vanish at their support --------
