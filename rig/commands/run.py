@@ -80,6 +80,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     out.add_argument("--check", action="store_true",
                      help="measure the water invariants (visible volume, mesh and body depth in solids, total "
                           "water) at every frame and substep and print the worst of each")
+    fox = parser.add_argument_group("Foxglove (the attitude and the 3D scene also go into --record's trace)")
+    fox.add_argument("--foxglove", action="store_true",
+                     help="serve the run live to Foxglove over its WebSocket protocol, on 127.0.0.1 only")
+    fox.add_argument("--foxglove-port", type=int, default=8765, help="port of --foxglove (default 8765; 0: any free)")
 
 
 def config_defaults(argv: list[str]) -> dict:
@@ -103,6 +107,7 @@ def _check(args, windowed: bool) -> None:
     validate.number("--fps", args.fps, above=0, maximum=1000)
     validate.number("--duration", args.duration, above=0, maximum=1e7)
     validate.number("--baud", args.baud, minimum=50, maximum=4_000_000)
+    validate.number("--foxglove-port", args.foxglove_port, minimum=0, maximum=65535)
     validate.number("--cube-size", args.cube_size, above=0, maximum=MAX_CUBE_SIZE)
     if args.cube_size is not None:  # the droplet's surface: at most 4 pi / h^2 cells (h relative to R)
         validate.check_memory(4 * math.pi / args.cube_size ** 2 * SURFACE_BYTES_PER_CELL,
@@ -171,11 +176,15 @@ def run(args: argparse.Namespace) -> int:
 
         writer = TraceWriter(args.record, port=args.port or "", baud=args.baud, source="droplet-rig run",
                              meta=args.meta)
+    tap = None
     try:
+        tap = _foxglove_tap(args, writer, log)
         source = sources.open_source(args.port, args.trace, args.emulated, args.route, args.baud, speed,
-                                     raw_sink=writer.write_chunk if writer else None,
+                                     raw_sink=tap.raw_sink if tap else writer.write_chunk if writer else None,
                                      log=log.echo or (lambda _m: None), merge=args.merge)
     except BaseException:
+        if tap is not None:
+            tap.close()
         if writer is not None:
             writer.close()
         raise
@@ -183,6 +192,7 @@ def run(args: argparse.Namespace) -> int:
     session = Session(source.link, world, source.label, cube_size=args.cube_size,
                       stop_at_us=None if duration is None else int(duration * 1e6), log=log)
     session.take_frames(source.first_frames)
+    session.on_state = tap.on_state if tap else None
     log.add(None, f"source: {source.label}")
     from sim.invariants import total_water
 
@@ -208,6 +218,8 @@ def run(args: argparse.Namespace) -> int:
             shown, written = _render_files(args, session)
     finally:
         source.close()
+        if tap is not None:
+            tap.close()
         if writer is not None:
             writer.close()
     if session.samples == 0:
@@ -226,6 +238,19 @@ def run(args: argparse.Namespace) -> int:
         if monitor.failures():
             return 1
     return 0
+
+
+def _foxglove_tap(args, writer, log):
+    """The Foxglove tap of a run: with --record (attitude and scene into the trace) and/or
+    --foxglove (the live server); None with neither."""
+    if writer is None and not args.foxglove:
+        return None
+    from rig.foxglove import FoxgloveTap, LiveServer
+
+    server = LiveServer(args.foxglove_port) if args.foxglove else None
+    if server is not None:
+        log.add(None, f"foxglove: serving live on {server.url} (Foxglove: open connection, Foxglove WebSocket)")
+    return FoxgloveTap(writer, server)
 
 
 def _first_frame_noted(session):

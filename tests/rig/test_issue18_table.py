@@ -323,8 +323,11 @@ def test_record_killed_keeps_all_but_its_last_flush_and_inspect_says_how_to_repa
     res = subprocess.run([str(CLI), "inspect", str(out), "--repair", str(fixed)], capture_output=True, text=True,
                          timeout=60)
     assert res.returncode == 0, res.stderr
-    with open(fixed, "rb") as f:
-        raw = [m for _, ch, m in make_reader(f).iter_messages() if ch.topic == "/rig/raw"]
+    from mcap_protobuf.decoder import DecoderFactory
+
+    with open(fixed, "rb") as f:  # /rig/raw holds rig.SerialChunk protobuf messages (issue 19)
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        raw = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/rig/raw"])]
     assert b"".join(m.data for m in raw) == trace.raw_bytes
 
 
