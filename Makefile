@@ -39,7 +39,8 @@ warm: venv-test
 	@$(BIN)/python -m rig.warm --for all
 
 demo: system venv firmware warm-run
-	$(BIN)/droplet-rig run
+	@mkdir -p out
+	$(BIN)/droplet-rig run --report out/report.json
 
 lint: venv-test
 	$(BIN)/ruff check .

@@ -198,7 +198,8 @@ class Session:
             "sim_ms": self._last_sim_ms + extract_ms,
             "link": {"frames_per_s": rate, "dropped": stats.dropped, "crc_errors": stats.crc_errors,
                      "latency_ms": latency_ms},
-            "sample_to_frame_ms": self.latency.recent_sample_to_frame_ms(),
+            # live only, as latency_ms: rendering by device time queues the samples by design
+            "sample_to_frame_ms": self.latency.recent_sample_to_frame_ms() if self.live else None,
             "surface": {"method": getattr(self.world.droplet, "surface", "marching"),
                         "cube_size": self.relative_cube_size(),
                         "triangles": int(sum(len(m.triangles) for _, m in meshes))},

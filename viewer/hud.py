@@ -59,7 +59,9 @@ class Hud:
         fps, frame_ms = hud.get("fps"), hud.get("frame_ms")
         out = [f"fps {_num(fps, 1)}  frame {_num(frame_ms, 1)} ms (smooth <= {SMOOTH_MS:.0f})"]
         if hud.get("sample_to_frame_ms") is not None:  # the median time from the serial line to the screen
-            out[0] += f"  sample->frame {_num(hud['sample_to_frame_ms'], 1)} ms"
+            out.append(f"sample to frame {_num(hud['sample_to_frame_ms'], 1)} ms")
+        # the board's state in plain words next: on a small frame the panel keeps its first lines
+        out += [str(line) for line in hud.get("board") or ()]
         if hud.get("sim_ms") is not None:
             out.append(f"sim + surface {_num(hud['sim_ms'], 1)} ms")
         surface = hud.get("surface") or {}
@@ -78,7 +80,7 @@ class Hud:
             out.append(f"t {_num(hud['t_s'], 2)} s")
         if hud.get("status"):
             out.append(str(hud["status"]))
-        out += [str(line) for line in hud.get("board") or ()]  # the board's state in plain words
+
         return out
 
     def layout(self, hud: dict, gravity_board: np.ndarray, triangles: int, size: tuple[int, int]) -> np.ndarray:
