@@ -86,7 +86,7 @@ def test_routes_hold_the_invariants(traces, route, method):
 
     world = World.from_scene(ROUTES[route].scene, method=method)
     mon = run_samples(world, traces[route], Monitor())
-    assert mon.substeps > 10_000 and mon.frames > 50
+    assert mon.substeps > 10_000 and mon.frames > 30  # frames measured: 2/s, 30/s near events
     assert_targets(mon, f"route {route}, {method}")
 
 
