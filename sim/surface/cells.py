@@ -31,7 +31,6 @@ import numpy as np
 from numba import njit
 
 from sim.fields.cull import field_at, field_grad_at
-from sim.fields.density import density, density_ds
 from sim.surface.args import (
     COORD_LIMIT,
     FA_DIMS,
@@ -455,18 +454,7 @@ def _corner_value(fa, x, y, z):
     if tkind != KIND_IDENTITY:
         r = apply(tkind, tparams, x, y, z)
         x, y, z = r[0], r[1], r[2]
-    f = 0.0
-    cell = culling_cell(meta[0], meta[1], meta[2], meta[3], dims[0], dims[1], dims[2], x, y, z)
-    if cell >= 0:
-        for t in range(starts[cell], starts[cell + 1]):
-            b = items[t]
-            dx = x - packed[b, 0]
-            dy = y - packed[b, 1]
-            dz = z - packed[b, 2]
-            dd = dx * dx + dy * dy + dz * dz
-            if dd < packed[b, 5]:
-                f += packed[b, 4] * density(kind, dd * packed[b, 3])
-    return f
+    return field_at(kind, packed, meta, dims, starts, items, x, y, z)
 
 
 @njit(cache=True, inline="always")
@@ -574,34 +562,7 @@ def _field_grad_culled(fa, x, y, z):
     """Field and gradient (1/m) at the mesh-space point (x, y, z): at T(p), summed over its
     culling cell's balls, the gradient through T's Jacobian."""
     kind, packed, meta, dims, starts, items, T0, tkind, tparams = fa[:9]
-    X, Y, Z = x, y, z
-    j00 = j11 = j22 = 1.0
-    j01 = j02 = j10 = j12 = j20 = j21 = 0.0
-    if tkind != KIND_IDENTITY:
-        X, Y, Z, j00, j01, j02, j10, j11, j12, j20, j21, j22 = apply(tkind, tparams, x, y, z)
-    f = 0.0
-    gx = gy = gz = 0.0
-    cell = culling_cell(meta[0], meta[1], meta[2], meta[3], dims[0], dims[1], dims[2], X, Y, Z)
-    if cell >= 0:
-        for t in range(starts[cell], starts[cell + 1]):
-            b = items[t]
-            dx = X - packed[b, 0]
-            dy = Y - packed[b, 1]
-            dz = Z - packed[b, 2]
-            dd = dx * dx + dy * dy + dz * dz
-            if dd < packed[b, 5]:
-                inv = packed[b, 3]
-                dv0, dv1 = density_ds(kind, dd * inv)
-                qb = packed[b, 4]
-                f += qb * dv0
-                kk = 2.0 * qb * dv1 * inv
-                gx += kk * dx
-                gy += kk * dy
-                gz += kk * dz
-    if tkind != KIND_IDENTITY:
-        gx, gy, gz = (j00 * gx + j10 * gy + j20 * gz, j01 * gx + j11 * gy + j21 * gz,
-                      j02 * gx + j12 * gy + j22 * gz)
-    return f, gx, gy, gz
+    return field_grad_world(kind, packed, meta, dims, starts, items, tkind, tparams, x, y, z)
 
 
 @njit(cache=True, inline="always")
@@ -753,20 +714,6 @@ def _flood_batch(bkeys, bpages, vals, flags, edges, verts, norms, tris, stack, c
     cnt[N_TRIS] = nt
     cnt[TOP] = top
     cnt[EVALS] = evals
-
-
-@njit(cache=True)
-def culling_cell(g0, g1, g2, ginv, d0, d1, d2, x, y, z):
-    """Index of the ball-culling cell holding (x, y, z), or -1 outside (scalars only)."""
-    fx = (x - g0) * ginv
-    fy = (y - g1) * ginv
-    fz = (z - g2) * ginv
-    if fx < 0.0 or fy < 0.0 or fz < 0.0:
-        return -1
-    ix, iy, iz = int(fx), int(fy), int(fz)
-    if ix >= d0 or iy >= d1 or iz >= d2:
-        return -1
-    return (ix * d1 + iy) * d2 + iz
 
 
 def workspace_bytes(ws) -> int:
