@@ -1,133 +1,198 @@
 """`droplet-rig bench latency`: a sample's way from the serial line to the screen, stage by stage,
 and the highest SAMPLE rate the daemon keeps up with.
 
-Latency: route a's trace as the firmware sent it (rig/routes/traces/a.mcap) through replay:// at
-real time -> Link -> Session -> World -> headless rendering at 60 fps of device time, at the
-default cube size and at a finer one; the per-stage times of rig.latency (p50/p99/max).
+Latency, headless: route a's trace as the firmware sent it (rig/routes/traces/a.mcap) through
+replay:// at real time (200 Hz) -> Link -> Session -> World -> meshes, the loop waiting for each
+frame as it comes and extracting the meshes at once (the best a daemon can do: sample_to_mesh is
+then read + decode + step + extract), at the default cube size and a coarser one, after a warm-up
+pass that loads every kernel (a first run also pays numba's cache loading); then the same
+with the window's loop (pump what arrived, mesh, render 640x480 and read it back, at most 60 fps),
+for sample_to_frame. The per-stage times are rig.latency's (p50/p99/max).
 
-Throughput: the same trace replayed at 5x, 10x, 20x and 40x (1, 2, 4 and 8 kHz of SAMPLEs), the
-session pumping whatever arrived before each frame of a 60 fps wall-clock loop that extracts the
-meshes and renders them headless (a window's loop). It keeps up when every sample is stepped,
-the run takes no longer than the trace at that speed (+10%), and the newest sample is at most
-100 ms old when its frame is drawn (sample_to_frame p99).
+Throughput: route a's tilt script synthesized at 1, 2, 4 and 8 kHz (rig.synth, the board's bytes
+at that rate) and replayed at real time through the window's loop. It keeps up when every sample
+is stepped, the run takes no longer than the trace (+10% + 0.5 s) and the newest sample's age when
+its frame is drawn stays within two frame times (p99): the queue does not grow, whatever the
+frame rate the renderer reaches.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import tempfile
 import time
+from pathlib import Path
 
 from rig import benchdoc
 from rig.routes.board_traces import board_trace_path
 
 FPS = 60.0
-KEEP_UP_LAG_MS = 100.0
+SIZE = (640, 480)
+COARSE_CUBE = 0.125  # relative to the droplet's influence radius (the default is about 0.063)
+RATES_HZ = (1000, 2000, 4000, 8000)
 
 
-def _session(speed: float, cube_size: float | None):
+def _session(path: Path, cube_size: float | None, seconds: float | None):
     from rig.daemon import Session
     from rig.sources import from_trace
     from sim.world import World
 
-    source = from_trace(board_trace_path("a"), speed)
+    source = from_trace(path, 1.0)
     world = World.from_scene("thesis", merge="momentum")
-    return source, Session(source.link, world, source.label, cube_size=cube_size)
+    stop = None if seconds is None else int(seconds * 1e6)
+    return source, Session(source.link, world, source.label, cube_size=cube_size, stop_at_us=stop)
 
 
-def latency_run(cube_size: float | None, quick: bool) -> dict:
-    """Route a at real time, rendered headless by device time; rig.latency's timing_ms."""
-    import tempfile
-    from pathlib import Path
+def warm(cube_sizes) -> None:
+    """Route a once as fast as it goes, a mesh every 20 samples at each cube size: every kernel the
+    measured runs use is loaded (or compiled) before they start, so they time the daemon, not numba."""
+    from rig.daemon import Session
+    from rig.sources import from_trace
+    from sim.world import World
 
-    from viewer.app import render_headless
+    for cube in cube_sizes:
+        source = from_trace(board_trace_path("a"), 0.0)
+        session = Session(source.link, World.from_scene("thesis", merge="momentum"), "warm", cube_size=cube)
+        try:
+            for _ in session.frames_by_device_time(10.0):  # a frame every 20 samples
+                pass
+        finally:
+            source.close()
 
-    source, session = _session(1.0, cube_size)
-    if quick:
-        session.stop_at_us = 4_000_000
+
+def mesh_run(cube_size: float | None, seconds: float | None) -> dict:
+    """Route a at real time, headless, meshes extracted as soon as each frame is stepped."""
+    source, session = _session(board_trace_path("a"), cube_size, seconds)
     try:
-        with tempfile.TemporaryDirectory(prefix="droplet-bench-") as tmp:
-            render_headless(session.frames_by_device_time(FPS), Path(tmp) / "last.png", size=(640, 480),
-                            on_drawn=session.on_drawn)
+        while not session.ended:
+            if session.pump(0.1):
+                session.frame_state()
     finally:
         source.close()
     return {"timing_ms": session.latency.timing_ms(), "steps": session.samples,
             "relative_cube_size": session.relative_cube_size()}
 
 
-def throughput_run(speed: float, quick: bool) -> dict:
-    """Route a at `speed` through a live 60 fps loop (pump, mesh, render); whether it kept up."""
+def window_loop(session, renderer) -> dict:
+    """The window's loop until the session ends: pump, mesh, render and read back, at most FPS."""
+    frames, t_start = 0, time.perf_counter()
+    while not session.ended:
+        frame_start = time.perf_counter()
+        session.pump(0.0)
+        state = session.frame_state()
+        t0 = time.perf_counter_ns()
+        renderer.render(state)
+        renderer.read_rgb()
+        session.on_drawn(t0, time.perf_counter_ns())
+        frames += 1
+        spare = 1.0 / FPS - (time.perf_counter() - frame_start)
+        if spare > 0:
+            time.sleep(spare)
+    wall = time.perf_counter() - t_start
+    return {"wall_s": wall, "frames": frames, "fps": frames / wall if wall > 0 else 0.0}
+
+
+def live_run(path: Path, cube_size: float | None, seconds: float | None) -> dict:
+    """A trace at real time through the window's loop, rendered headless (EGL)."""
     from viewer.context import create_headless
     from viewer.renderer import Renderer
 
-    source, session = _session(speed, None)
+    source, session = _session(path, cube_size, seconds)
     session.live = True
-    duration_s = 17.5 if not quick else 4.0
-    session.stop_at_us = int(duration_s * 1e6)
     ctx = create_headless()
-    renderer = Renderer(ctx, (640, 480))
-    t_start = time.perf_counter()
+    renderer = Renderer(ctx, SIZE)
     try:
-        while not session.ended:
-            frame_start = time.perf_counter()
-            session.pump(0.0)
-            t0 = time.perf_counter_ns()
-            renderer.render(session.frame_state())
-            renderer.read_rgb()
-            session.on_drawn(t0, time.perf_counter_ns())
-            spare = 1.0 / FPS - (time.perf_counter() - frame_start)
-            if spare > 0:
-                time.sleep(spare)
+        loop = window_loop(session, renderer)
     finally:
         renderer.release()
         ctx.release()
         source.close()
-    wall = time.perf_counter() - t_start
-    lag = session.latency.timing_ms()["sample_to_frame"]
-    expected = duration_s / speed
-    kept_up = wall <= 1.1 * expected + 0.5 and (lag["p99"] or 0.0) <= KEEP_UP_LAG_MS
-    return {"speed": speed, "rate_hz": 200 * speed, "steps": session.samples, "wall_s": wall,
-            "expected_s": expected, "lag_ms": lag, "kept_up": kept_up}
+    return {**loop, "timing_ms": session.latency.timing_ms(), "steps": session.samples,
+            "relative_cube_size": session.relative_cube_size()}
 
 
-def _row(name: str, t: dict) -> str:
-    cells = [f"{t[k]['p50']:.3f} / {t[k]['p99']:.3f} / {t[k]['max']:.3f}" if t[k]["n"] else "-"
-             for k in ("parse", "sim", "surface", "render", "sample_to_mesh", "sample_to_frame")]
-    return f"| {name} | " + " | ".join(cells) + " |"
+def synth_trace(rate_hz: int, seconds: float, folder: Path) -> tuple[Path, int]:
+    """Route a's tilt script at rate_hz for `seconds`, as a board would send it; (trace, samples)."""
+    from rig.script import load_script
+    from rig.sources import route_trace
+    from rig.synth import synthesize
+    from rig.trace import TraceWriter
+
+    script = dataclasses.replace(load_script(route_trace("a", "momentum")), rate_hz=rate_hz, duration=seconds)
+    result = synthesize(script)
+    path = folder / f"a-{rate_hz}hz.mcap"
+    with TraceWriter(path, port="synth", source="bench latency") as writer:
+        for t_ns, data in result.chunks:
+            writer.write_chunk(data, t_ns)
+    return path, len(script.sample_times())
+
+
+def throughput_run(rate_hz: int, seconds: float, folder: Path) -> dict:
+    """Route a at rate_hz, real time, through the window's loop; whether the daemon kept up."""
+    path, sent = synth_trace(rate_hz, seconds, folder)
+    r = live_run(path, None, None)
+    lag = r["timing_ms"]["sample_to_frame"]
+    frame_ms = 1e3 / r["fps"] if r["fps"] else float("inf")
+    kept_up = (r["steps"] == sent and r["wall_s"] <= 1.1 * seconds + 0.5
+               and (lag["p99"] or 0.0) <= 2 * frame_ms + 20.0)
+    return {**r, "rate_hz": rate_hz, "sent": sent, "expected_s": seconds, "lag_ms": lag,
+            "frame_ms": frame_ms, "kept_up": kept_up}
+
+
+def _cells(t: dict, keys) -> str:
+    return " | ".join(f"{t[k]['p50']:.3f} / {t[k]['p99']:.3f} / {t[k]['max']:.3f}" if t[k]["n"] else "-" for k in keys)
 
 
 def run(args: argparse.Namespace) -> int:
     quick = bool(getattr(args, "quick", False))
-    rows = []
-    for label, cube in (("default cube size", None), ("cube size 0.1 (finer)", 0.1)):
-        result = latency_run(cube, quick)
-        rows.append(_row(f"{label} ({result['relative_cube_size']:.3f} of the radius), {result['steps']} samples",
-                         result["timing_ms"]))
-    speeds = (5.0, 10.0) if quick else (5.0, 10.0, 20.0, 40.0)
-    through = [throughput_run(s, quick) for s in speeds]
+    seconds = 4.0 if quick else None
+    mesh_rows, live_rows = [], []
+    warm((None, COARSE_CUBE))
+    for cube in (None, COARSE_CUBE):
+        r = mesh_run(cube, seconds)
+        name = f"{'default' if cube is None else 'coarser'} cube size ({r['relative_cube_size']:.3f} of the radius)"
+        mesh_rows.append(f"| {name} | {r['steps']} | "
+                         + _cells(r["timing_ms"], ("parse", "sim", "surface", "sample_to_mesh")) + " |")
+        r = live_run(board_trace_path("a"), cube, seconds)
+        live_rows.append(f"| {name} | {r['steps']} | {r['fps']:.1f} | "
+                         + _cells(r["timing_ms"], ("surface", "render", "sample_to_mesh", "sample_to_frame")) + " |")
+    with tempfile.TemporaryDirectory(prefix="droplet-bench-") as tmp:
+        through = [throughput_run(rate, 3.0 if quick else 6.0, Path(tmp)) for rate in RATES_HZ[:2 if quick else None]]
     best = max((r["rate_hz"] for r in through if r["kept_up"]), default=None)
     lines = [
         "## Latency and throughput",
         "",
         f"`droplet-rig bench latency{' --quick' if quick else ''}` — {benchdoc.machine_line()}. "
         "Host wall-clock times (rig.latency: the link stamps the bytes read and decoded, the session "
-        "the step, the mesh and the frame drawn). Route a as the firmware sent it, replayed at real "
-        "time through replay://, rendered headless (EGL, 640x480) at 60 fps of device time.",
+        "the step, the mesh and the frame drawn). Route a as the firmware sent it (200 Hz), replayed "
+        "at real time through replay://. Each cell: p50 / p99 / max in ms.",
         "",
-        "| run | parse | sim | surface | render | sample_to_mesh | sample_to_frame |",
+        "Headless, meshes extracted as soon as each frame is stepped (no rendering). Goal: "
+        "sample_to_mesh p99 <= 2 ms at the default cube size.",
+        "",
+        "| cube size | samples | parse | sim | surface | sample_to_mesh |",
+        "|---|---|---|---|---|---|",
+        *mesh_rows,
+        "",
+        f"The window's loop, headless (pump what arrived, mesh, render {SIZE[0]}x{SIZE[1]} on EGL and read "
+        f"it back, at most {FPS:.0f} fps):",
+        "",
+        "| cube size | samples | fps reached | surface | render | sample_to_mesh | sample_to_frame |",
         "|---|---|---|---|---|---|---|",
-        *rows,
+        *live_rows,
         "",
-        "Each cell: p50 / p99 / max in ms. Goal: sample_to_mesh p99 <= 2 ms at the default cube size.",
+        "Throughput: route a's tilt script synthesized at each rate (the board's bytes at that rate), "
+        "replayed at real time through the window's loop at the default cube size. Kept up = every "
+        "sample stepped, no slower than the trace (+10% + 0.5 s), newest sample at most two frame "
+        "times + 20 ms old when drawn (p99): the queue does not grow.",
         "",
-        "Throughput: the trace at a multiple of its 200 Hz, a live 60 fps loop (pump what arrived, "
-        f"mesh, render); kept up = every sample stepped, no slower than the trace (+10%), newest sample "
-        f"at most {KEEP_UP_LAG_MS:.0f} ms old when drawn.",
+        "| SAMPLE rate | samples sent / stepped | wall s (trace s) | fps reached | sample_to_frame p50 / p99 ms | kept up |",
+        "|---|---|---|---|---|---|",
+        *[f"| {r['rate_hz']} Hz | {r['sent']} / {r['steps']} | {r['wall_s']:.2f} ({r['expected_s']:.2f}) | "
+          f"{r['fps']:.1f} | {r['lag_ms']['p50']:.1f} / {r['lag_ms']['p99']:.1f} | {'yes' if r['kept_up'] else 'no'} |"
+          for r in through],
         "",
-        "| SAMPLE rate | steps | wall s (trace s) | sample_to_frame p50 / p99 ms | kept up |",
-        "|---|---|---|---|---|",
-        *[f"| {r['rate_hz']:.0f} Hz | {r['steps']} | {r['wall_s']:.2f} ({r['expected_s']:.2f}) | "
-          f"{r['lag_ms']['p50']} / {r['lag_ms']['p99']} | {'yes' if r['kept_up'] else 'no'} |" for r in through],
-        "",
-        f"Highest rate kept up with: **{best:.0f} Hz**." if best else "Highest rate kept up with: none of those tried.",
+        f"Highest rate kept up with: **{best} Hz**." if best else "Highest rate kept up with: none of those tried.",
     ]
     text = "\n".join(lines)
     print(text)

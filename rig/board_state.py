@@ -2,8 +2,9 @@
 from __future__ import annotations
 
 from rig import protocol as P
+from rig.stall import STALL_US
 
-SILENT_S = 0.5  # no frame from a live board for this long (host time): the link is silent
+SILENT_S = STALL_US * 1e-6  # no frame from a live board for this long (host time): the link is silent
 
 NOT_CALIBRATED = "not calibrated - press L on a flat desk"
 LEARNING = "learning gyro bias - hold still"

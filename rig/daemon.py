@@ -9,7 +9,8 @@ STATUS frames are kept for the HUD and the log. Two ways to show it:
   replay or an emulated run gives the same frames however fast the machine is.
 
 The reader thread never blocks the consumer; a malformed byte stream only shows up in the
-decoder's counters; a board that disappears is reconnected by the link.
+decoder's counters; a board that disappears is reconnected by the link; a silence of more than
+rig.stall.HOLD_US is filled with held tilts, easing to level after rig.stall.STALL_US.
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rig import protocol as P
+from rig import stall
 from rig.board_state import ack_words, board_words
 from rig.latency import Latency, now_ns
 from rig.link import Link
@@ -60,6 +62,12 @@ class Session:
     its clock again at zero; the session rebases such samples so device time keeps going forward
     (a function of the bytes alone, so replays stay deterministic).
 
+    A silence of more than rig.stall.HOLD_US of device time between two samples is filled with
+    rig.stall.HeldTilt's (the last tilt, easing to level after STALL_US) when the sample after it
+    arrives. fill_live (a board on a real port, in a window) fills it as it happens instead, by
+    the host clock, so the droplet moves on and settles while the board is silent; samples that
+    then come back with an earlier device time are rebased after the fill, as after a restart.
+
     on_state, if set, is called as on_state(session, frame_state) with every FrameState made
     (rig.foxglove records and serves the attitude and the scene from it).
     """
@@ -67,7 +75,7 @@ class Session:
     on_state: Callable[[Session, object], None] | None = None
 
     def __init__(self, link: Link, world, source: str, cube_size: float | None = None,
-                 stop_at_us: int | None = None, log: SessionLog | None = None):
+                 stop_at_us: int | None = None, log: SessionLog | None = None, fill_live: bool = False):
         self.link = link
         self.world = world
         self.source = source
@@ -91,6 +99,14 @@ class Session:
         self._read_ns: dict[int, int] = {}  # id(sample) -> when its bytes were read, until stepped
         self._last_flags: int | None = None  # SampleFlag bits of the last SAMPLE
         self._last_frame_ns: int | None = None  # when the last frame's bytes were read (host clock)
+        self.fill_live = fill_live
+        self._radius_for: float | None = None  # the droplet's water when _radius was taken
+        self._radius = 0.0
+        self.held_tilts = 0  # rig.stall.HeldTilt's stepped into silences
+        self._real_t_us: int | None = None  # device time of the last SAMPLE (rebased)
+        self._real_gravity = stall.LEVEL  # its gravity
+        self._last_sample_ns: int | None = None  # when its bytes were read (host clock)
+        self._silence_logged = False
 
     def take_frames(self, frames: list) -> None:
         """Frames read before the session started (a handshake's HELLO), in order."""
@@ -110,13 +126,23 @@ class Session:
             t_us = frame.t_us + self._t_offset_us
             if self._last_t_us is not None and t_us <= self._last_t_us:
                 self._t_offset_us += self._last_t_us + RESTART_GAP_US - t_us
-                self.log.add(self._last_t_us, f"device time went back to {frame.t_us / 1e6:.3f} s (board restart): rebased")
+                why = "board restart" if self._last_t_us == self._real_t_us else "behind the silence filled"
+                self.log.add(self._last_t_us, f"device time went back to {frame.t_us / 1e6:.3f} s ({why}): rebased")
                 t_us = frame.t_us + self._t_offset_us
             if t_us != frame.t_us:
                 frame = dataclasses.replace(frame, t_us=t_us)
             if self.first_t_us is None:
                 self.first_t_us = t_us
-            self._last_t_us = t_us
+            if self._real_t_us is not None and t_us - self._real_t_us > stall.HOLD_US:
+                self._fill_silence(t_us)
+                if t_us - self._real_t_us > stall.STALL_US:
+                    self.log.add(t_us, f"board was silent {(t_us - self._real_t_us) / 1e6:.2f} s: "
+                                       "the tilt eased to level meanwhile")
+            self._silence_logged = False
+            self._real_t_us = self._last_t_us = t_us
+            self._real_gravity = frame.gravity
+            if read_ns is not None:
+                self._last_sample_ns = read_ns
             self._pending.append(frame)
             if read_ns is not None:
                 self._read_ns[id(frame)] = read_ns
@@ -132,6 +158,25 @@ class Session:
                 self.log.add(frame.t_us, "sensor lost" if frame.sensor_lost else "sensor back")
         elif isinstance(frame, P.Ack):
             self.log.add(None, ack_words(frame))
+
+    def _fill_silence(self, until_us: int) -> None:
+        """Queue the held tilts of the silence since the last sample, up to device time until_us."""
+        held = stall.fill(self._real_t_us, self._real_gravity, until_us, after_us=self._last_t_us)
+        if held:
+            self._pending.extend(held)
+            self._last_t_us = held[-1].t_us
+
+    def _fill_live_silence(self) -> None:
+        """fill_live: a silence going on now, filled up to its length by the host clock."""
+        if self._last_sample_ns is None or self._real_t_us is None:
+            return
+        silent_us = (now_ns() - self._last_sample_ns) // 1000
+        if silent_us <= stall.HOLD_US:
+            return
+        if silent_us > stall.STALL_US and not self._silence_logged:
+            self._silence_logged = True
+            self.log.add(self._real_t_us, "board silent: the tilt eases to level")
+        self._fill_silence(self._real_t_us + silent_us - stall.LIVE_LAG_US)
 
     def _read(self, timeout_s: float) -> bool:
         """Move what the link has into the pending queue; wait up to timeout_s for the first frame."""
@@ -152,8 +197,10 @@ class Session:
         self._last_sim_ms = (t1 - t0) * 1e-6
         read = self._read_ns
         self.latency.stepped([r for r in (read.pop(id(s), None) for s in samples) if r is not None], t0, t1)
-        self.samples += len(samples)
-        self._recent_t.extend(s.t_us for s in samples)
+        real = [s.t_us for s in samples if not isinstance(s, stall.HeldTilt)]
+        self.samples += len(real)
+        self.held_tilts += len(samples) - len(real)
+        self._recent_t.extend(real)
         events = self.world.events
         for event in events[self._events_seen:]:
             self.log.add(event.t_us, f"{event.kind} {event.subject}")
@@ -172,6 +219,8 @@ class Session:
     def pump(self, timeout_s: float = 0.0) -> int:
         """Step the world with every sample that has arrived (waiting up to timeout_s); returns how many."""
         self._read(timeout_s)
+        if self.fill_live:
+            self._fill_live_silence()
         limit = None if self.stop_at_us is None or self.first_t_us is None else self.first_t_us + self.stop_at_us
         batch = [s for s in self._pending if limit is None or s.t_us <= limit]  # none past stop_at_us,
         self._past_limit = self._past_limit or len(batch) < len(self._pending)
@@ -240,7 +289,14 @@ class Session:
         return state
 
     def _influence_radius(self) -> float:
-        return float(self.world.droplet.balls().radii.max())
+        """The moving droplet's influence radius (m), taken when its water changes (a merge): the
+        balls' radii breathe as the shape follows the motion, and a cube size that moved with them
+        would miss the static droplets' mesh cache (kept per cube size) every frame."""
+        volume = self.world.droplet.volume
+        if self._radius_for != volume:
+            self._radius_for = volume
+            self._radius = float(self.world.droplet.balls().radii.max())
+        return self._radius
 
     def _absolute_cube_size(self) -> float | None:
         """The cube size in metres: --cube-size is relative to the droplet's influence radius."""

@@ -9,6 +9,8 @@ within a second of the port's return. A reopened port feeds nothing until it has
 same board: the link asks for a HELLO (REQUEST_HELLO; a real board also sends one when it resets on
 open) and drops the frames before it; a HELLO of another board (pty numbers are reused: a path may
 now be somebody else's pty) closes the port again and counts in `stats.wrong_board`.
+Each loss and return goes to `event_sink` (the recorder marks the gap in the trace, with the bytes
+a reopened port sent before it proved to be the board).
 """
 from __future__ import annotations
 
@@ -23,6 +25,8 @@ from rig import protocol as P
 from rig.errors import BadInput
 from rig.latency import now_ns
 from rig.ports import open_port
+
+UNVERIFIED_KEPT = 1 << 20  # bytes of a reopened port before its HELLO kept for the trace (all are counted)
 
 
 @dataclass
@@ -51,7 +55,10 @@ class Link:
     """Reader thread over `port` (device path or pyserial URL); see the module doc.
 
     raw_sink(data, recv_ns), if given, is called on the reader thread with every chunk as read
-    (the recorder writes it to the trace). backpressure: when the queue is full the reader waits
+    (the recorder writes it to the trace); event_sink(event, t_ns), if set, with a dict for each
+    loss of the port ("lost": the error, the bytes read so far) and each return ("back": how long
+    it was gone, the bytes dropped before the board's HELLO proved it, and those bytes).
+    backpressure: when the queue is full the reader waits
     for the consumer instead of dropping the oldest frames (for sources that can wait: a replay
     or the emulated board, whose pty bridge then pauses the emulation). finished_port_ends: when the port is a replay that
     has played out (`finished`), the thread ends and sets `ended` (queued frames stay to drain).
@@ -67,6 +74,10 @@ class Link:
         self.min_backoff_s = min_backoff_s
         self.max_backoff_s = max_backoff_s
         self.raw_sink = raw_sink
+        self.event_sink = None
+        self._lost_ns: int | None = None  # when the port was lost (host wall clock), until it is back
+        self._unverified_data = bytearray()  # bytes of a reopened port before its HELLO (the first MiB)
+        self._unverified_count = 0
         self.finished_port_ends = finished_port_ends
         self.backpressure = backpressure
         self.port_done = False  # set when a replay port played out (and the link ended for it)
@@ -244,7 +255,13 @@ class Link:
                     self.stats.last_error = f"{type(exc).__name__}: {exc}"
                     self.stats.disconnects += 1
                     self._close_port()
+                    partial = self.decoder.partial_bytes
                     self.decoder.discard_partial()
+                    if self._lost_ns is None:
+                        self._lost_ns = time.time_ns()
+                        self._event({"event": "lost", "error": self.stats.last_error,
+                                     "bytes_read": self.stats.bytes_read, "partial_frame_bytes": partial},
+                                    self._lost_ns)
                     if not self.reconnect:
                         return
         finally:
@@ -252,6 +269,27 @@ class Link:
             self.ended.set()
             with self._cond:
                 self._cond.notify_all()
+
+    def _event(self, event: dict, t_ns: int) -> None:
+        if self.event_sink is not None:
+            self.event_sink(event, t_ns)
+
+    def _back(self, recv_ns: int) -> None:
+        """The port is back and proved to be the board: tell event_sink, with what was dropped."""
+        dropped = bytes(self._unverified_data)
+        count, self._unverified_count = self._unverified_count, 0
+        self._unverified_data.clear()
+        gap_s = None if self._lost_ns is None else (recv_ns - self._lost_ns) * 1e-9
+        self._lost_ns = None
+        self._event({"event": "back", "gap_s": gap_s, "connects": self.stats.connects,
+                     "unverified_bytes": count, "unverified": dropped.hex()}, recv_ns)
+
+    def _keep_unverified(self, data: bytes) -> None:
+        """Keep bytes read before a reopened port proved to be the board, for the "back" event."""
+        self._unverified_count += len(data)
+        room = UNVERIFIED_KEPT - len(self._unverified_data)
+        if room > 0:
+            self._unverified_data += data[:room]
 
     def _verify(self, frames: list) -> list:
         """The frames of a reopened port from its first HELLO on, if that HELLO is the board's we
@@ -287,9 +325,15 @@ class Link:
         self.stats.chunks += 1
         frames = self.decoder.feed(data)
         if self._unverified:
-            frames = self._verify(frames)
+            try:
+                frames = self._verify(frames)
+            except serial.SerialException:
+                self._keep_unverified(data)
+                raise
             if self._unverified:
+                self._keep_unverified(data)
                 return
+            self._back(recv_ns)
         if self.raw_sink is not None:
             self.raw_sink(data, recv_ns)
         if self.identity is None:

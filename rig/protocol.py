@@ -322,6 +322,11 @@ class Decoder:
         self._t_offset = 0
         self._last_t = None
 
+    @property
+    def partial_bytes(self) -> int:
+        """Bytes of a frame begun and not finished yet."""
+        return len(self._pending)
+
     def discard_partial(self) -> None:
         """Drop a partly received frame (after a reconnect), counting it as skipped."""
         self.stats.bytes_skipped += len(self._pending)

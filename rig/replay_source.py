@@ -107,4 +107,4 @@ def load_schedule(path, speed: float = 1.0, loop: bool = False) -> ByteSchedule:
     warning = "" if trace.recovery.complete else f"{p}: {trace.recovery.describe()}"
     if not trace.raw:
         raise BadInput(f"{p}: the trace holds no raw bytes ({trace.recovery.describe()})")
-    return ByteSchedule.from_chunks(trace.raw, speed, loop, warning)
+    return ByteSchedule.from_chunks(trace.fed_raw(), speed, loop, warning)

@@ -15,7 +15,7 @@ def run_report(session, water_start: float) -> dict:
         "source": session.source,
         "frames": {"ok": stats.frames_ok, "crc_errors": stats.crc_errors, "dropped": stats.dropped,
                    "bytes_skipped": stats.bytes_skipped},
-        "sim": {"steps": session.samples, "final_state_sha256": world.state_hash(),
+        "sim": {"steps": session.samples, "held_tilts": session.held_tilts, "final_state_sha256": world.state_hash(),
                 "water_start": water_start, "water_end": total_water(world),
                 "merges": sum(1 for e in events if e.kind == "merged")},
         "milestones": [{"name": e.kind, "t": round((e.t_us - first) * 1e-6, 6), "subject": e.subject}

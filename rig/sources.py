@@ -30,6 +30,7 @@ class Source:
     duration_s: float | None = None
     closers: list = field(default_factory=list)
     first_frames: list = field(default_factory=list)  # frames read during the handshake
+    board: bool = False  # a board on a port (its silences are real), not a replay or the emulator
 
     def close(self) -> None:
         """Stop the link, then whatever serves it (emulator process)."""
@@ -59,7 +60,7 @@ def _start(link: Link, raw_sink=None) -> Link:
 
 def from_port(port: str, baud: int, raw_sink=None) -> Source:
     """A board (or any pyserial URL) on `port`."""
-    return Source(_start(Link(port, baud), raw_sink), f"board {port}")
+    return Source(_start(Link(port, baud), raw_sink), f"board {port}", board=True)
 
 
 def from_trace(path: Path, speed: float, raw_sink=None) -> Source:
@@ -119,7 +120,7 @@ def find_board(baud: int, raw_sink=None, log=print) -> Source | None:
                 continue
             held.append(frame)
             if isinstance(frame, P.Hello):
-                return Source(link, f"board {info.device} ({info.board})", first_frames=held)
+                return Source(link, f"board {info.device} ({info.board})", first_frames=held, board=True)
         link.stop()
         log(f"skipping {info.device} ({info.board}): no HELLO within {HANDSHAKE_S:.1f} s")
     return None

@@ -14,6 +14,12 @@ Channels (every one in a well-known MCAP encoding with a schema, so Foxglove ope
                   `/rig/raw`), log_time = send time in ns: the wake-up byte, commands.
 - `/rig/commands` the COMMAND frames among them, decoded, as JSON with a "type" field (jsonschema
                   `rig.Command`).
+- `/rig/link`     the port lost and back (unplugged and plugged in again), as JSON (jsonschema
+                  `rig.LinkEvent`): the gap, the bytes of the unfinished frame the link dropped
+                  when the port went, and the bytes a reopened port sent before its HELLO proved it
+                  to be the board (hex; fed to nothing, kept so the trace holds every byte
+                  received). A replay drops the same unfinished frames (`TraceData.fed_raw`), so
+                  it feeds its decoder what the live link fed it.
 - more channels through `add_channel` / `write_message` (`rig.foxglove` adds the board's attitude
   and the 3D scene of a `run --record`).
 Metadata records: `rig` (port, baud, tool version, date, source; the host name only when asked
@@ -53,6 +59,7 @@ SAMPLES_TOPIC = "/rig/samples"
 BOARD_TOPIC = "/rig/board"
 TX_TOPIC = "/rig/tx"
 COMMANDS_TOPIC = "/rig/commands"
+LINK_TOPIC = "/rig/link"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 # Peak memory per byte of trace file when it is read and summarized (`inspect`): tracemalloc gave
 # 8.8 on a 2.2 MB synthesized trace (120 s at 200 Hz); 12 leaves room.
@@ -89,6 +96,21 @@ def _frame_schema(title: str, classes) -> dict:
 
 BOARD_SCHEMA = _frame_schema("rig.BoardFrame", (P.Hello, P.Status, P.Ack))
 COMMAND_SCHEMA = _frame_schema("rig.Command", (P.Command,))
+LINK_EVENT_SCHEMA = {
+    "title": "rig.LinkEvent",
+    "type": "object",
+    "properties": {
+        "event": {"type": "string", "enum": ["lost", "back"]},
+        "error": {"type": "string", "description": "lost: why the port went"},
+        "bytes_read": {"type": "integer", "description": "lost: bytes read from the port until then"},
+        "partial_frame_bytes": {"type": "integer",
+                                "description": "lost: bytes of an unfinished frame dropped (the last raw bytes before)"},
+        "gap_s": {"type": ["number", "null"], "description": "back: host seconds since the port was lost"},
+        "connects": {"type": "integer"},
+        "unverified_bytes": {"type": "integer", "description": "back: bytes read before the board's HELLO, not fed"},
+        "unverified": {"type": "string", "description": "back: those bytes (the first MiB), hex"},
+    },
+}
 RAW_ENCODING_OLD = "application/octet-stream"  # /rig/raw and /rig/tx before rig.SerialChunk
 
 
@@ -186,6 +208,9 @@ class TraceWriter:
         self._tx = self._writer.register_channel(TX_TOPIC, "protobuf", chunk_schema)
         command = self._writer.register_schema("rig.Command", "jsonschema", json.dumps(COMMAND_SCHEMA).encode())
         self._commands = self._writer.register_channel(COMMANDS_TOPIC, "json", command)
+        link = self._writer.register_schema("rig.LinkEvent", "jsonschema", json.dumps(LINK_EVENT_SCHEMA).encode())
+        self._link = self._writer.register_channel(LINK_TOPIC, "json", link)
+        self.link_events = 0
         self._extra_seq: dict[int, int] = {}
         self._tx_decoder = P.Decoder()
         self.sent_bytes = 0
@@ -255,6 +280,18 @@ class TraceWriter:
                                          send_ns, self.commands_sent)
             self._flush_locked()  # what was sent is on disk at once: it is rare and explains what follows
         return commands
+
+    def write_link_event(self, event: dict, t_ns: int | None = None) -> None:
+        """Record the port lost or back (rig.link's event_sink; host wall-clock ns, default now)."""
+        t_ns = _now_ns() if t_ns is None else int(t_ns)
+        with self._lock:
+            if self._closed:
+                return
+            if event.get("event") == "lost":
+                self.decoder.discard_partial()  # as the link's decoder did
+            self.link_events += 1
+            self._writer.add_message(self._link, t_ns, json.dumps(event).encode(), t_ns, self.link_events)
+            self._flush_locked()
 
     def add_channel(self, topic: str, message_encoding: str, schema_name: str, schema_encoding: str,
                     schema_data: bytes) -> int:
@@ -336,12 +373,28 @@ class TraceData:
     samples_json: list[dict] = field(default_factory=list)
     sent: list[tuple[int, bytes]] = field(default_factory=list)  # (send_ns, bytes) the host sent
     commands_json: list[dict] = field(default_factory=list)      # the COMMAND frames among them
+    # (log_ns, raw chunks before it, event dict) of each /rig/link message
+    link_events: list[tuple[int, int, dict]] = field(default_factory=list)
     recovery: Recovery | None = None
 
     @property
     def raw_bytes(self) -> bytes:
         """All raw bytes in order."""
         return b"".join(data for _, data in self.raw)
+
+    def fed_raw(self) -> list[tuple[int, bytes]]:
+        """The raw chunks as the live link fed its decoder: without the unfinished frame it dropped
+        each time the port was lost (the last `partial_frame_bytes` bytes before each "lost")."""
+        chunks = [[t, d] for t, d in self.raw]
+        for _, before, event in self.link_events:
+            cut = int(event.get("partial_frame_bytes") or 0) if event.get("event") == "lost" else 0
+            i = before - 1
+            while cut > 0 and i >= 0:
+                n = min(cut, len(chunks[i][1]))
+                chunks[i][1] = chunks[i][1][:len(chunks[i][1]) - n]
+                cut -= n
+                i -= 1
+        return [(t, d) for t, d in chunks if d]
 
 
 class _PositionedFile:
@@ -423,6 +476,8 @@ def _take(rec, data: TraceData, channels: dict, load_samples: bool) -> None:
             data.sent.append((rec.log_time, _serial_bytes(rec.data, encoding)))
         elif topic == COMMANDS_TOPIC:
             data.commands_json.append(json.loads(rec.data))
+        elif topic == LINK_TOPIC:
+            data.link_events.append((rec.log_time, len(data.raw), json.loads(rec.data)))
     elif isinstance(rec, Metadata):
         data.metadata[rec.name] = dict(rec.metadata)
 
@@ -445,7 +500,7 @@ def decode_raw(raw: list[tuple[int, bytes]]) -> tuple[list, P.DecoderStats]:
 
 def summarize(trace: TraceData) -> dict:
     """A JSON-ready summary of a trace: file, recovery, metadata, frames, rates, tilt range, stats."""
-    frames, stats = decode_raw(trace.raw)
+    frames, stats = decode_raw(trace.fed_raw())
     samples = [f for _, f in frames if isinstance(f, P.Sample)]
     kinds: dict[str, int] = {}
     for _, f in frames:
@@ -463,6 +518,7 @@ def summarize(trace: TraceData) -> dict:
         "raw_chunks": len(trace.raw),
         "raw_bytes": sum(len(d) for _, d in trace.raw),
         "topics": trace.topic_counts,
+        "port_lost": sum(1 for _, _, e in trace.link_events if e.get("event") == "lost"),
         "frames": kinds,
         "decoder": stats.as_dict(),
         "sensor_lost_reports": sum(1 for s in statuses if s.sensor_lost),
@@ -516,6 +572,8 @@ def format_summary(s: dict) -> str:
                  for c in s["commands_sent"]]
         lines.append(f"sent       {s['host_bytes_sent']} bytes to the board"
                      + (f", commands {', '.join(names)}" if names else ""))
+    if s.get("port_lost"):
+        lines.append(f"link       the port was lost {s['port_lost']} times (marked on {LINK_TOPIC})")
     if s["sensor_lost_reports"]:
         lines.append(f"board      {s['sensor_lost_reports']} STATUS reports with SENSOR_LOST")
     return "\n".join(lines)

@@ -75,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
             stop.set()
 
     link.raw_sink = sink
+    link.event_sink = writer.write_link_event  # unplugged and back: the gap is marked in the trace
     previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
     started = time.monotonic()
     last_report = started

@@ -188,9 +188,14 @@ def run(args: argparse.Namespace) -> int:
         if writer is not None:
             writer.close()
         raise
+    if writer is not None:
+        source.link.event_sink = writer.write_link_event  # unplugged and back: the gap is marked
     duration = args.duration if args.duration is not None else source.duration_s
+    # a board's silence eases the tilt to level as it happens in a window; from the bytes alone
+    # (when the next sample shows the gap) for a replay, the emulated board, or headless
     session = Session(source.link, world, source.label, cube_size=args.cube_size,
-                      stop_at_us=None if duration is None else int(duration * 1e6), log=log)
+                      stop_at_us=None if duration is None else int(duration * 1e6), log=log,
+                      fill_live=windowed and source.board)
     session.take_frames(source.first_frames)
     session.on_state = tap.on_state if tap else None
     log.add(None, f"source: {source.label}")

@@ -14,11 +14,7 @@ from types import SimpleNamespace
 import jsonschema
 import numpy as np
 import pytest
-from mcap.decoder import DecoderFactory as McapDecoderFactory
-from mcap.reader import make_reader
-from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
-from mcap_protobuf.decoder import DecoderFactory
 
 from rig import protocol as P
 from rig import trace as T
@@ -33,16 +29,7 @@ from rig.foxglove import (
 )
 from rig.script import load_script
 from rig.synth import synthesize
-
-WELL_KNOWN = {v for k, v in vars(MessageEncoding).items() if not k.startswith("_")}
-SCHEMA_KNOWN = {v for k, v in vars(SchemaEncoding).items() if not k.startswith("_")}
-
-
-class JsonDecoderFactory(McapDecoderFactory):
-    """JSON messages decoded as JSON (mcap ships no decoder for them)."""
-
-    def decoder_for(self, message_encoding, schema):
-        return json.loads if message_encoding == MessageEncoding.JSON else None
+from tests.helpers.traces import WELL_KNOWN, check_all_channels
 
 
 def rotate(q, v):
@@ -53,37 +40,11 @@ def rotate(q, v):
     return v + 2 * np.cross(u, np.cross(u, v) + w * v)
 
 
-def check_all_channels(path) -> dict:
-    """Open a trace with the plain mcap reader: every channel in a well-known encoding with a schema
-    in a well-known encoding; every protobuf message decoded by mcap_protobuf from the file's
-    FileDescriptorSet, every JSON message valid against its channel's jsonschema. Returns
-    {topic: [decoded message]}."""
-    out: dict = {}
-    with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory(), JsonDecoderFactory()])
-        summary = reader.get_summary()
-        for channel in summary.channels.values():
-            assert channel.message_encoding in WELL_KNOWN, (channel.topic, channel.message_encoding)
-            assert channel.schema_id != 0, f"{channel.topic} has no schema"
-            schema = summary.schemas[channel.schema_id]
-            assert schema.encoding in SCHEMA_KNOWN, (channel.topic, schema.encoding)
-            out[channel.topic] = []
-        validators = {sid: jsonschema.Draft202012Validator(json.loads(s.data))
-                      for sid, s in summary.schemas.items() if s.encoding == "jsonschema"}
-        for v in validators.values():
-            v.check_schema(v.schema)
-        for schema, channel, message, decoded in reader.iter_decoded_messages():
-            if channel.message_encoding == "json":
-                validators[schema.id].validate(decoded)
-            else:
-                assert type(decoded).DESCRIPTOR.full_name == schema.name
-            out[channel.topic].append((message, decoded))
-    return out
 
 
 def test_every_channel_of_a_trace_has_a_well_known_encoding_and_a_schema(trace_path):
     got = check_all_channels(trace_path)
-    assert set(got) == {T.RAW_TOPIC, T.SAMPLES_TOPIC, T.BOARD_TOPIC, T.TX_TOPIC, T.COMMANDS_TOPIC}
+    assert set(got) == {T.RAW_TOPIC, T.SAMPLES_TOPIC, T.BOARD_TOPIC, T.TX_TOPIC, T.COMMANDS_TOPIC, T.LINK_TOPIC}
     raw = got[T.RAW_TOPIC]
     assert b"".join(d.data for _, d in raw) == T.read_trace(trace_path).raw_bytes  # byte-exact
     for message, chunk in raw:  # the receive time is in the message too

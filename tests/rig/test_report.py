@@ -14,7 +14,7 @@ STAGES = {"parse", "sim", "surface", "render", "sample_to_mesh", "sample_to_fram
 
 def check_structure(report: dict) -> None:
     assert set(report["frames"]) == {"ok", "crc_errors", "dropped", "bytes_skipped"}
-    assert set(report["sim"]) == {"steps", "final_state_sha256", "water_start", "water_end", "merges"}
+    assert set(report["sim"]) == {"steps", "held_tilts", "final_state_sha256", "water_start", "water_end", "merges"}
     assert set(report["timing_ms"]) == STAGES
     for m in report["milestones"]:
         assert set(m) == {"name", "t", "subject"}
