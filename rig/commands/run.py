@@ -61,6 +61,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="video file name in --out (.mp4 or .gif; default run.mp4); the snapshot takes its name with .png")
     out.add_argument("--size", type=parse_size, default=(640, 480), help="frame size WxH (default 640x480)")
     out.add_argument("--fps", type=float, default=30.0, help="frames per second of device time (default 30)")
+    out.add_argument("--snapshot-at", type=float, default=None, metavar="SECONDS",
+                     help="headless: the PNG is the frame at this device time (default: halfway through the run)")
     out.add_argument("--record", type=Path, default=None, help="also record the raw bytes to this MCAP trace")
     out.add_argument("--meta", action="append", choices=("host",), default=[],
                      help="with --record: also write this into the trace's metadata (host: the host name)")
@@ -106,6 +108,7 @@ def _check(args, windowed: bool) -> None:
     validate.number("--speed", args.speed, minimum=0, maximum=1e6)
     validate.number("--fps", args.fps, above=0, maximum=1000)
     validate.number("--duration", args.duration, above=0, maximum=1e7)
+    validate.number("--snapshot-at", args.snapshot_at, minimum=0, maximum=1e7)
     validate.number("--baud", args.baud, minimum=50, maximum=4_000_000)
     validate.number("--foxglove-port", args.foxglove_port, minimum=0, maximum=65535)
     validate.number("--cube-size", args.cube_size, above=0, maximum=MAX_CUBE_SIZE)
@@ -276,13 +279,15 @@ _STARTED = time.monotonic()
 
 
 def _render_files(args, session) -> tuple[int, list[Path]]:
-    """Headless: the video of the whole run, and a PNG of the frame halfway through it (the
-    last frame when the run's length is not known in advance)."""
+    """Headless: the video of the whole run, and a PNG of the frame at --snapshot-at, else halfway
+    through the run (the last frame when the run's length is not known in advance)."""
     from viewer.app import render_headless
 
     args.out.mkdir(exist_ok=True)
     video = args.out / args.video
     middle = None if session.stop_at_us is None else int(session.stop_at_us * 1e-6 * args.fps / 2)
+    if args.snapshot_at is not None:
+        middle = int(round(args.snapshot_at * args.fps))
     kept: dict = {}
 
     def frames():
