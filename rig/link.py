@@ -58,10 +58,10 @@ class Link:
     (the recorder writes it to the trace); event_sink(event, t_ns), if set, with a dict for each
     loss of the port ("lost": the error, the bytes read so far) and each return ("back": how long
     it was gone, the bytes dropped before the board's HELLO proved it, and those bytes).
-    backpressure: when the queue is full the reader waits
-    for the consumer instead of dropping the oldest frames (for sources that can wait: a replay
-    or the emulated board, whose pty bridge then pauses the emulation). finished_port_ends: when the port is a replay that
-    has played out (`finished`), the thread ends and sets `ended` (queued frames stay to drain).
+    backpressure: when the queue is full the reader waits for the consumer instead of dropping
+    the oldest frames (for sources that can wait: a replay or the emulated board, whose pty
+    bridge then pauses the emulation). finished_port_ends: when the port is a replay that has
+    played out (`finished`), the thread ends and sets `ended` (queued frames stay to drain).
     """
 
     def __init__(self, port: str, baud: int = 115200, queue_size: int = 8192, read_timeout_s: float = 0.05,
@@ -271,8 +271,12 @@ class Link:
                 self._cond.notify_all()
 
     def _event(self, event: dict, t_ns: int) -> None:
-        if self.event_sink is not None:
+        if self.event_sink is None:
+            return
+        try:
             self.event_sink(event, t_ns)
+        except (OSError, ValueError) as exc:  # a recorder that cannot write must not stop the link
+            self.stats.last_error = f"event_sink: {exc}"
 
     def _back(self, recv_ns: int) -> None:
         """The port is back and proved to be the board: tell event_sink, with what was dropped."""

@@ -387,7 +387,8 @@ class TraceData:
         each time the port was lost (the last `partial_frame_bytes` bytes before each "lost")."""
         chunks = [[t, d] for t, d in self.raw]
         for _, before, event in self.link_events:
-            cut = int(event.get("partial_frame_bytes") or 0) if event.get("event") == "lost" else 0
+            cut = event.get("partial_frame_bytes") if event.get("event") == "lost" else 0
+            cut = cut if isinstance(cut, int) and cut > 0 else 0  # a hand-made trace may hold anything
             i = before - 1
             while cut > 0 and i >= 0:
                 n = min(cut, len(chunks[i][1]))
@@ -477,7 +478,9 @@ def _take(rec, data: TraceData, channels: dict, load_samples: bool) -> None:
         elif topic == COMMANDS_TOPIC:
             data.commands_json.append(json.loads(rec.data))
         elif topic == LINK_TOPIC:
-            data.link_events.append((rec.log_time, len(data.raw), json.loads(rec.data)))
+            event = json.loads(rec.data)
+            if isinstance(event, dict):
+                data.link_events.append((rec.log_time, len(data.raw), event))
     elif isinstance(rec, Metadata):
         data.metadata[rec.name] = dict(rec.metadata)
 

@@ -3,6 +3,7 @@ daemon's Session on the thesis level and the trace recorder: the board stalls (n
 while) and the board is unplugged and plugged back."""
 from __future__ import annotations
 
+import json
 import math
 import textwrap
 import time
@@ -204,3 +205,19 @@ def test_unplugged_and_plugged_back_mid_route_the_world_goes_on_and_the_trace_ma
     frames, _ = decode_raw(trace.fed_raw())
     replayed = [(f.seq, f.gravity_q14) for _, f in frames if isinstance(f, P.Sample)]
     assert replayed[:len(stepped)] == stepped and len(replayed) - len(stepped) < 50
+
+
+@pytest.mark.parametrize("mark", [{"event": "lost", "partial_frame_bytes": 7}, {"event": "lost", "partial_frame_bytes": "x"},
+                                  {"event": "lost", "partial_frame_bytes": 10**9}, 5, [1], {"event": "back"}])
+def test_a_replay_drops_the_unfinished_frame_a_lost_mark_names_and_shrugs_off_odd_marks(tmp_path, mark):
+    path = tmp_path / "marks.mcap"
+    with TraceWriter(path, port="test") as w:
+        w.write_chunk(b"\xaa" * 50, 1_000)
+        w._writer.add_message(w._link, 2_000, json.dumps(mark).encode(), 2_000, 1)  # as a hand-made trace
+        w.write_chunk(b"\xbb" * 10, 3_000)
+    trace = read_trace(path)
+    cut = mark.get("partial_frame_bytes") if isinstance(mark, dict) else None
+    kept = 50 - min(50, cut) if isinstance(cut, int) else 50
+    assert trace.raw_bytes == b"\xaa" * 50 + b"\xbb" * 10  # every byte received stays in the trace
+    assert b"".join(d for _, d in trace.fed_raw()) == b"\xaa" * kept + b"\xbb" * 10
+    load_schedule(path, speed=0)  # and it replays
