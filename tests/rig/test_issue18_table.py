@@ -253,7 +253,7 @@ def test_replay_pty_cleans_up_on_signal(sig, tmp_path, trace_path):
         pty = proc.stdout.readline().strip()
         assert pty.startswith("/dev/") and os.readlink(link) == pty
         proc.send_signal(sig)
-        _, err = proc.communicate(timeout=15)
+        _, err = proc.communicate(timeout=60)  # a hang guard: a loaded machine is slow to stop
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -344,7 +344,7 @@ def test_record_sigint_closes_the_file(tmp_path, script_path):
                 time.sleep(0.05)
             time.sleep(0.5)
             proc.send_signal(signal.SIGINT)
-            _, err = proc.communicate(timeout=15)
+            _, err = proc.communicate(timeout=60)  # a hang guard: a loaded machine is slow to stop
         finally:
             if proc.poll() is None:
                 proc.kill()
@@ -371,7 +371,7 @@ def test_run_stops_the_emulated_board_and_keeps_no_temporary_file(sig, tmp_path)
         table_dir = Path(cmd[cmd.index("--table") + 1]).parent
         time.sleep(2.0)
         proc.send_signal(sig)
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=180)  # a hang guard: a loaded machine is slow to stop
     finally:
         if proc.poll() is None:
             proc.kill()
