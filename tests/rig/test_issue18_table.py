@@ -240,9 +240,19 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _as_from_a_shell() -> None:
+    """In the child before exec: SIGINT and SIGTERM as an interactive shell gives them (default,
+    unblocked). A process that starts with SIGINT ignored keeps ignoring it (the Unix rule for
+    background jobs, which Python follows): a test run started in the background (`make test &`
+    from a script) hands SIG_IGN to every child, and these tests then timed out."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
 def _spawn(*argv, **kw):
     return subprocess.Popen([str(CLI), *map(str, argv)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            **kw)
+                            preexec_fn=_as_from_a_shell, **kw)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
