@@ -34,12 +34,13 @@ RATES_HZ = (1000, 2000, 4000, 8000)
 KEEP_FPS_SHARE = 0.75  # of the frame rate at 200 Hz, for a rate to count as kept up with
 
 
-def _session(path: Path, cube_size: float | None, seconds: float | None):
+def _session(path: Path, cube_size: float | None, seconds: float | None, speed: float = 1.0):
+    """(source, Session) of the trace at `path` replayed at `speed` on the thesis level."""
     from rig.daemon import Session
     from rig.sources import from_trace
     from sim.world import World
 
-    source = from_trace(path, 1.0)
+    source = from_trace(path, speed)
     world = World.from_scene("thesis", merge="momentum")
     stop = None if seconds is None else int(seconds * 1e6)
     return source, Session(source.link, world, source.label, cube_size=cube_size, stop_at_us=stop)
@@ -48,13 +49,8 @@ def _session(path: Path, cube_size: float | None, seconds: float | None):
 def warm(cube_sizes) -> None:
     """Route a once as fast as it goes, a mesh every 20 samples at each cube size: every kernel the
     measured runs use is loaded (or compiled) before they start, so they time the daemon, not numba."""
-    from rig.daemon import Session
-    from rig.sources import from_trace
-    from sim.world import World
-
     for cube in cube_sizes:
-        source = from_trace(board_trace_path("a"), 0.0)
-        session = Session(source.link, World.from_scene("thesis", merge="momentum"), "warm", cube_size=cube)
+        source, session = _session(board_trace_path("a"), cube, None, speed=0.0)
         try:
             for _ in session.frames_by_device_time(10.0):  # a frame every 20 samples
                 pass

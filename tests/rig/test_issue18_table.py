@@ -381,7 +381,7 @@ def test_run_stops_the_emulated_board_and_keeps_no_temporary_file(sig, tmp_path)
         table_dir = Path(cmd[cmd.index("--table") + 1]).parent
         time.sleep(2.0)
         proc.send_signal(sig)
-        _, err = proc.communicate(timeout=180)  # a hang guard: a loaded machine is slow to stop
+        _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
