@@ -27,6 +27,11 @@ per brick, or at the end through a transform; other loops are fanned from their 
 vertex).
 
 The regions that run this flood (one thread or two, and their join): sim.surface.regions.
+
+Counters that a kernel hands to another kernel start as np.int64(0), not 0: while numba types
+the caller, such a counter is Literal[int](0) until its loop's other assignments are typed, and
+numba compiles the callee once for that transient literal type and again for int64 (the brick
+batch was compiled four times per run, its chain's warm-up four times as long).
 """
 from __future__ import annotations
 
@@ -176,7 +181,7 @@ def _seed(fa, reach):
     B = BRICK
     keys = np.full(64, EMPTY, np.int64)
     queue = np.empty(64, np.int64)
-    top = 0
+    top = np.int64(0)
     evals = 0
     for b in range(packed.shape[0]):
         cx, cy, cz = inverse_point(tkind, tparams, packed[b, 0], packed[b, 1], packed[b, 2])
@@ -232,7 +237,7 @@ def _probe(keys, key):
 def _balls_reaching(packed, ccx, x0, x1, y0, y1, z0, z1):
     """The balls whose support reaches the box [x0, x1] x [y0, y1] x [z0, z1] (m), in ball
     order, as columns (cx, cy, cz, 1/R^2, q, support^2) of ccx. Returns their count."""
-    nc = 0
+    nc = np.int64(0)  # not 0: see the module docstring
     for b in range(packed.shape[0]):
         cx, cy, cz = packed[b, 0], packed[b, 1], packed[b, 2]
         ex = x0 - cx if cx < x0 else (cx - x1 if cx > x1 else 0.0)
@@ -796,7 +801,7 @@ def _crossings(fa, ccx, nc, masks, vals, ev, ekeys, eax, eval_, frec, brec, rec,
     N = B + 1
     NN = N * N
     evals = 0
-    npend = 0
+    npend = np.int64(0)
     for ax in range(3):
         for cc in range(B if ax == 2 else N):
             for bb in range(B if ax == 1 else N):
@@ -1082,7 +1087,7 @@ def _seed_identity(fa, reach, axis):
     nb = packed.shape[0]
     keys = np.full(64, EMPTY, np.int64)
     queue = np.empty(64, np.int64)
-    top = 0
+    top = np.int64(0)
     evals = 0
     line = np.empty(16, np.float32)
     cand = np.empty(nb, np.int64)

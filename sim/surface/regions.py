@@ -308,7 +308,7 @@ def flood_region(fa, loop_t, edge_t, st, seeds, sa, lo_i, hi_i):
     nv, nt, ncen = cnt[NEXT_VERT], cnt[NEXT_TRI], cnt[N_CENTRES]
     fhead = cnt[FREE_FACE]
     B = BRICK
-    nh = 0
+    nh = np.int64(0)
     ns = cnt[N_SEAM]
     bounded = lo_i > -COORD_LIMIT or hi_i < COORD_LIMIT  # else no handoffs nor seam entries
     bkeys, bax, bval, brkey, brec = _room_for_bricks(bkeys, bax, bval, brkey, brec, nrec,
@@ -702,10 +702,11 @@ def brick_extract_kernel(fa, reach, loop_t, edge_t, est_cells, below):
         plan[PLAN_T_SPLIT] = int(share * tris.shape[0])
         plan[PLAN_AXIS] = axis
         return est, verts, norms, tris, plan
-    seeds, seed_evals = seed_keys(fa, reach, 0)
+    zero = np.int64(0)
+    seeds, seed_evals = seed_keys(fa, reach, zero)
     verts, norms, tris = mesh_buffers(fa, est)
-    st = new_region(fa, est, verts, norms, tris, 0, 0, 0)
-    st = flood_region(fa, loop_t, edge_t, st, seeds, 0, -FAR, FAR)
+    st = new_region(fa, est, verts, norms, tris, zero, zero, zero)
+    st = flood_region(fa, loop_t, edge_t, st, seeds, zero, -FAR, np.int64(FAR))
     cnt = finish_region(fa, st)
     cnt[N_EVALS] += seed_evals
     verts, norms, tris = region_mesh(st)
