@@ -3,9 +3,9 @@
 `python -m rig.warm [--for run|all] [--jobs N]`: `make demo` warms `run` (what `droplet-rig run`
 compiles: the brick flood on one and two threads, the physics, the droplet, the world's frame);
 `make test` warms `all` (also every density and the octree). The targets run in phases; within a
-phase in up to N worker processes (default: one per core, at most two). Phase 1 splits the
-kernels into sets that call nothing of each other, so no kernel is compiled twice; a later phase
-calls them and finds them in the cache. Prints the time of each target.
+phase in up to N worker processes (default: one per core, at most two), the longest first.
+Phase 1 splits the kernels into sets that call nothing of each other, so no kernel is compiled
+twice; a later phase calls them and finds them in the cache. Prints the time of each target.
 """
 from __future__ import annotations
 
@@ -82,16 +82,17 @@ def _world() -> None:
     world.meshes()
 
 
-# Phases run one after the other; the targets of a phase in parallel. Phase 1 splits the kernels
-# into two sets that call nothing of each other (the surface engine; the rest), so no kernel is
-# compiled twice; phase 2 calls both sets and finds them in the cache.
+# Phases run one after the other; the targets of a phase in parallel. Phase 1 holds kernels that
+# call nothing of each other (the brick flood, the longest chain, first; the octree's cell flood
+# and the rest beside it), so no kernel is compiled twice; phase 2 calls them and finds them in
+# the cache.
 # name -> (function, phase, in the `run` set)
 TARGETS = {
     "sim.surface (one and two threads)": (_surface_threads, 1, True),
     "sim.physics": (_physics, 1, True),
     "sim.shape tables": (_shape_tables, 1, True),
     "sim.fields (every density)": (_fields, 1, False),
-    "sim.surface (octree)": (_surface_octree, 2, False),
+    "sim.surface (octree)": (_surface_octree, 1, False),
     "sim.droplet": (_droplets, 2, True),
     "sim.world (a frame of the thesis level)": (_world, 2, True),
 }
