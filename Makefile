@@ -45,12 +45,14 @@ demo: system venv firmware warm-run
 lint: venv-test
 	$(BIN)/ruff check .
 
+# worksteal: a worker that runs out of tests takes queued ones from the other (with the default
+# split the invariants' every-frame runs were left to one worker at the end, the other idle)
 test: setup lint
-	$(BIN)/python -m pytest -n 2 -q
+	$(BIN)/python -m pytest -n 2 --dist worksteal -q
 
 # The quick subset (tests not marked slow), for the desk.
 check: setup lint
-	$(BIN)/python -m pytest -n 2 -q -m "not slow"
+	$(BIN)/python -m pytest -n 2 --dist worksteal -q -m "not slow"
 
 bench: setup
 	$(BIN)/droplet-rig bench all
