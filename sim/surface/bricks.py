@@ -31,7 +31,8 @@ The regions that run this flood (one thread or two, and their join): sim.surface
 Counters that a kernel hands to another kernel start as np.int64(0), not 0: while numba types
 the caller, such a counter is Literal[int](0) until its loop's other assignments are typed, and
 numba compiles the callee once for that transient literal type and again for int64 (the brick
-batch was compiled four times per run, its chain's warm-up four times as long).
+batch was compiled four times per process, and the surface engine's warm-up took 2.4 times as
+long).
 """
 from __future__ import annotations
 
