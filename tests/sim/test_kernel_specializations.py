@@ -2,18 +2,16 @@
 
 While numba types a kernel it compiles each kernel that it calls for the argument types it meets,
 a counter's transient Literal[int](0) included (sim.surface.bricks, module docstring): the brick
-batch was compiled four times per process, the whole chain's warm-up four times as long. These
+batch was compiled four times per process, the surface engine's warm-up 2.4 times as long. These
 tests read numba's on-disk index of the chain's kernels (written by `make test`'s rig.warm, or by
-the extractions here) and fail on a cached specialization with a literal argument.
+sim.surface.warm here) and fail on a cached specialization with a literal argument.
 """
 from __future__ import annotations
 
-import numpy as np
 import pytest
 from numba.core import types
 
-from sim.fields import Balls
-from sim.surface import PointTransform, bricks, extract, regions
+from sim.surface import bricks, regions, warm
 
 CHAIN = [
     regions.brick_extract_kernel, regions.new_region, regions.flood_region, regions.flood_new_region,
@@ -38,20 +36,17 @@ def _cached_signatures(kernel) -> list[tuple]:
 
 @pytest.fixture(scope="module")
 def warmed():
-    """One and two threads, with and without a transform, as `droplet-rig run` extracts."""
-    balls = Balls(np.array([[0.0, 0.0, 0.0], [0.7, 0.0, 0.0]]), np.ones(2), np.ones(2))
-    extract(balls, 0.25, threads=1)
-    extract(balls, 0.25, threads=1, transform=PointTransform.affine(np.eye(3) * 1.1, (0.1, 0.0, 0.0)))
-    extract(balls, 0.25, threads=2)
+    """Every kernel extract runs, compiled or loaded: then each is in numba's cache index."""
+    warm()
 
 
 @pytest.mark.parametrize("kernel", CHAIN, ids=lambda k: k.py_func.__name__)
 def test_no_specialization_for_a_literal(warmed, kernel):
     signatures = _cached_signatures(kernel)
     assert signatures, f"{kernel.py_func.__name__} is not in numba's cache after an extraction"
+    params = kernel.py_func.__code__.co_varnames[:kernel.py_func.__code__.co_argcount]
     for sig in signatures:
-        params = kernel.py_func.__code__.co_varnames[:kernel.py_func.__code__.co_argcount]
-        found = {p: _literals(t) for p, t in zip(params, sig) if _literals(t)}
+        found = {p: lits for p, t in zip(params, sig) if (lits := _literals(t))}
         assert not found, f"{kernel.py_func.__name__} compiled for literal arguments {found}"
 
 
