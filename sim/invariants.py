@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["TARGETS", "Measure", "Monitor", "body_depth", "mesh_depth", "measure", "total_water"]
+__all__ = ["TARGETS", "Measure", "MeshMemo", "Monitor", "body_depth", "mesh_depth", "measure", "total_water"]
 
 TARGETS = {"volume": 0.02, "mesh_depth": 0.02, "body_depth": 1e-6, "water": 1e-9}
 # a vertex this close to a face (relative to the droplet's radius) lies on it: the contact disc
@@ -99,12 +99,44 @@ def _mesh_waters(world, cube_size=None):
     return out
 
 
-def mesh_depth(world, meshes=None) -> float:
-    """Deepest visible vertex inside any solid, over the radius of its droplet's water."""
+class MeshMemo:
+    """The volume (m^3) and depth in the solids (m) of the meshes of one frame, kept for the next
+    frame: the world hands out the same Mesh object for a static droplet every frame (the viewer
+    uploads it once), so a run measures each static mesh once, not every frame. Holds only the
+    meshes of the latest frame (`keep`)."""
+
+    def __init__(self) -> None:
+        self._seen: dict[int, tuple] = {}  # id(mesh) -> (mesh, volume, depth): the mesh held, so its id is not reused
+
+    def _entry(self, scene, mesh) -> tuple:
+        got = self._seen.get(id(mesh))
+        if got is None or got[0] is not mesh:
+            got = (mesh, mesh.volume(), depth_in_solids(scene, mesh.vertices)[0])
+            self._seen[id(mesh)] = got
+        return got
+
+    def volume(self, scene, mesh) -> float:
+        """The mesh's enclosed volume (m^3)."""
+        return self._entry(scene, mesh)[1]
+
+    def depth(self, scene, mesh) -> float:
+        """The deepest of the mesh's vertices inside any of the scene's solids (m)."""
+        return self._entry(scene, mesh)[2]
+
+    def keep(self, meshes) -> None:
+        """Forget every mesh but these."""
+        ids = {id(m) for m in meshes}
+        self._seen = {k: v for k, v in self._seen.items() if k in ids}
+
+
+def mesh_depth(world, meshes=None, memo: MeshMemo | None = None) -> float:
+    """Deepest visible vertex inside any solid, over the radius of its droplet's water.
+    meshes: [(name, mesh, water m^3)] of what is drawn (None: the world's now)."""
     worst = 0.0
+    memo = MeshMemo() if memo is None else memo
     for _name, mesh, water in meshes if meshes is not None else _mesh_waters(world):
         r = (3.0 * water / (4.0 * math.pi)) ** (1.0 / 3.0)
-        d, _k = depth_in_solids(world.scene, mesh.vertices)
+        d = memo.depth(world.scene, mesh)
         worst = max(worst, d / r - ON_FACE if d / r > ON_FACE else 0.0)
     return worst
 
@@ -120,21 +152,24 @@ class Measure:
     worst_volume_name: str = ""
 
 
-def measure(world, water0: float | None = None, mesh: bool = True, cube_size=None) -> Measure:
+def measure(world, water0: float | None = None, mesh: bool = True, cube_size=None,
+            memo: MeshMemo | None = None) -> Measure:
     """The invariants of the world's state now. water0: the level's water at the start (None:
-    the water now, so `water` is 0)."""
+    the water now, so `water` is 0). memo: the previous frame's mesh measures (Monitor's)."""
     water = total_water(world)
     w0 = water if water0 is None else water0
     body = body_depth(world) / world.body.radius
     if not mesh:
         return Measure(None, None, body, abs(water / w0 - 1.0))
     items = _mesh_waters(world, cube_size)
+    memo = MeshMemo() if memo is None else memo
+    memo.keep([m for _name, m, _w in items])
     vol, vol_name = 0.0, ""
     for name, m, w in items:
-        e = abs(m.volume() / w - 1.0)
+        e = abs(memo.volume(world.scene, m) / w - 1.0)
         if e > vol:
             vol, vol_name = e, name
-    return Measure(vol, mesh_depth(world, items), body, abs(water / w0 - 1.0), vol_name)
+    return Measure(vol, mesh_depth(world, items, memo), body, abs(water / w0 - 1.0), vol_name)
 
 
 @dataclass
@@ -156,6 +191,7 @@ class Monitor:
     worst: dict = field(default_factory=lambda: {k: Worst() for k in (*TARGETS, "volume_raw")})
     frames: int = 0
     substeps: int = 0
+    memo: MeshMemo = field(default_factory=MeshMemo, repr=False)
 
     def _keep(self, key: str, value: float, t_us, where: str = "") -> None:
         w = self.worst[key]
@@ -178,7 +214,7 @@ class Monitor:
         """All four invariants of a rendered frame's state."""
         self._start(world)
         self.frames += 1
-        m = measure(world, self.water0, cube_size=self.cube_size)
+        m = measure(world, self.water0, cube_size=self.cube_size, memo=self.memo)
         t = world.sim_t_us
         self._keep("volume", m.volume, t, m.worst_volume_name)
         fit = getattr(world, "last_fit", None)

@@ -22,10 +22,19 @@ def check_structure(report: dict) -> None:
     assert times == sorted(times)
 
 
-def test_replay_report_without_rendering(tmp_path, capsys):
-    out = tmp_path / "r.json"
-    assert main(["replay", str(board_trace_path("c")), "--report", str(out), "--no-render", "--speed", "0"]) == 0
-    report = json.loads(out.read_text())
+def _replay_report(path) -> dict:
+    """The --report of route c's board trace replayed without rendering, as fast as it goes."""
+    assert main(["replay", str(board_trace_path("c")), "--report", str(path), "--no-render", "--speed", "0"]) == 0
+    return json.loads(path.read_text())
+
+
+@pytest.fixture(scope="module")
+def replay_report(tmp_path_factory) -> dict:
+    return _replay_report(tmp_path_factory.mktemp("replay") / "r.json")
+
+
+def test_replay_report_without_rendering(replay_report):
+    report = replay_report
     check_structure(report)
     assert 0 < report["sim"]["steps"] < report["frames"]["ok"]  # the SAMPLEs (HELLO and STATUS aside)
     assert report["frames"]["crc_errors"] == 0 and report["frames"]["dropped"] == 0
@@ -37,14 +46,10 @@ def test_replay_report_without_rendering(tmp_path, capsys):
     assert {"name": "stopped", "subject": "floor_4"}.items() <= report["milestones"][-1].items()  # route c's
 
 
-def test_replay_report_twice_gives_the_same_simulation(tmp_path):
-    reports = []
-    for k in range(2):
-        out = tmp_path / f"r{k}.json"
-        assert main(["replay", str(board_trace_path("c")), "--report", str(out), "--no-render", "--speed", "0"]) == 0
-        reports.append(json.loads(out.read_text()))
-    assert reports[0]["sim"] == reports[1]["sim"]
-    assert reports[0]["milestones"] == reports[1]["milestones"]
+def test_replay_report_twice_gives_the_same_simulation(replay_report, tmp_path):
+    again = _replay_report(tmp_path / "r.json")
+    assert again["sim"] == replay_report["sim"]
+    assert again["milestones"] == replay_report["milestones"]
 
 
 def test_run_report_with_rendering_times_every_stage(tmp_path):

@@ -2,9 +2,10 @@
 
 The routes a-d of the thesis level, both movement methods, their bundled traces stepped sample by
 sample with the world's substep probe on (the body's penetration and the level's water at every
-substep), every rendered frame's state measured where something happens (30 frames/s of device
-time for half a second after any event and while merging) and 2 frames/s elsewhere; the full
-30 frames/s everywhere, routes b and d and most stress cases are in the `slow` set (-m slow).
+substep): routes a and c with every rendered frame's state measured where something happens
+(30 frames/s of device time for half a second after any event and while merging) and 2 frames/s
+elsewhere; all four routes at the full 30 frames/s everywhere, and most stress cases, are in the
+`slow` set (-m slow).
 Then stress scenes of our own: falls onto floors and
 slides at contact angles 20-160 deg on a tilted board, a ramp's foot, a floor's edge, merges at
 speed, at rest, on a slope and in a chain, measured at every frame.
@@ -74,13 +75,11 @@ def traces():
     return {r: route_samples(r) for r in "abcd"}
 
 
-# the default run: routes a (a fall, a landing, a ramp's foot, a merge) and c, both methods;
-# b and d (26 and 77 s, the slide and twenty merges) in the slow set with the every-frame runs
-ROUTE_CASES = [(r, m) for r in "ac" for m in METHODS] + [pytest.param(r, m, marks=pytest.mark.slow)
-                                                         for r in "bd" for m in METHODS]
-
-
-@pytest.mark.parametrize("route, method", ROUTE_CASES)
+# the quick set: routes a (a fall, a landing, a ramp's foot, a merge) and c, both methods,
+# measured where something happens; b and d (the slide and twenty merges) only in the slow set's
+# every-frame runs below, which measure every frame these would and the rest
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("route", "ac")
 def test_routes_hold_the_invariants(traces, route, method):
     from rig.routes.catalog import ROUTES
 
@@ -98,6 +97,30 @@ def test_routes_hold_the_invariants_every_frame(traces, route, method):
 
     world = World.from_scene(ROUTES[route].scene, method=method)
     assert_targets(run_samples(world, traces[route], Monitor(), dense=True), f"route {route}, {method}")
+
+
+def test_a_monitor_measures_a_static_mesh_once_and_as_measure_does(traces, monkeypatch):
+    """Monitor keeps the latest frame's mesh measures (sim.invariants.MeshMemo): a static
+    droplet's mesh, the same object every frame, is measured in its first frame only, the moving
+    droplet's every frame; the frames' measures equal measure()'s without a memo."""
+    import sim.invariants as invariants
+    from rig.routes.catalog import ROUTES
+
+    measured = []
+    depth = invariants.depth_in_solids
+    monkeypatch.setattr(invariants, "depth_in_solids", lambda scene, p: (measured.append(len(p)), depth(scene, p))[1])
+    world = World.from_scene(ROUTES["a"].scene, method="following")
+    assert world.statics
+    mon = Monitor()
+    per_frame = []
+    for start in (0, 50, 100):
+        for t_us, g in traces["a"][start:start + 50]:
+            world.step_one(t_us, g)
+        measured.clear()
+        got = mon.frame(world)
+        per_frame.append(len(measured))
+        assert got == measure(world, mon.water0)
+    assert per_frame == [1 + len(world.statics), 1, 1]
 
 
 # --- stress scenes ----------------------------------------------------------------------------
