@@ -12,16 +12,22 @@ setup: system venv-test firmware warm
 system:
 	@bash scripts/install-system-packages.sh
 
-# `make demo` needs the package alone; `make test` adds the test tools and the benchmark peers.
-$(RUN_STAMP): pyproject.toml
+# `make demo` needs the package alone; `make test` adds the test tools and the benchmark peers,
+# in one pip run with the package (a second run would build the editable wheel again: ~20 s).
+define new_venv
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
+endef
+
+$(RUN_STAMP): pyproject.toml
+	$(new_venv)
 	$(BIN)/python -m pip install -q -e .
 	@touch $@
 
-$(TEST_STAMP): $(RUN_STAMP)
+$(TEST_STAMP): pyproject.toml
+	$(new_venv)
 	$(BIN)/python -m pip install -q -e '.[test,bench]'
-	@touch $@
+	@touch $(RUN_STAMP) $@
 
 venv: system $(RUN_STAMP)
 
