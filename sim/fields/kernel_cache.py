@@ -5,25 +5,24 @@ calls: the surface kernels call sim.fields (density, culling), the droplet's and
 call the density and Yu's map, the physics kernel the contact search. So when any source of a
 package with kernels changed since the caches were written (size or mtime), the cached kernels
 of all of them are removed and compiled afresh on first use. Runs at the import of sim.fields,
-before any kernel is loaded.
+before any kernel is loaded. This is for caches beside the sources (numba's own place): the
+per-user store of sim.kernel_store, where kernels normally go, keys them by the sources' content.
 """
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
-_SIM = Path(__file__).resolve().parent.parent
-# every folder of sim whose modules define numba kernels (sim/ itself: the physics kernel)
-_PACKAGES = (_SIM / "fields", _SIM / "surface", _SIM / "shape", _SIM / "droplet", _SIM / "contact",
-             _SIM / "movement", _SIM)
-_RECORD = _SIM / "fields" / "__pycache__" / "kernel-sources.stamp"
+from sim.kernel_store import KERNEL_PACKAGES as _PACKAGES
+from sim.kernel_store import kernel_sources
+
+_RECORD = Path(__file__).resolve().parent / "__pycache__" / "kernel-sources.stamp"
 
 
 def sources_stamp() -> str:
     """Size and mtime of every source file the cached kernels are built from."""
-    files = [f for pkg in _PACKAGES for f in sorted(pkg.glob("*.py"))]
     parts = []
-    for f in files:
+    for f in kernel_sources():
         try:
             st = os.stat(f)
         except OSError:
