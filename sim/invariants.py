@@ -106,22 +106,23 @@ class MeshMemo:
     meshes of the latest frame (`keep`)."""
 
     def __init__(self) -> None:
-        self._seen: dict[int, tuple] = {}  # id(mesh) -> (mesh, volume, depth): the mesh held, so its id is not reused
+        self._seen: dict[int, dict] = {}  # id(mesh) -> {"mesh": the mesh, held so its id is not reused, ...}
 
-    def _entry(self, scene, mesh) -> tuple:
-        got = self._seen.get(id(mesh))
-        if got is None or got[0] is not mesh:
-            got = (mesh, mesh.volume(), depth_in_solids(scene, mesh.vertices)[0])
-            self._seen[id(mesh)] = got
-        return got
+    def _get(self, mesh, what: str, compute) -> float:
+        entry = self._seen.get(id(mesh))
+        if entry is None or entry["mesh"] is not mesh:
+            entry = self._seen[id(mesh)] = {"mesh": mesh}
+        if what not in entry:
+            entry[what] = compute()
+        return entry[what]
 
-    def volume(self, scene, mesh) -> float:
+    def volume(self, mesh) -> float:
         """The mesh's enclosed volume (m^3)."""
-        return self._entry(scene, mesh)[1]
+        return self._get(mesh, "volume", mesh.volume)
 
     def depth(self, scene, mesh) -> float:
         """The deepest of the mesh's vertices inside any of the scene's solids (m)."""
-        return self._entry(scene, mesh)[2]
+        return self._get(mesh, "depth", lambda: depth_in_solids(scene, mesh.vertices)[0])
 
     def keep(self, meshes) -> None:
         """Forget every mesh but these."""
@@ -166,7 +167,7 @@ def measure(world, water0: float | None = None, mesh: bool = True, cube_size=Non
     memo.keep([m for _name, m, _w in items])
     vol, vol_name = 0.0, ""
     for name, m, w in items:
-        e = abs(memo.volume(world.scene, m) / w - 1.0)
+        e = abs(memo.volume(m) / w - 1.0)
         if e > vol:
             vol, vol_name = e, name
     return Measure(vol, mesh_depth(world, items, memo), body, abs(water / w0 - 1.0), vol_name)
