@@ -5,12 +5,11 @@ Advances on device time only (fixed substeps); no wall clock, no unseeded random
 import os as _os
 import sys as _sys
 
-# numba's cache locators, ours first: the kernels of sim are kept in a per-user store keyed by
-# their sources (sim.kernel_store), the rest where numba keeps them. Set before any kernel module
-# loads (numba picks a kernel's locator when the kernel is defined); numba reads the variable at
-# its import, or from its config when it was imported before sim.
-_LOCATORS = ",".join(["sim.kernel_store.SharedKernelLocator", "UserProvidedCacheLocator", "InTreeCacheLocator",
-                      "UserWideCacheLocator", "IPythonCacheLocator", "ZipCacheLocator"])
+# numba's cache locators: the kernels of sim in a per-user store keyed by their sources
+# (sim.kernel_store), everything else where numba's own locators put it. Set before any kernel
+# module loads (numba picks a kernel's locator when the kernel is defined); numba reads the
+# variable at its import, or from its config when it was imported before sim.
+_LOCATORS = "sim.kernel_store.SharedKernelLocator,sim.kernel_store.NumbaOwnLocator"
 if not _os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
     _os.environ["NUMBA_CACHE_LOCATOR_CLASSES"] = _LOCATORS
     if "numba.core.config" in _sys.modules:

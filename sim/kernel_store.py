@@ -10,9 +10,10 @@ is `$DROPLET_KERNEL_STORE`, else `$XDG_CACHE_HOME/droplet-rig/kernels` (`~/.cach
 KEEP most recently used keys are kept, older ones removed. `DROPLET_KERNEL_STORE=in-tree`, a set
 `NUMBA_CACHE_DIR`, or a store that cannot be written leave numba's own locations.
 
-`sim/__init__.py` names SharedKernelLocator first in numba's cache locators (numba builds a
-kernel's cache when the kernel is defined, so this must come before any kernel module loads);
-numba checks its own version, the Python version, the CPU and each file's content in the index.
+`sim/__init__.py` names SharedKernelLocator, then NumbaOwnLocator (numba's own list), as numba's
+cache locators (numba builds a kernel's cache when the kernel is defined, so this must come
+before any kernel module loads). numba checks its own version, the Python version, the CPU and
+each file's content in the index.
 """
 from __future__ import annotations
 
@@ -113,3 +114,27 @@ class SharedKernelLocator(*((caching._SourceFileBackedLocatorMixin, caching._Cac
         if store_root() is None:
             return None
         return super().from_function(py_func, py_file)
+
+
+def _numba_locators() -> list:
+    """The running numba's own cache locators, in its order."""
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+    found = list(getattr(impl, "_locator_classes", ()))
+    if not found:  # by name, public (numba 0.68) or private (older)
+        names = ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator", "IPythonCacheLocator",
+                 "ZipCacheLocator")
+        found = [c for n in names for c in (getattr(caching, n, None) or getattr(caching, "_" + n, None),) if c]
+    return [c for c in found if c is not NumbaOwnLocator and c is not SharedKernelLocator]
+
+
+class NumbaOwnLocator:
+    """numba cache locator: the first of the running numba's own locators that takes the function
+    (so naming this after SharedKernelLocator keeps numba's own order, whatever its version)."""
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        for locator in _numba_locators():
+            found = locator.from_function(py_func, py_file)
+            if found is not None:
+                return found
+        return None

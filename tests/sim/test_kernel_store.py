@@ -23,10 +23,10 @@ def copy_of_sim(dest: Path) -> Path:
     return dest
 
 
-def run_python(code: str, root: Path, store) -> str:
+def run_python(code: str, root: Path, store, **env_extra) -> str:
     """Run code in a fresh interpreter that imports sim from root, with DROPLET_KERNEL_STORE=store."""
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "NUMBA_CACHE_LOCATOR_CLASSES")}
-    env.update(PYTHONPATH=str(root), DROPLET_KERNEL_STORE=str(store))
+    env.update(PYTHONPATH=str(root), DROPLET_KERNEL_STORE=str(store), **env_extra)
     proc = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], cwd=root, env=env, capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -77,13 +77,16 @@ def test_a_second_copy_of_the_sources_loads_the_kernel_the_first_compiled(tmp_pa
     assert run_python(code, copy_of_sim(tmp_path / "b"), store) == "1 0"  # loaded: nothing compiled
 
 
-def test_in_tree_or_an_unwritable_store_leaves_numbas_own_place(tmp_path):
+def test_in_tree_an_unwritable_store_or_numbas_cache_dir_leaves_numbas_own_place(tmp_path):
     root = copy_of_sim(tmp_path / "a")
     in_tree = str(root / "sim" / "fields" / "__pycache__")
     assert run_python(KEY_AND_PATH, root, "in-tree").split()[1] == in_tree
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder")
     assert run_python(KEY_AND_PATH, root, blocker / "store").split()[1] == in_tree
+    own = tmp_path / "numba-cache"
+    path = run_python(KEY_AND_PATH, root, tmp_path / "store", NUMBA_CACHE_DIR=str(own)).split()[1]
+    assert Path(path).parent == own and not (tmp_path / "store").exists()
 
 
 def test_prune_keeps_the_key_in_use_and_the_most_recently_used_others(tmp_path):
