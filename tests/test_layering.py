@@ -121,6 +121,7 @@ def strongly_connected(graph: dict[str, set[str]]) -> list[list[str]]:
     return out
 
 
+@pytest.mark.slow
 def test_packages_import_only_downwards():
     graph, lines, bad_third_party = import_graph()
     modules = module_files()
@@ -145,6 +146,7 @@ def test_checker_sees_a_cycle_and_an_upward_import():
     assert "rig" not in ALLOWED["sim"]
 
 
+@pytest.mark.slow
 def test_importing_the_simulation_and_viewer_loads_no_rig_and_no_pyserial():
     code = ("import sim.world, sim.surface, sim.scene_file, viewer.renderer, viewer.app; import sys; "
             "bad = [m for m in sys.modules if m == 'rig' or m.startswith('rig.') or m == 'serial']; "
@@ -153,6 +155,7 @@ def test_importing_the_simulation_and_viewer_loads_no_rig_and_no_pyserial():
     assert proc.returncode == 0, proc.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pkg", PACKAGES)
 def test_no_product_module_reads_the_tests_folder(pkg):
     hits = []

@@ -60,6 +60,7 @@ def route_duration(name: str) -> float:
     return load_script(sources.route_trace(name)).duration
 
 
+@pytest.mark.slow
 def test_run_command_headless_writes_video_and_snapshot(tmp_path):
     env = dict(os.environ, DROPLET_HEADLESS="1")
     proc = subprocess.run(CLI + ["run", "--route", "a", "--duration", "9", "--fps", "4", "--size", "160x120",
@@ -74,6 +75,7 @@ def test_run_command_headless_writes_video_and_snapshot(tmp_path):
     assert Image.open(png).size == (160, 120)
 
 
+@pytest.mark.slow
 def test_run_command_replays_a_trace_and_records_it(tmp_path):
     """--trace plays a tilt script through replay://, --record keeps every byte in MCAP."""
     from rig.trace import read_trace
@@ -94,6 +96,7 @@ def test_run_command_replays_a_trace_and_records_it(tmp_path):
     (["--size", "12"], "WxH"),
     (["--speed", "-1", "--trace", "x.yaml"], "--speed"),
 ])
+@pytest.mark.slow
 def test_run_command_bad_input_is_one_line_and_exit_2(argv, words, tmp_path):
     env = dict(os.environ, DROPLET_HEADLESS="1")
     proc = subprocess.run(CLI + ["run", "--out", str(tmp_path)] + argv, capture_output=True, text=True, env=env,
@@ -102,6 +105,7 @@ def test_run_command_bad_input_is_one_line_and_exit_2(argv, words, tmp_path):
     assert words in proc.stderr and "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_run_command_survives_a_faulty_trace_and_counts_the_faults(tmp_path):
     """rig/data/demo.yaml injects garbage bytes, a CRC error, a truncated frame and a gap."""
     from importlib import resources
@@ -115,6 +119,7 @@ def test_run_command_survives_a_faulty_trace_and_counts_the_faults(tmp_path):
     assert "1 CRC errors" in decoder and " 0 dropped" not in decoder and " 0 bytes skipped" not in decoder
 
 
+@pytest.mark.slow
 def test_run_command_in_a_window_under_xvfb(xvfb_display, tmp_path):
     """With a display, `run` opens the window and plays the trace in real time until it ends."""
     env = {k: v for k, v in os.environ.items() if k != "DROPLET_HEADLESS"}

@@ -34,6 +34,7 @@ def truth_gravity(t):
     return accuracy.load_default().trajectory.truth(t).gravity
 
 
+@pytest.mark.slow
 def test_host_library_reproduces_the_firmware_bit_for_bit(uncalibrated_board):
     t, g, accel, gyro, flags = uncalibrated_board
     assert t[0] < 0.2 and t[-1] > 55.99 and len(t) == round((t[-1] - t[0]) * 200) + 1  # every sample
@@ -52,6 +53,7 @@ def test_uncalibrated_firmware_within_fusion_on_the_same_samples(uncalibrated_bo
     assert accuracy.rms(ours) < 3.0
 
 
+@pytest.mark.slow
 def test_levelled_firmware_meets_the_calibrated_goals(levelled_board):
     (t, g, accel, gyro, flags), acks = levelled_board
     assert [(a.command, a.tag, a.result) for a in acks] == [(protocol.CommandId.LEVEL, 9, protocol.AckResult.OK)]

@@ -106,6 +106,7 @@ def test_hello_after_start(emulated_board):
     assert link.decoder.stats.crc_errors == link.decoder.stats.bytes_skipped == 0
 
 
+@pytest.mark.slow
 def test_samples_at_rate_with_consecutive_sequence_for_60_s(emulated_board):
     link = Link(emulated_board)
     frames = link.samples_until(60.0, timeout_s=120)
@@ -168,6 +169,7 @@ def test_commands_are_acknowledged(emulated_board):
     assert len(of(frames, Sample)) >= 2 * 200 - 5, "acknowledged after averaging 2 s"
 
 
+@pytest.mark.slow
 def test_level_command_applied(emulated_board, request):
     on_emulator = not request.config.getoption("--port")
     link = Link(emulated_board)
@@ -192,6 +194,7 @@ def test_level_command_applied(emulated_board, request):
         & SampleFlag.ACCEL_CALIBRATED
 
 
+@pytest.mark.slow
 @pytest.mark.emulator_only
 @pytest.mark.board(script=DATA / "moving.yaml")
 def test_level_refused_while_moving(emulated_board):
@@ -271,6 +274,7 @@ def _raw_bytes(script, n_bytes: int, slow: bool) -> bytes:
     return bytes(out)
 
 
+@pytest.mark.slow
 @pytest.mark.emulator_only
 def test_two_runs_byte_identical_even_with_a_slow_reader():
     from rig.script import load_script
@@ -287,6 +291,7 @@ def test_two_runs_byte_identical_even_with_a_slow_reader():
     assert _raw_bytes(script, n, slow=False) != fast, "the noise follows the seed"
 
 
+@pytest.mark.slow
 @pytest.mark.emulator_only
 def test_level_calibration_survives_a_power_cycle_in_eeprom(tmp_path):
     eeprom = tmp_path / "eeprom.bin"
@@ -307,6 +312,7 @@ def test_level_calibration_survives_a_power_cycle_in_eeprom(tmp_path):
         assert not of(frames, Sample)[-1].flags & SampleFlag.ACCEL_CALIBRATED
 
 
+@pytest.mark.slow
 @pytest.mark.emulator_only
 def test_six_position_calibration_removes_bias_and_scale_error():
     import numpy as np
@@ -338,6 +344,7 @@ def test_six_position_calibration_removes_bias_and_scale_error():
     assert error(after) < 0.2
 
 
+@pytest.mark.slow
 @pytest.mark.emulator_only
 def test_250000_baud_build_carries_500_hz(tmp_path):
     """UART_BAUD=250000 (U2X, UBRR 7): 500 samples/s (15.5 KB/s) fit, which 115200 baud could not

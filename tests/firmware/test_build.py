@@ -4,6 +4,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 from rig.bench_firmware import FLASH_MAX, RAM_MAX, sizes
 from rig.board import BUILD_DIR, ELF, EMULATOR, ensure_built
 
@@ -32,6 +34,7 @@ def test_emulator_rejects_bad_arguments_and_tables(tmp_path):
     assert proc.returncode == 2 and "--unplug" in proc.stderr
 
 
+@pytest.mark.slow
 def test_board_command_bad_input_is_one_line(tmp_path):
     script = tmp_path / "s.yaml"
     script.write_text("keyframes:\n  - {t: 0, pitch: 0, roll: 0}\n  - {t: 1, pitch: 95, roll: 0}\n")

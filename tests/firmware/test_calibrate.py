@@ -47,6 +47,7 @@ def tilt_deg(s: Sample) -> float:
     return math.degrees(math.acos(max(-1.0, min(1.0, -s.gravity[2]))))
 
 
+@pytest.mark.slow
 @pytest.mark.emulator_only
 def test_level_then_clear_and_the_calibration_survives_a_reset(tmp_path):
     eeprom = tmp_path / "eeprom.bin"
@@ -69,6 +70,7 @@ def test_level_then_clear_and_the_calibration_survives_a_reset(tmp_path):
     assert not any(s.flags & SampleFlag.ACCEL_CALIBRATED for s in samples)
 
 
+@pytest.mark.slow
 @pytest.mark.emulator_only
 def test_six_positions_guided_and_kept_over_a_reset(tmp_path):
     eeprom = tmp_path / "eeprom.bin"
@@ -89,6 +91,7 @@ def test_six_positions_guided_and_kept_over_a_reset(tmp_path):
     assert max(tilt_deg(s) for s in samples if s.t >= 1.0) < 0.2
 
 
+@pytest.mark.slow
 @pytest.mark.emulator_only
 def test_gyro_prints_the_bias_it_measured(tmp_path):
     code, out, err = calibrate(STILL_BIASED, "--gyro", tmp_path / "eeprom.bin")
@@ -97,6 +100,7 @@ def test_gyro_prints_the_bias_it_measured(tmp_path):
     assert bias == pytest.approx([2.0, -3.0, 1.5], abs=0.05)
 
 
+@pytest.mark.slow
 @pytest.mark.emulator_only
 def test_a_bump_during_the_average_is_answered_and_tried_again(tmp_path):
     code, out, err = calibrate(DATA / "bumped_at_start.yaml", "--level", tmp_path / "eeprom.bin", speed=1.0)
@@ -109,6 +113,7 @@ def test_a_bump_during_the_average_is_answered_and_tried_again(tmp_path):
     (["--port", "/dev/null", "--pose-timeout", "0"], "--pose-timeout must be positive"),
     (["--level", "--six"], "not allowed with argument"),
 ])
+@pytest.mark.slow
 def test_bad_input_is_one_line_and_exit_2(args, words):
     proc = subprocess.run([sys.executable, "-m", "rig.cli", "calibrate", *args], capture_output=True, text=True,
                           timeout=60, cwd=ROOT)

@@ -131,6 +131,7 @@ def accuracy_run():
     return accuracy.raw_run(accuracy.load_default(), "six")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("calibration,rate_hz", [("six", 200), ("none", 200), ("six", 1000)])
 def test_c_filter_matches_float_reference_on_the_accuracy_trajectory(calibration, rate_hz):
     script = accuracy.load_default()
@@ -270,6 +271,7 @@ def test_set_gyro_bias_ends_the_learning():
     assert np.allclose(f.gyro_bias_counts, [131, -197, 98], atol=0.01)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rate_hz", [100, 200, 500, 1000])
 def test_tracks_the_accuracy_trajectory_at_every_rate(rate_hz):
     script = accuracy.load_default()
@@ -370,6 +372,7 @@ def test_run_rejects_mismatched_arrays():
         TiltFilter(200).run(np.zeros((5, 3)), np.zeros((4, 3)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rate_hz", [100, 1000])
 def test_bias_estimate_holds_over_the_whole_trajectory(rate_hz):
     """At the slowest and fastest rates the integral and still-tracking updates are far below one

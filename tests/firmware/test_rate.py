@@ -31,6 +31,7 @@ def next_status(link: Link) -> Status:
     return of(link.read_until(lambda fs: bool(fs) and isinstance(fs[-1], Status), 5), Status)[-1]
 
 
+@pytest.mark.slow
 def test_1000_hz_tick_at_115200_baud_sends_every_third_sample(emulated_board):
     """115200 baud carries 371 frames/s: at a 1000 Hz tick every 3rd sample goes out (333 Hz),
     with consecutive sequence numbers 3 ms apart; no tick missed, no frame dropped."""
@@ -72,6 +73,7 @@ def fast_board(tmp_path, baud: int, *make_vars: str, script: str = "moving.yaml"
             board.wait(10)
 
 
+@pytest.mark.slow
 @pytest.mark.emulator_only
 def test_500000_baud_sends_every_sample_at_800_hz_and_every_2nd_at_1000_hz(tmp_path):
     """At 500000 baud the line carries every sample; the CPU sends at most 800 a second beside the
@@ -134,6 +136,7 @@ def test_500000_baud_sends_every_sample_at_800_hz_and_every_2nd_at_1000_hz(tmp_p
     assert awake < 90.0, link.board.stderr_text
 
 
+@pytest.mark.slow
 @pytest.mark.emulator_only
 def test_ticks_the_cpu_cannot_serve_consume_sequence_numbers(tmp_path):
     """A build allowed to send 1000 SAMPLE frames a second (SAMPLE_MAX_HZ_CPU=1000) overloads the

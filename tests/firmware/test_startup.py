@@ -38,6 +38,7 @@ def test_the_start_up_motions_cover_the_cases():
     assert flat[2] < -0.999 and upside[2] > 0.98
 
 
+@pytest.mark.slow
 @pytest.mark.emulator_only
 @pytest.mark.parametrize("name", sorted(SCRIPTS))
 def test_start_up_motion_on_the_emulated_board(name):

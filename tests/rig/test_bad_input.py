@@ -146,6 +146,7 @@ def _no_outputs(tmp_path: Path) -> None:
     assert not left, left  # no output, no temporary file
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmt, argv, data", list(_file_cases()))
 def test_bad_file(fmt, argv, data, tmp_path, capsys):
     f = _materialize(tmp_path, data, ".yaml")

@@ -29,6 +29,7 @@ def two_runs(tmp_path_factory):
     return _run(tmp, "one"), _run(tmp, "two")
 
 
+@pytest.mark.slow
 def test_report_structure(two_runs):
     (out, proc), _ = two_runs
     doc = (out / "doc.md").read_text()

@@ -46,6 +46,7 @@ def shipped():
     return {name: read_trace(board_trace_path(name)) for name in ROUTES}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ROUTES)
 def test_the_emulated_board_sends_the_shipped_trace_byte_for_byte(name, shipped):
     raw = board_bytes(name)
@@ -53,6 +54,7 @@ def test_the_emulated_board_sends_the_shipped_trace_byte_for_byte(name, shipped)
         f"route {name}: the firmware's bytes changed; regenerate with python -m rig.routes.board_traces {name}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ROUTES)
 def test_a_shipped_trace_replays_to_its_milestones_with_one_final_state(name, shipped):
     hashes = set()
@@ -65,6 +67,7 @@ def test_a_shipped_trace_replays_to_its_milestones_with_one_final_state(name, sh
     assert len(hashes) == 1
 
 
+@pytest.mark.slow
 def test_a_route_live_from_the_emulated_board_matches_its_trace(shipped):
     """Route c on the emulated board through a pty at full speed, read by the rig's Link."""
     from rig.routes.autopilot import TRACES_DIR

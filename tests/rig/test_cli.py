@@ -12,18 +12,21 @@ from rig.trace import read_trace
 COMMANDS = ["ports", "record", "inspect", "replay", "synth", "demo", "calibrate", "board"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", COMMANDS)
 def test_help_everywhere(cli, command):
     proc = cli(command, "--help")
     assert proc.returncode == 0 and "usage: droplet-rig " + command in proc.stdout
 
 
+@pytest.mark.slow
 def test_no_command_and_bad_usage_exit_2(cli):
     assert cli().returncode == 2
     assert cli("inspect").returncode == 2
     assert cli("frobnicate").returncode == 2
 
 
+@pytest.mark.slow
 def test_synth_then_inspect_json_and_csv(cli, script_path, tmp_path):
     out = tmp_path / "t.mcap"
     proc = cli("synth", script_path, "-o", out)
@@ -42,6 +45,7 @@ def test_synth_then_inspect_json_and_csv(cli, script_path, tmp_path):
     assert text.returncode == 0 and "SAMPLE" in text.stdout and "crc_errors 1" in text.stdout
 
 
+@pytest.mark.slow
 def test_yaml_error_names_file_and_line(cli, tmp_path, one_line_error):
     bad = tmp_path / "bad.yaml"
     bad.write_text("keyframes:\n  - {t: 0}\n  - {t: 1, pich: 4}\n")
@@ -50,6 +54,7 @@ def test_yaml_error_names_file_and_line(cli, tmp_path, one_line_error):
     one_line_error(cli("inspect", bad), 2, f"{bad}:3:")
 
 
+@pytest.mark.slow
 def test_truncated_mcap_inspect_says_how_much_was_recovered(cli, trace_path, tmp_path, one_line_error):
     cut = tmp_path / "cut.mcap"
     data = trace_path.read_bytes()
@@ -62,6 +67,7 @@ def test_truncated_mcap_inspect_says_how_much_was_recovered(cli, trace_path, tmp
     assert proc.returncode == 2 and json.loads(proc.stdout)["complete"] is False
 
 
+@pytest.mark.slow
 def test_corrupt_and_missing_traces(cli, tmp_path, one_line_error):
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(os.urandom(500))
@@ -70,6 +76,7 @@ def test_corrupt_and_missing_traces(cli, tmp_path, one_line_error):
     one_line_error(cli("replay", junk), 2, "not an MCAP file")
 
 
+@pytest.mark.slow
 def test_record_missing_port_creates_no_file(cli, tmp_path, one_line_error):
     out = tmp_path / "r.mcap"
     one_line_error(cli("record", "--port", "/dev/ttyNOPE9", "-o", out), 2, "/dev/ttyNOPE9", "no such serial port")
@@ -91,6 +98,7 @@ def test_record_busy_port(cli, tmp_path, one_line_error, script_path):
             holder.close()
 
 
+@pytest.mark.slow
 def test_record_from_replay_is_byte_identical_to_the_source(cli, trace_path, tmp_path):
     out = tmp_path / "rec.mcap"
     proc = cli("record", "--port", f"replay://{trace_path}?speed=0", "-o", out, "--quiet")
@@ -101,6 +109,7 @@ def test_record_from_replay_is_byte_identical_to_the_source(cli, trace_path, tmp
     assert recorded.metadata["rig"]["port"].startswith("replay://")
 
 
+@pytest.mark.slow
 def test_record_a_pty_for_a_duration_then_sigterm_safe(cli, script_path, tmp_path):
     from rig.pty import PtyServer
     from rig.replay_source import load_schedule
@@ -124,6 +133,7 @@ def read_trace_bytes_prefix(script_path, n):
 CLI_PATH = os.path.join(os.path.dirname(__file__), "..", "..", ".venv", "bin", "droplet-rig")
 
 
+@pytest.mark.slow
 def test_record_stopped_by_sigterm_closes_the_file(script_path, tmp_path):
     from rig.pty import PtyServer
     from rig.replay_source import load_schedule
@@ -149,6 +159,7 @@ def test_record_stopped_by_sigterm_closes_the_file(script_path, tmp_path):
     assert trace.recovery.complete and trace.raw
 
 
+@pytest.mark.slow
 def test_replay_pty_serves_a_trace_to_a_serial_program(trace_path, tmp_path):
     import serial
 
@@ -175,6 +186,7 @@ def test_replay_pty_serves_a_trace_to_a_serial_program(trace_path, tmp_path):
             proc.wait()
 
 
+@pytest.mark.slow
 def test_replay_prints_frames(cli, trace_path):
     proc = cli("replay", trace_path, "--speed", "0")
     assert proc.returncode == 0, proc.stderr
@@ -185,17 +197,20 @@ def test_replay_prints_frames(cli, trace_path):
     assert json.loads(js.stdout.splitlines()[1])["seq"] == 0
 
 
+@pytest.mark.slow
 def test_replay_bad_options(cli, trace_path, one_line_error):
     one_line_error(cli("replay", trace_path, "--speed", "-2"), 2, "--speed")
     one_line_error(cli("replay", trace_path, "--pty", "--speed", "0"), 2, "--speed 0")
 
 
+@pytest.mark.slow
 def test_ports_json(cli):
     proc = cli("ports", "--json")
     assert proc.returncode == 0 and isinstance(json.loads(proc.stdout), list)
     assert cli("ports").returncode == 0
 
 
+@pytest.mark.slow
 def test_demo_prints_a_real_summary(cli):
     proc = cli("demo")
     assert proc.returncode == 0, proc.stderr
@@ -204,12 +219,14 @@ def test_demo_prints_a_real_summary(cli):
         assert words in out, words
 
 
+@pytest.mark.slow
 def test_bench_decoder_quick_runs_without_writing(cli):
     proc = cli("bench", "decoder", "--quick", "--no-write", timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "frames/s" in proc.stdout and "per-byte Python decoder" in proc.stdout
 
 
+@pytest.mark.slow
 def test_record_killed_with_sigkill_then_inspect_reports_the_recovery(script_path, tmp_path, cli, one_line_error):
     import signal
 
@@ -238,6 +255,7 @@ def test_record_killed_with_sigkill_then_inspect_reports_the_recovery(script_pat
     assert "SAMPLE" in proc.stdout
 
 
+@pytest.mark.slow
 def test_inspect_repair_writes_a_complete_trace_of_what_was_recovered(cli, trace_path, tmp_path):
     cut = tmp_path / "cut.mcap"
     data = trace_path.read_bytes()

@@ -77,6 +77,7 @@ def test_a_missing_config_file_is_bad_input(tmp_path, capsys):
     assert "no such config file" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_surface_and_density_from_the_config_reach_the_world(tmp_path, capsys):
     from rig.commands.run import _make_world
 

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from urllib.parse import quote
 
+import pytest
+
 from rig import protocol as P
 from rig.daemon import Session
 from rig.link import Link
@@ -73,6 +75,7 @@ def _run_session(path, fps=None):
     return world.state_hash(), session.samples, [(e.t_us, e.kind, e.subject) for e in world.events]
 
 
+@pytest.mark.slow
 def test_final_state_does_not_depend_on_the_frame_rate(tmp_path):
     """Issue 16: frames_by_device_time stopped at the last frame's time, so the samples after it
     (and their events) were lost and the final state depended on --fps."""

@@ -72,6 +72,7 @@ def _frames_by_device_time(script, fps: float):
     return session, frames
 
 
+@pytest.mark.slow
 def test_a_silence_eases_the_tilt_to_level_and_the_droplet_goes_on_without_a_jump(stall_script):
     session, frames = _frames_by_device_time(stall_script, 60.0)
     frames = frames[:-1]  # the last shows the state after the last sample, not at a frame time
@@ -100,6 +101,7 @@ def test_a_silence_eases_the_tilt_to_level_and_the_droplet_goes_on_without_a_jum
     assert any("silent" in text for _, text in session.log.entries)
 
 
+@pytest.mark.slow
 def test_a_silence_gives_the_same_state_at_any_frame_rate(stall_script):
     hashes = {fps: _frames_by_device_time(stall_script, fps)[0].world.state_hash() for fps in (60.0, 7.0)}
     assert hashes[60.0] == hashes[7.0]
@@ -118,6 +120,7 @@ def _pump_live(session: Session, seconds: float, out: list) -> None:
         time.sleep(1 / 60)
 
 
+@pytest.mark.slow
 def test_a_live_board_going_silent_says_so_and_eases_to_level_as_it_happens(stall_script, tmp_path):
     path = tmp_path / "ttySTALL"
     world = _world()  # first: the board's clock starts when the link opens its port
@@ -145,6 +148,7 @@ def test_a_live_board_going_silent_says_so_and_eases_to_level_as_it_happens(stal
     assert np.all(steps <= 1.5 * np.diff(t) * 1e-6 + 1e-3), steps.max()
 
 
+@pytest.mark.slow
 def test_unplugged_and_plugged_back_mid_route_the_world_goes_on_and_the_trace_marks_the_gap(script_path, tmp_path):
     path = tmp_path / "ttyBOARD"
     world = _world()

@@ -218,6 +218,7 @@ def listening_addresses(port: int) -> set[str]:
     return out
 
 
+@pytest.mark.slow
 def test_live_server_serves_every_channel_on_loopback_to_a_foxglove_websocket_client(script_path):
     from websockets.sync.client import connect
 

@@ -49,6 +49,7 @@ def test_row_control_character_in_a_tilt_script(argv, files, capsys):
     assert_one_line(code, err, 2, f"{files / 'c.yaml'}:3:", "control character 0x00")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["script", "balls", "scene"])
 def test_row_deeply_nested_yaml(kind, files, capsys):
     f = files / "deep.yaml"
@@ -193,6 +194,7 @@ def test_privacy_no_host_name_unless_asked(files, capsys, trace_path):
     assert read_trace(out).metadata["rig"]["host"] == socket.gethostname()
 
 
+@pytest.mark.slow
 def test_reopened_link_feeds_nothing_from_another_board(tmp_path, script_path):
     from rig import protocol as P
     from rig.link import Link
@@ -255,6 +257,7 @@ def _spawn(*argv, **kw):
                             preexec_fn=_as_from_a_shell, **kw)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_replay_pty_cleans_up_on_signal(sig, tmp_path, trace_path):
     link = tmp_path / "tty"
@@ -272,6 +275,7 @@ def test_replay_pty_cleans_up_on_signal(sig, tmp_path, trace_path):
     assert not link.is_symlink() and not list(tmp_path.glob(".*"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_board_stops_its_emulator_and_removes_its_files_on_signal(sig, tmp_path):
     script = tmp_path / "s.yaml"
@@ -300,6 +304,7 @@ def test_board_stops_its_emulator_and_removes_its_files_on_signal(sig, tmp_path)
     assert not link.is_symlink(), "the --link symlink was left behind"
 
 
+@pytest.mark.slow
 def test_record_killed_keeps_all_but_its_last_flush_and_inspect_says_how_to_repair(tmp_path, script_path):
     from mcap.reader import make_reader
 
@@ -341,6 +346,7 @@ def test_record_killed_keeps_all_but_its_last_flush_and_inspect_says_how_to_repa
     assert b"".join(m.data for m in raw) == trace.raw_bytes
 
 
+@pytest.mark.slow
 def test_record_sigint_closes_the_file(tmp_path, script_path):
     from rig.pty import PtyServer
     from rig.replay_source import load_schedule

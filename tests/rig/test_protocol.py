@@ -154,6 +154,7 @@ def _fuzz_stream(seed: int, size: int):
     return b"".join(pieces), expected
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2, 3, 4])
 def test_fuzz_returns_exactly_the_intact_frames(seed):
     stream, expected = _fuzz_stream(seed, 400_000)  # 4 x 400 kB = 1.6 MB in all

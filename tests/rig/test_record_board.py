@@ -22,6 +22,7 @@ SCRIPT = ROOT / "rig" / "data" / "firmware" / "still_biased.yaml"
 CLI = [sys.executable, "-m", "rig.cli"]
 
 
+@pytest.mark.slow
 def test_record_of_the_emulated_board_records_its_frames_and_what_it_sent(tmp_path):
     out = tmp_path / "board.mcap"
     board = EmulatedBoard(SCRIPT, BoardOptions(speed=1.0))
@@ -92,6 +93,7 @@ def _start_board_command(link: Path):
     return proc, port, emu, table.parent
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig,started", [(signal.SIGTERM, False), (signal.SIGINT, False), (signal.SIGTERM, True)],
                          ids=["sigterm-waiting", "sigint-waiting", "sigterm-running"])
 def test_board_command_stops_its_emulator_and_removes_its_files_on_a_signal(tmp_path, sig, started):

@@ -33,6 +33,7 @@ def replay_report(tmp_path_factory) -> dict:
     return _replay_report(tmp_path_factory.mktemp("replay") / "r.json")
 
 
+@pytest.mark.slow
 def test_replay_report_without_rendering(replay_report):
     report = replay_report
     check_structure(report)
@@ -46,12 +47,14 @@ def test_replay_report_without_rendering(replay_report):
     assert {"name": "stopped", "subject": "floor_4"}.items() <= report["milestones"][-1].items()  # route c's
 
 
+@pytest.mark.slow
 def test_replay_report_twice_gives_the_same_simulation(replay_report, tmp_path):
     again = _replay_report(tmp_path / "r.json")
     assert again["sim"] == replay_report["sim"]
     assert again["milestones"] == replay_report["milestones"]
 
 
+@pytest.mark.slow
 def test_run_report_with_rendering_times_every_stage(tmp_path):
     out = tmp_path / "run.json"
     rc = main(["run", "--trace", str(board_trace_path("c")), "--headless", "--duration", "1.5", "--fps", "10",

@@ -25,6 +25,7 @@ def drives():
     return {name: drive(name) for name in sorted(ROUTES)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(ROUTES))
 def test_route_milestones_in_order(drives, name):
     route = ROUTES[name]
@@ -45,6 +46,7 @@ def test_route_milestones_in_order(drives, name):
             assert abs(math.degrees(a1 - a0)) / (k1.t - k0.t) <= MAX_RATE_DEG_S + 1e-6
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(ROUTES))
 def test_written_trace_replays_to_the_same_events(drives, name, tmp_path):
     keyframes, events = drives[name]
@@ -57,6 +59,7 @@ def test_written_trace_replays_to_the_same_events(drives, name, tmp_path):
     assert summary(world.events) == summary(events)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(ROUTES))
 def test_bundled_trace_replays_to_its_milestones(name):
     """rig/routes/traces/<route>.yaml (what `make demo` plays; regenerate: python -m rig.routes)."""
@@ -65,6 +68,7 @@ def test_bundled_trace_replays_to_its_milestones(name):
     assert load_script(trace_path(name)).keyframes[0].t == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["following", "interpolation"])
 @pytest.mark.parametrize("name", sorted(ROUTES))
 def test_bundled_trace_keeps_its_milestones_with_momentum_merges(name, method):
@@ -77,6 +81,7 @@ def test_bundled_trace_keeps_its_milestones_with_momentum_merges(name, method):
     assert problems == []
 
 
+@pytest.mark.slow
 def test_interpolation_method_drives_route_b_too():
     _, events = drive("b", method="interpolation")
     assert ("on_slide", "slide") in [(e.kind, e.subject) for e in events]
@@ -100,6 +105,7 @@ def test_check_catches_missing_and_forbidden_milestones(drives):
     assert any("forbidden stopped" in p for p in check_drive(strict, events, np.zeros((1, 4))))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(ROUTES))
 def test_bundled_trace_survives_the_firmware_filter_and_sensor_errors(name):
     """Open loop through the C tilt filter (host build) with noise and gyro bias, as the emulated

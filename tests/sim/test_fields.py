@@ -158,6 +158,7 @@ def test_kernel_cache_stamp_is_recorded_and_stable():
 SMOOTH_KINDS = ["blinn", "murakami", "nishimura", "wyvill"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", SMOOTH_KINDS)
 def test_density_continuous_in_value_and_slope(kind):
     """No jump in f or df/dr anywhere in [0, support]: differences over a fine grid in r stay

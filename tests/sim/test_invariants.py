@@ -78,6 +78,7 @@ def traces():
 # the quick set: routes a (a fall, a landing, a ramp's foot, a merge) and c, both methods,
 # measured where something happens; b and d (the slide and twenty merges) only in the slow set's
 # every-frame runs below, which measure every frame these would and the rest
+@pytest.mark.slow
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("route", "ac")
 def test_routes_hold_the_invariants(traces, route, method):
@@ -152,6 +153,7 @@ FALL_CASES = [("following", 20), ("following", 160), ("interpolation", 90),
                  ("interpolation", 45), ("interpolation", 135), ("interpolation", 160)])]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method, angle", FALL_CASES)
 def test_fall_onto_a_tilted_floor_and_slide(tmp_path, method, angle):
     """Thrown from 1.5 m up onto a floor tilted 6 deg, then sliding down it (contact angle).
@@ -165,6 +167,7 @@ def test_fall_onto_a_tilted_floor_and_slide(tmp_path, method, angle):
     assert_targets(mon, f"fall, {angle} deg, {method}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["following", pytest.param("interpolation", marks=pytest.mark.slow)])
 def test_over_a_floor_edge_onto_the_floor_below(tmp_path, method):
     scene = scene_file(tmp_path, FLOOR.format(angle=80, extra=""))
@@ -181,6 +184,7 @@ RAMP = """\
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["following", pytest.param("interpolation", marks=pytest.mark.slow)])
 def test_down_a_ramp_onto_the_floor_at_its_foot(tmp_path, method):
     """Issue 16: the cap cut at the ramp's plane sank into the floor behind the ramp's foot."""
@@ -198,6 +202,7 @@ def merge_scene(tmp_path, statics: str, angle=80, extra=""):
     return scene_file(tmp_path, FLOOR.format(angle=angle, extra=extra) + "static_droplets:\n" + statics)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method, merge", [("following", "momentum"), ("interpolation", "momentum"),
                                            ("following", "thesis"),
                                            pytest.param("interpolation", "thesis", marks=pytest.mark.slow)])
@@ -210,6 +215,7 @@ def test_merge_at_speed(tmp_path, method, merge):
     assert_targets(mon, f"merge at speed, {method}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["following", pytest.param("interpolation", marks=pytest.mark.slow)])
 def test_merge_at_rest(tmp_path, method):
     """Put down touching a static droplet on a level board: merges where it stands."""
@@ -220,6 +226,7 @@ def test_merge_at_rest(tmp_path, method):
     assert_targets(mon, f"merge at rest, {method}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method, merge", [("following", "momentum"),
                                            *(pytest.param(m, g, marks=pytest.mark.slow) for m, g in
                                              [("interpolation", "momentum"), ("following", "thesis"),
@@ -267,6 +274,7 @@ def test_body_not_inside_the_floor_when_a_merge_ends(tmp_path):
     assert max(depths) <= TARGETS["body_depth"]
 
 
+@pytest.mark.slow
 def test_merge_keeps_the_water_in_view(tmp_path):
     scene = merge_scene(tmp_path, "  - {name: s1, on: floor, at: [5.85, 5], radius: 0.45}\n")
     world = World(scene, method="following")
@@ -292,6 +300,7 @@ def test_ramp_foot_mesh_stays_out_of_the_floor(tmp_path):
     assert depth / r <= TARGETS["mesh_depth"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method, angle, tilt", [("following", 30, 15), ("interpolation", 30, 6),
                                                  ("following", 150, 15),
                                                  *(pytest.param(m, a, t, marks=pytest.mark.slow) for m, a, t in

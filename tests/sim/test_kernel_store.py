@@ -51,6 +51,7 @@ def test_this_process_caches_the_kernels_of_sim_in_the_store_and_others_where_nu
     assert Path(bench_surface.grid_field._cache._cache_path) == Path(bench_surface.__file__).parent / "__pycache__"
 
 
+@pytest.mark.slow
 def test_the_key_follows_the_sources_content_not_their_place(tmp_path):
     store = tmp_path / "store"
     key_a, path_a = run_python(KEY_AND_PATH, copy_of_sim(tmp_path / "a"), store).split()
@@ -63,6 +64,7 @@ def test_the_key_follows_the_sources_content_not_their_place(tmp_path):
     assert key_c != key_a and path_c == str(store / key_c / "fields")
 
 
+@pytest.mark.slow
 def test_a_second_copy_of_the_sources_loads_the_kernel_the_first_compiled(tmp_path):
     store = tmp_path / "store"
     code = """
@@ -77,6 +79,7 @@ def test_a_second_copy_of_the_sources_loads_the_kernel_the_first_compiled(tmp_pa
     assert run_python(code, copy_of_sim(tmp_path / "b"), store) == "1 0"  # loaded: nothing compiled
 
 
+@pytest.mark.slow
 def test_in_tree_an_unwritable_store_or_numbas_cache_dir_leaves_numbas_own_place(tmp_path):
     root = copy_of_sim(tmp_path / "a")
     in_tree = str(root / "sim" / "fields" / "__pycache__")

@@ -17,6 +17,7 @@ balls:
 """
 
 
+@pytest.mark.slow
 def test_mesh_writes_a_readable_ply(tmp_path, capsys):
     src = tmp_path / "balls.yaml"
     src.write_text(BALLS)

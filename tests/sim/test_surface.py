@@ -49,6 +49,7 @@ def test_sphere_area_and_volume(method, h, tolerance):
     assert np.einsum("ij,ij->i", radial, mesh.normals).min() > 0.9999
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("workload, h", [("two_balls", 0.05), ("twenty_balls", 0.05), ("twenty_balls", 0.03)])
 def test_several_balls_volume_against_fine_grid_and_watertight(method, workload, h):
@@ -81,6 +82,7 @@ def test_small_sphere_between_the_grid_lines_is_found():
     assert len(mesh.triangles) > 0
 
 
+@pytest.mark.slow
 def test_octree_agrees_with_marching_and_is_closed():
     for balls in (one_ball(), two_balls(), twenty_balls()):
         march = extract(balls, 0.03)
@@ -206,6 +208,7 @@ ball_sets = st.integers(1, 6).flatmap(lambda n: st.tuples(
 @given(ball_sets)
 # found by hypothesis: a bent loop's centre vertex that Newton along the loop's mean normal
 # left 0.07 off in field value (now projected along the gradient)
+@pytest.mark.slow
 @example(BENT_LOOP)
 def test_random_configurations_are_closed_with_outward_normals(method, config):
     centers, radii, q, density, threshold, h = config

@@ -68,6 +68,7 @@ def test_yu_transform_matches_the_cell_flood():
     assert np.abs(a.normals[order_a] - b.normals[order_b]).max() < 1e-4
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("make, h, transform", [
     (one_ball, 0.03, None), (two_balls, 0.05, None), (twenty_balls, 0.05, None),
     (twenty_balls, 0.1, PointTransform.affine(np.diag([1.3, 0.8, 1.1]), (0.2, -0.1, 0.0)))])
@@ -87,6 +88,7 @@ def test_two_threads_give_the_same_mesh_as_one(make, h, transform):
         extract(balls, h, threads=3)
 
 
+@pytest.mark.slow
 def test_regions_hand_over_bricks_the_other_region_has_no_seed_for():
     """With seeds on one side only (the bricks of a one-thread flood on that side), the other
     region is reached through the bricks handed over at the plane between them (rounds until
@@ -128,6 +130,7 @@ def _two_regions(fa, reach, est, rows=None, check_regions=False, **kw):
     return Mesh(v, n, t)
 
 
+@pytest.mark.slow
 def test_two_regions_join_in_their_shared_buffers_or_in_their_own():
     """Region 1 writes into the shared buffers' top rows and its part moves down at the join;
     a region whose rows run short grows buffers of its own and the join copies from or into
@@ -153,6 +156,7 @@ def test_two_regions_join_in_their_shared_buffers_or_in_their_own():
     assert abs(share - below) < 0.15 and abs(plan[regions.PLAN_V_SPLIT] / nv - share) < 1e-3 and plan[regions.PLAN_AXIS] == axis
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("make, h", [(twenty_balls, 0.05), (two_balls, 0.03)])
 def test_regions_split_along_each_axis_give_the_one_thread_mesh(make, h):
     """Two regions cut across x, y or z (at the brick plane nearest the balls' median): the

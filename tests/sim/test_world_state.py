@@ -153,6 +153,7 @@ print(w.state_hash())
 """
 
 
+@pytest.mark.slow
 def test_state_hash_is_the_same_in_a_fresh_process():
     import subprocess
     import sys

@@ -199,6 +199,7 @@ def test_a_broken_mesh_or_focus_does_not_crash_the_renderer(renderer):
     assert image.shape == (renderer.size[1], renderer.size[0], 3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("size", [(320, 240), (640, 480), (1280, 720), (1920, 1080), (3840, 2160)])
 def test_hud_is_sized_from_the_frame(renderer, size):
     """Issue 16: the HUD covers at most a quarter of the frame (at 320x240 its panel alone covered

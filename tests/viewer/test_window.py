@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 
@@ -19,6 +21,7 @@ def _run(display: str, snapshots: Path, extra_env: dict | None = None) -> subpro
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_window_shows_frames_takes_keys_and_resizes(xvfb_display, tmp_path):
     res = _run(xvfb_display, tmp_path)
     assert res.returncode == 0, res.stderr[-2000:]
