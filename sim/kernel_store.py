@@ -87,11 +87,7 @@ def store_root() -> Path | None:
     return root
 
 
-_NUMBA_HAS_LOCATORS = hasattr(caching, "_CacheLocator") and hasattr(caching, "_SourceFileBackedLocatorMixin")
-
-
-class SharedKernelLocator(*((caching._SourceFileBackedLocatorMixin, caching._CacheLocator)
-                            if _NUMBA_HAS_LOCATORS else (object,))):
+class SharedKernelLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
     """numba cache locator: kernels under sim/ into the store's key folder (see the module)."""
 
     def __init__(self, py_func, py_file):
@@ -105,8 +101,8 @@ class SharedKernelLocator(*((caching._SourceFileBackedLocatorMixin, caching._Cac
 
     @classmethod
     def from_function(cls, py_func, py_file):
-        if not _NUMBA_HAS_LOCATORS or config.CACHE_DIR:
-            return None  # a numba without these internals, or the user's own NUMBA_CACHE_DIR
+        if config.CACHE_DIR:
+            return None  # the user's own NUMBA_CACHE_DIR
         try:
             Path(py_file).resolve().relative_to(_SIM)
         except (ValueError, OSError):
@@ -117,14 +113,9 @@ class SharedKernelLocator(*((caching._SourceFileBackedLocatorMixin, caching._Cac
 
 
 def _numba_locators() -> list:
-    """The running numba's own cache locators, in its order."""
-    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
-    found = list(getattr(impl, "_locator_classes", ()))
-    if not found:  # by name, public (numba 0.68) or private (older)
-        names = ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator", "IPythonCacheLocator",
-                 "ZipCacheLocator")
-        found = [c for n in names for c in (getattr(caching, n, None) or getattr(caching, "_" + n, None),) if c]
-    return [c for c in found if c is not NumbaOwnLocator and c is not SharedKernelLocator]
+    """The running numba's own cache locators, in its order (CacheImpl since numba 0.68)."""
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+    return impl._locator_classes
 
 
 class NumbaOwnLocator:
